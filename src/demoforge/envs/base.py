@@ -64,6 +64,8 @@ class TaskEnv(Protocol):
     Actions are absolute end-effector goals (8 values: position [m], quaternion ``xyzw``,
     gripper command in [-1, 1], -1 open); each env turns them into its own controller's
     command. ``reset`` samples a scene from ``seed``; ``reset_to`` restores a stored one exactly.
+    Constructors take ``render_on_reset`` (default true): whether the first observation of an
+    episode carries the camera images (planning that doesn't look at them can skip them).
     """
 
     spec: TaskSpec

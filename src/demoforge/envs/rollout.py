@@ -94,7 +94,25 @@ def execute_actions(
     source: str = "replay",
 ) -> Demo:
     """Execute a fixed action sequence from ``scene``; the Demo records what happened."""
-    recorder = EpisodeRecorder(env, env.reset_to(scene), images=images)
+    return execute_from(env, env.reset_to(scene), actions, images=images, source=source)
+
+
+def execute_from(
+    env: TaskEnv,
+    first: Observation,
+    actions: Iterable[NDArray[np.float64]],
+    *,
+    images: bool = False,
+    source: str = "replay",
+) -> Demo:
+    """Execute ``actions`` in an episode just reset, whose first observation is ``first``.
+
+    Saves the second world rebuild of :func:`execute_actions` when the caller has already
+    reset the env (e.g. to plan from its first observation).
+    """
+    if first.step != 0:
+        raise ValueError(f"execute_from needs an episode at step 0, got step {first.step}")
+    recorder = EpisodeRecorder(env, first, images=images)
     for action in actions:
         recorder.step(action)
     return recorder.finish(source)

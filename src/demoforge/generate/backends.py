@@ -8,6 +8,7 @@ spawned processes, ``ray`` on Ray actors (a cluster, or a local instance).
 from __future__ import annotations
 
 import multiprocessing
+import os
 import tempfile
 from abc import ABC, abstractmethod
 from collections import deque
@@ -40,6 +41,9 @@ class Backend(ABC):
     def has_room(self) -> bool:
         """Whether another attempt may be submitted now."""
         return self.in_flight < self.capacity
+
+    def start(self) -> None:  # noqa: B027 - only pools of workers have anything to wait for
+        """Return once every worker is up and can take attempts (start-up is not run time)."""
 
     @abstractmethod
     def submit(self, job: AttemptJob) -> None:
@@ -95,10 +99,22 @@ class ProcessBackend(Backend):
     def __init__(self, settings: WorkerSettings, workers: int) -> None:
         super().__init__(workers)
         context = multiprocessing.get_context("spawn")
+        self._ready = context.Semaphore(0)
         self._pool = ProcessPoolExecutor(
-            workers, mp_context=context, initializer=init_worker, initargs=(settings,)
+            workers, mp_context=context, initializer=init_worker, initargs=(settings, self._ready)
         )
         self._futures: set[Future[AttemptOutcome]] = set()
+
+    @override
+    def start(self) -> None:
+        # the pool spawns a process per task it cannot hand to an idle one
+        probes = [self._pool.submit(os.getpid) for _ in range(self.capacity)]
+        for _ in range(self.capacity):
+            while not self._ready.acquire(timeout=0.2):
+                for probe in probes:  # a worker that failed to start breaks the pool
+                    if probe.done() and probe.exception() is not None:
+                        probe.result()
+        wait(probes)
 
     @override
     def submit(self, job: AttemptJob) -> None:
@@ -154,6 +170,10 @@ class RayBackend(Backend):
         self._pending: dict[Any, Any] = {}
 
     @override
+    def start(self) -> None:
+        self._ray.get([actor.ready.remote() for actor in self._idle])
+
+    @override
     def submit(self, job: AttemptJob) -> None:
         actor = self._idle.pop()
         self._pending[actor.run.remote(job)] = actor
@@ -195,6 +215,10 @@ class _RayRunner:
 
     def __init__(self, settings: WorkerSettings) -> None:
         self._runner = AttemptRunner(settings)
+
+    def ready(self) -> bool:
+        """Answers once the actor's runner is built."""
+        return True
 
     def run(self, job: AttemptJob) -> AttemptOutcome:
         return self._runner.run(job)

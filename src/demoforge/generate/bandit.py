@@ -31,9 +31,7 @@ from numpy.typing import ArrayLike, NDArray
 from scipy import special
 
 _STATE_KEYS = ("successes", "failures", "annotation_attempts", "annotation_successes")
-_KEY_OFFSET = np.float32(32.0)  # keeps log-odds keys positive, so int32 bit patterns sort
 _NOISE_LEVELS = 1 << 16  # the normal noise is a 16-bit quantile table
-_BLOCK = 32  # virtual steps whose random numbers are drawn at once
 _CLIP = 1e-12  # keeps prior-fit samples inside (0, 1) before taking logs
 
 
@@ -51,12 +49,12 @@ class VirtualSampler(StrEnum):
     """How the virtual Thompson-sampling runs inside :func:`decide` draw posterior samples.
 
     ``LOGIT_NORMAL`` (default) draws the log-odds of ``Beta(a, b)`` from the normal with the
-    exact log-odds mean ``ψ(a) - ψ(b)`` and variance ``ψ'(a) + ψ'(b)``, with noise from a
-    16-bit quantile table that the paired runs share (common random numbers); argmax is
-    unchanged by the monotone log-odds map. About 15x faster than ``BETA`` at 20 arms;
-    samples are compared at ~1e-4 log-odds resolution (up to 31 virtual arms, twice as
-    coarse with each further doubling). ``BETA`` draws exact ``Beta`` samples (the paper's
-    procedure) with independent noise per run.
+    exact log-odds mean ``ψ(a) - ψ(b)`` and variance ``ψ'(a) + ψ'(b)`` (argmax is unchanged
+    by the monotone log-odds map), with 16-bit normal quantiles from a counter-based hash
+    that the paired runs share (common random numbers); compiled with numba
+    (:mod:`demoforge.generate.virtual_runs`), about 50x faster than ``BETA`` at 20 arms.
+    ``BETA`` draws exact ``Beta`` samples (the paper's procedure) in numpy, independently
+    per run.
     """
 
     LOGIT_NORMAL = "logit_normal"
@@ -354,61 +352,6 @@ def _normal_table() -> NDArray[np.float32]:
     return table
 
 
-def _random_uint16(rng: np.random.Generator, shape: tuple[int, ...]) -> NDArray[np.uint16]:
-    """Uniform 16-bit integers; the raw 64-bit words where the bit generator makes them."""
-    if isinstance(rng.bit_generator, np.random.MT19937):  # 32-bit raw output
-        return rng.integers(0, _NOISE_LEVELS, shape, np.uint16)
-    n = math.prod(shape)
-    words = rng.bit_generator.random_raw(-(-n // 4))
-    return words.view(np.uint16)[:n].reshape(shape)
-
-
-class _LogitNormalKeys:
-    """Log-odds samples ``loc + scale * z`` of both paired runs; ``z`` is shared (CRN)."""
-
-    def __init__(self, s: NDArray[np.intp], f: NDArray[np.intp], steps: int) -> None:
-        x = np.arange(int(max(s.max(), f.max())) + steps + 1, dtype=np.float64) + 1.0
-        self.psi = special.digamma(x).astype(np.float32)  # [c] -> ψ(c + 1)
-        self.psi1 = special.polygamma(1, x).astype(np.float32)  # [c] -> ψ'(c + 1)
-        self.loc = self.psi[s] - self.psi[f] + _KEY_OFFSET  # (2, A, k)
-        self.scale = np.sqrt(self.psi1[s] + self.psi1[f])
-        self.loc[0, -1], self.scale[0, -1] = -1.0, 0.0  # run 0 has no new arm: never wins
-        self.theta = np.empty_like(self.loc)
-        self.noise = np.empty(self.loc.shape[1:], np.float32)  # (A, k)
-        self.bits: NDArray[np.uint16] = np.empty((0,), np.uint16)
-
-    def draw_block(self, rng: np.random.Generator, n_steps: int) -> None:
-        self.bits = _random_uint16(rng, (n_steps, *self.noise.shape))
-
-    def sample(self, j: int, rng: np.random.Generator) -> NDArray[np.float32]:
-        _normal_table().take(self.bits[j], out=self.noise)
-        np.multiply(self.scale, self.noise, out=self.theta)
-        self.theta += self.loc
-        return self.theta
-
-    def update(self, flat: NDArray[np.intp], s: NDArray[np.intp], f: NDArray[np.intp]) -> None:
-        self.loc.reshape(-1)[flat] = self.psi[s] - self.psi[f] + _KEY_OFFSET
-        self.scale.reshape(-1)[flat] = np.sqrt(self.psi1[s] + self.psi1[f])
-
-
-class _BetaKeys:
-    """Exact ``Beta(s + 1, f + 1)`` samples of both paired runs (independent noise)."""
-
-    def __init__(self, s: NDArray[np.intp], f: NDArray[np.intp], steps: int) -> None:
-        self.s, self.f = s, f
-
-    def draw_block(self, rng: np.random.Generator, n_steps: int) -> None:
-        pass
-
-    def sample(self, j: int, rng: np.random.Generator) -> NDArray[np.float32]:
-        theta = rng.beta(self.s + 1.0, self.f + 1.0).astype(np.float32)
-        theta[0, -1] = -1.0  # run 0 has no new arm
-        return theta
-
-    def update(self, flat: NDArray[np.intp], s: NDArray[np.intp], f: NDArray[np.intp]) -> None:
-        pass  # reads the shared count arrays
-
-
 @dataclass(frozen=True)
 class _RunTotals:
     """Per-run expected successes of the paired runs, each ``(2, k)``: [0] base, [1] new arm."""
@@ -416,26 +359,6 @@ class _RunTotals:
     last: NDArray[np.float64]  # after all simulated steps
     before_last: NDArray[np.float64]  # after one step fewer
     tail_rate: NDArray[np.float64]  # mean expected reward per step over the last steps
-
-
-def _initial_lanes(
-    state: BanditState, truth: NDArray[np.float64], truth_new: NDArray[np.float64]
-) -> tuple[NDArray[np.intp], NDArray[np.intp], NDArray[np.float32]]:
-    """Counts ``s``, ``f`` and true rates of both paired runs, each ``(2, n_arms + 1, k)``.
-
-    The last arm is the virtual new one (1 success, 0 failures); run 0 never pulls it.
-    """
-    k, n = truth.shape
-    shape = (2, n + 1, k)
-    s = np.zeros(shape, np.intp)  # intp: the counts index the digamma tables
-    f = np.zeros(shape, np.intp)
-    s[:, :n] = np.asarray(state.successes, np.intp)[None, :, None]
-    f[:, :n] = np.asarray(state.failures, np.intp)[None, :, None]
-    s[:, n] = 1  # the virtual new arm starts at 1 success, 0 failures
-    p = np.zeros(shape, np.float32)
-    p[:, :n] = truth.T[None]
-    p[1, n] = truth_new
-    return s, f, p
 
 
 def _simulate(
@@ -452,39 +375,74 @@ def _simulate(
     lane. Lanes share the outcome uniforms, so both runs see common random numbers.
     Rewards are Rao-Blackwellised: a pull adds its true rate, not its 0/1 outcome.
     """
-    s, f, p = _initial_lanes(state, truth, truth_new)
-    arms, k = s.shape[1:]
-    s_flat, f_flat, p_flat = s.reshape(-1), f.reshape(-1), p.reshape(-1)
-    fast = sampler is VirtualSampler.LOGIT_NORMAL
-    keys = _LogitNormalKeys(s, f, steps) if fast else _BetaKeys(s, f, steps)
-    low = np.int32((1 << max(1, (arms - 1).bit_length())) - 1)
-    clear = ~low
-    arm_ids = np.arange(arms, dtype=np.int32)[None, :, None]
-    lanes = (np.arange(2)[:, None] * (arms * k) + np.arange(k)[None, :]).reshape(-1)
-    total = np.zeros(2 * k)
-    before_last = np.zeros(2 * k)
-    tail = np.zeros(2 * k)
     window = max(1, steps // 10)
-    for t0 in range(0, steps, _BLOCK):
-        n_block = min(_BLOCK, steps - t0)
-        keys.draw_block(rng, n_block)
-        uniforms = rng.random((n_block, 1, k), dtype=np.float32)
-        for j in range(n_block):
-            key = keys.sample(j, rng).view(np.int32)  # positive floats sort as int32
-            np.bitwise_and(key, clear, out=key)
-            np.bitwise_or(key, arm_ids, out=key)  # arm index in the low bits
-            flat = (key.max(axis=1) & low).reshape(-1) * k + lanes
-            reward = p_flat[flat]
-            win = (uniforms[j] < reward.reshape(2, k)).reshape(-1)
-            s_new, f_new = s_flat[flat] + win, f_flat[flat] + ~win
-            s_flat[flat], f_flat[flat] = s_new, f_new
-            keys.update(flat, s_new, f_new)
-            total += reward
-            if t0 + j == steps - 2:
-                before_last[:] = total
-            if t0 + j >= steps - window:
-                tail += reward
-    return _RunTotals(total.reshape(2, k), before_last.reshape(2, k), tail.reshape(2, k) / window)
+    if sampler is VirtualSampler.LOGIT_NORMAL:
+        return _simulate_logit_normal(state, truth, truth_new, steps, window, rng)
+    return _simulate_beta(state, truth, truth_new, steps, window, rng)
+
+
+def _simulate_logit_normal(
+    state: BanditState,
+    truth: NDArray[np.float64],
+    truth_new: NDArray[np.float64],
+    steps: int,
+    window: int,
+    rng: np.random.Generator,
+) -> _RunTotals:
+    from demoforge.generate.virtual_runs import logit_normal_runs  # lazy: numba compiles
+
+    s, f = np.asarray(state.successes, np.int64), np.asarray(state.failures, np.int64)
+    counts = np.arange(int(max(s.max(), f.max(), 1)) + steps + 1, dtype=np.float64) + 1.0
+    total, before_last, tail = logit_normal_runs(
+        s,
+        f,
+        np.column_stack([truth, truth_new]),
+        special.digamma(counts).astype(np.float32),  # [c] -> ψ(c + 1)
+        special.polygamma(1, counts).astype(np.float32),  # [c] -> ψ'(c + 1)
+        _normal_table(),
+        int(rng.integers(0, np.iinfo(np.int64).max)),
+        steps,
+        window,
+    )
+    return _RunTotals(total, before_last, tail / window)
+
+
+def _simulate_beta(
+    state: BanditState,
+    truth: NDArray[np.float64],
+    truth_new: NDArray[np.float64],
+    steps: int,
+    window: int,
+    rng: np.random.Generator,
+) -> _RunTotals:
+    k, n = truth.shape
+    s = np.zeros((2, n + 1, k), np.int64)
+    f = np.zeros((2, n + 1, k), np.int64)
+    s[:, :n] = np.asarray(state.successes, np.int64)[None, :, None]
+    f[:, :n] = np.asarray(state.failures, np.int64)[None, :, None]
+    s[:, n] = 1  # the virtual new arm starts at 1 success, 0 failures
+    p = np.zeros((2, n + 1, k))
+    p[:, :n] = truth.T[None]
+    p[1, n] = truth_new
+    lanes = np.arange(k)
+    total = np.zeros((2, k))
+    before_last = np.zeros((2, k))
+    tail = np.zeros((2, k))
+    for t in range(steps):
+        theta = rng.beta(s + 1.0, f + 1.0)
+        theta[0, n] = -1.0  # run 0 has no new arm
+        arm = theta.argmax(axis=1)  # (2, k)
+        reward = np.stack([p[r, arm[r], lanes] for r in range(2)])
+        win = rng.random(k) < reward  # one uniform per lane for both runs
+        for r in range(2):
+            s[r, arm[r], lanes] += win[r]
+            f[r, arm[r], lanes] += ~win[r]
+        total += reward
+        if t == steps - 2:
+            before_last[:] = total
+        if t >= steps - window:
+            tail += reward
+    return _RunTotals(total, before_last, tail / window)
 
 
 def planning_horizon(state: BanditState, n_remaining_successes: int) -> int:
@@ -522,6 +480,13 @@ def estimate_values(
     return ValueEstimates(
         float(e_t.mean()), float(e_t1.mean()), float(e_new.mean()), horizon, steps, prior
     )
+
+
+def warm_up(config: BanditConfig | None = None) -> None:
+    """Load now what a run's first real decision would load (scipy.stats, compiled code)."""
+    sampler = (config or BanditConfig()).sampler
+    tiny = BanditConfig(n_virtual_runs=2, n_prior_samples=2, max_simulated_steps=2, sampler=sampler)
+    decide(BanditState((1,), (1,)), 1, np.random.default_rng(0), tiny)
 
 
 def decide(

@@ -101,10 +101,12 @@ class Generator:
         self.bandit_config = bandit.BanditConfig(
             n_virtual_runs=config.bandit_virtual_runs, n_prior_samples=config.bandit_prior_samples
         )
-        self.previous_wall = float(self._previous_stats().get("time_s", {}).get("wall", 0.0))
-        self.previous_coordinator = float(
-            self._previous_stats().get("time_s", {}).get("coordinator", 0.0)
-        )
+        previous = self._previous_stats().get("time_s", {})
+        self.previous_wall = float(previous.get("wall", 0.0))
+        self.previous_coordinator = float(previous.get("coordinator", 0.0))
+        self.previous_startup = float(previous.get("startup", 0.0))
+        if config.annotator in (AnnotatorKind.LLM, AnnotatorKind.HEURISTIC):
+            bandit.warm_up(self.bandit_config)
 
     def _load_annotations(self) -> dict[str, Annotation]:
         """The run's saved annotations, each checked against the source demo it names."""
@@ -225,8 +227,8 @@ class Generator:
             (r.failure or "").startswith("annotation:") for r in tail
         )
 
-    def stats(self, wall_s: float, coordinator_s: float) -> dict[str, Any]:
-        """Current statistics (wall times include earlier sessions of a resumed run)."""
+    def stats(self, wall_s: float, coordinator_s: float, startup_s: float) -> dict[str, Any]:
+        """Current statistics (times include earlier sessions of a resumed run)."""
         stats = run_stats(
             self.state.records,
             self.state.arms,
@@ -234,6 +236,7 @@ class Generator:
             self.previous_wall + wall_s,
             self.previous_coordinator + coordinator_s,
             self.config.workers,
+            self.previous_startup + startup_s,
         )
         stats.update(
             num_demos=self.config.num_demos,
@@ -267,33 +270,57 @@ class Generator:
         return ProcessBackend(settings, self.config.workers)
 
 
+REPORT_EVERY_S = 0.5  # stats.json and the progress hook, at most this often (and at the end)
+
+
 def generate(
     config: GenerateConfig, *, resume: bool = False, on_progress: ProgressHook | None = None
 ) -> GenerateResult:
-    """Generate ``config.num_demos`` successful demos into ``config.out`` (see module doc)."""
+    """Generate ``config.num_demos`` successful demos into ``config.out`` (see module doc).
+
+    Start-up (checking the sources, starting the workers) is timed apart from the run. With
+    parallel workers the next attempt is decided while they run, so a worker that returns
+    gets its next attempt at once; that decision counts the running attempts as pending.
+    """
+    launch = time.perf_counter()
     run = Generator(config, resume)
-    start = time.perf_counter()
     waiting = 0.0
     attempts_left = config.attempt_limit - len(run.state.records)
     with run.backend() as backend:
+        backend.start()
+        start = last_report = time.perf_counter()
+        startup = start - launch
+        spare: AttemptJob | None = None  # decided ahead, for the next free worker
         while run.state.successes < config.num_demos:
             needed = config.num_demos - run.state.successes
             while backend.has_room and backend.in_flight < needed and attempts_left > 0:
-                backend.submit(run.next_job())
+                backend.submit(spare or run.next_job())
+                spare = None
                 attempts_left -= 1
             if backend.in_flight == 0 or run.annotator_gave_up():
                 break
+            if backend.capacity > 1 and spare is None and attempts_left > 0:
+                spare = run.next_job()
             wait_start = time.perf_counter()
             outcome = backend.next_outcome()
             waiting += time.perf_counter() - wait_start
+            needed -= outcome.success
+            if spare is not None and 0 < needed and backend.in_flight < needed:
+                backend.submit(spare)  # before saving the outcome: the worker is free now
+                spare = None
+                attempts_left -= 1
             run.record(outcome)
-            wall = time.perf_counter() - start
-            stats = run.stats(wall, wall - waiting)
-            run.store.write_stats(stats)
-            if on_progress is not None:
-                on_progress(stats)
+            now = time.perf_counter()
+            if now - last_report >= REPORT_EVERY_S:
+                stats = run.stats(now - start, now - start - waiting, startup)
+                run.store.write_stats(stats)
+                if on_progress is not None:
+                    on_progress(stats)
+                last_report = now
     wall = time.perf_counter() - start
-    stats = run.stats(wall, wall - waiting)
+    stats = run.stats(wall, wall - waiting, startup)
+    if on_progress is not None:
+        on_progress(stats)
     complete = run.state.successes >= config.num_demos
     count = 0
     if run.state.successes:

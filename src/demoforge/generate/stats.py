@@ -55,14 +55,18 @@ def run_stats(
     wall_s: float,
     coordinator_s: float,
     workers: int,
+    startup_s: float = 0.0,
 ) -> dict[str, Any]:
     """``stats.json``: totals, the paper's three success rates, per-annotation counts, times.
 
     ``first_try`` is the paper's "No RL" column (first tries of new annotations);
     ``best_annotation`` is the arm with the highest posterior mean. Times are seconds:
     ``simulation``, ``planning`` and ``llm`` summed over workers; ``coordinator`` is the
-    loop's own work (deciding, annotating, saving). The engine's overhead is everything but
-    env stepping and LLM calls: the coordinator plus planning spread over the workers.
+    loop's own work outside waiting for workers (deciding, saving). The engine's overhead
+    is the share of the workers' time (``workers * wall``) spent on anything but env
+    stepping and LLM calls: planning, waiting for the coordinator, passing results, idling
+    at the end of the run. ``startup`` (checking the sources, starting the workers) is not
+    part of ``wall``.
     """
     successes = sum(r.success for r in records)
     firsts = [r for r in records if r.kind == "new"]
@@ -94,8 +98,9 @@ def run_stats(
             "planning": plan,
             "llm": llm,
             "coordinator": coordinator_s,
+            "startup": startup_s,
         },
-        "engine_overhead_fraction": (coordinator_s + plan / workers) / wall_s if wall_s else None,
+        "engine_overhead_fraction": 1.0 - (sim + llm) / (workers * wall_s) if wall_s else None,
         "successes_per_minute": successes / wall_s * 60.0 if wall_s else None,
         "failures": failure_counts(records),
         "llm": llm_totals(records),

@@ -23,7 +23,7 @@ from demoforge.core import Demo, Observation
 from demoforge.core.annotation import Annotation
 from demoforge.data.hdf5_layout import iter_demos
 from demoforge.envs import make_env
-from demoforge.envs.rollout import execute_actions
+from demoforge.envs.rollout import execute_from
 from demoforge.errors import DemoforgeError
 from demoforge.generate.config import AnnotatorKind, RetargetMode
 from demoforge.generate.plan import plan_actions
@@ -97,7 +97,6 @@ class AttemptRunner:
 
     def __init__(self, settings: WorkerSettings) -> None:
         self.settings = settings
-        self.env = make_env(settings.task)
         self.sources = list(iter_demos(settings.source))
         self.client: Any = None
         if settings.llm is not None:
@@ -105,6 +104,9 @@ class AttemptRunner:
 
             self.client = LLMClient(settings.llm)
         self.retargeter = self._retargeter()
+        # G looks at the new scene's image; other retargeting only at object poses
+        looks = settings.images or self.retargeter.name == "llm"
+        self.env = make_env(settings.task, render_on_reset=looks)
 
     def _retargeter(self) -> Retargeter:
         if (
@@ -119,9 +121,7 @@ class AttemptRunner:
                 self.sources[0].eef_pose(0).rotation,
                 self.settings.prompt_dir,
             )
-        return (
-            GeometricRetargeter()
-        )  # the heuristic's, the baselines', and "compiled" LLM annotations'
+        return GeometricRetargeter()  # the heuristic's, the baselines', compiled LLM ones'
 
     def annotator(self, rng: np.random.Generator) -> Annotator:
         """The annotator of a new annotation (a heuristic one draws its options from ``rng``)."""
@@ -195,9 +195,9 @@ class AttemptRunner:
                 job, f"planning: {exc}", reset_s, plan_s, llm_s, annotation, usage_before
             )
         plan_s = time.perf_counter() - start - reset_s
-        demo = execute_actions(
+        demo = execute_from(
             self.env,
-            self.env.scene,
+            first,
             actions,
             images=self.settings.images,
             source=f"generated:{annotation.annotation_id if annotation else MIMICGEN}",
@@ -263,10 +263,12 @@ def _new(job: AttemptJob, annotation: Annotation | None) -> Annotation | None:
 _RUNNER: AttemptRunner | None = None
 
 
-def init_worker(settings: WorkerSettings) -> None:
-    """Process-pool initializer: build this process's runner once."""
+def init_worker(settings: WorkerSettings, ready: Any = None) -> None:
+    """Process-pool initializer: build this process's runner once, then release ``ready``."""
     global _RUNNER
     _RUNNER = AttemptRunner(settings)
+    if ready is not None:  # a semaphore: the coordinator counts the workers that can start
+        ready.release()
 
 
 def run_attempt(job: AttemptJob) -> AttemptOutcome:

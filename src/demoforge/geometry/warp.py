@@ -21,7 +21,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.spatial.transform import Rotation, Slerp
+from scipy.spatial.transform import Rotation
 
 from demoforge.geometry.poses import (
     make_quaternions_continuous,
@@ -73,14 +73,6 @@ class WarpedTrajectory:
     warps: tuple[SegmentWarp, ...]
 
 
-def _delta_rotations(
-    demo: Rotation, new_start: Rotation, new_end: Rotation, s: NDArray[np.float64]
-) -> Rotation:
-    """``ΔR`` at normalised times ``s``: slerp from ``R_new,0 R_demo,0^-1`` to the end's."""
-    keys = Rotation.concatenate([new_start * demo[0].inv(), new_end * demo[-1].inv()])
-    return Slerp([0.0, 1.0], keys)(s)
-
-
 def _single_step(
     demo: NDArray[np.float64], start: NDArray[np.float64], end: NDArray[np.float64]
 ) -> WarpedSegment:
@@ -94,6 +86,36 @@ def _single_step(
         )
     warp = plan_segment_warp(demo[0, :3], demo[0, :3], start[:3], start[:3])
     return WarpedSegment(pose_array(start[None, :3], Rotation.from_quat(start[None, 3:])), warp)
+
+
+def _warp_segments(
+    demo: NDArray[np.float64], keys: NDArray[np.int64], new_keys: NDArray[np.float64]
+) -> tuple[NDArray[np.float64], tuple[SegmentWarp, ...]]:
+    """Warp every segment ``[keys[i], keys[i+1]]`` of ``demo`` at once (segments of >= 2 rows).
+
+    Row ``keys[i]`` belongs to segment ``i`` at ``s = 0`` (so it is ``new_keys[i]``) and the
+    last row to the last segment at ``s = 1``. ``ΔR_s`` is the slerp
+    ``ΔR_0 · exp(s · log(ΔR_0^-1 ΔR_T))``, for all rows in one scipy call.
+    """
+    n = len(demo)
+    segment = np.minimum(np.searchsorted(keys, np.arange(n), side="right") - 1, len(keys) - 2)
+    start, end = keys[segment], keys[segment + 1]
+    s = (np.arange(n) - start) / (end - start)  # normalised time within the row's segment
+    warps = tuple(
+        plan_segment_warp(demo[k0, :3], demo[k1, :3], new_keys[i, :3], new_keys[i + 1, :3])
+        for i, (k0, k1) in enumerate(zip(keys[:-1], keys[1:], strict=True))
+    )
+    positions = np.empty((n, 3))
+    for i, warp in enumerate(warps):
+        rows = segment == i
+        positions[rows] = warp.apply(demo[rows, :3]) + s[rows, None] * warp.end_correction
+    demo_rotations = Rotation.from_quat(demo[:, 3:])
+    new_rotations = Rotation.from_quat(new_keys[:, 3:])
+    delta_start = new_rotations[:-1] * demo_rotations[keys[:-1]].inv()  # ΔR_0 per segment
+    delta_end = new_rotations[1:] * demo_rotations[keys[1:]].inv()  # ΔR_T per segment
+    turn = (delta_start.inv() * delta_end).as_rotvec()  # the slerp's shortest arc
+    delta = delta_start[segment] * Rotation.from_rotvec(s[:, None] * turn[segment])
+    return pose_array(positions, delta * demo_rotations), warps
 
 
 def warp_trajectory_segment(
@@ -111,14 +133,9 @@ def warp_trajectory_segment(
     end = validate_pose_vector(new_end, name="new_end")
     if len(demo) == 1:
         return _single_step(demo, start, end)
-    warp = plan_segment_warp(demo[0, :3], demo[-1, :3], start[:3], end[:3])
-    s = np.linspace(0.0, 1.0, len(demo))
-    positions = warp.apply(demo[:, :3]) + s[:, None] * warp.end_correction
-    demo_rotations = Rotation.from_quat(demo[:, 3:])
-    delta = _delta_rotations(
-        demo_rotations, Rotation.from_quat(start[3:]), Rotation.from_quat(end[3:]), s
-    )
-    return WarpedSegment(pose_array(positions, delta * demo_rotations), warp)
+    keys = np.array([0, len(demo) - 1])
+    poses, (warp,) = _warp_segments(demo, keys, np.stack([start, end]))
+    return WarpedSegment(poses, warp)
 
 
 def _check_key_timesteps(key_timesteps: ArrayLike, n_steps: int) -> NDArray[np.int64]:
@@ -158,13 +175,8 @@ def warp_trajectory_segments(
     if len(keys) == 1:  # a one-step demo: its only key pose is the whole trajectory
         segment = warp_trajectory_segment(demo, new_keys[0], new_keys[0])
         return WarpedTrajectory(segment.poses, (segment.warp,))
-    out = np.empty_like(demo)
-    warps = []
-    for i, (k0, k1) in enumerate(zip(keys[:-1], keys[1:], strict=True)):
-        segment = warp_trajectory_segment(demo[k0 : k1 + 1], new_keys[i], new_keys[i + 1])
-        out[k0 : k1 + 1] = segment.poses
-        warps.append(segment.warp)
-    return WarpedTrajectory(make_quaternions_continuous(out), tuple(warps))
+    poses, warps = _warp_segments(demo, keys, new_keys)
+    return WarpedTrajectory(make_quaternions_continuous(poses), warps)
 
 
 def warp_trajectory(

@@ -55,10 +55,12 @@ class BlockWorld(ABC):
         gains: PGainConfig | None = None,
         camera: CameraConfig | None = None,
         render_every_step: bool = False,
+        render_on_reset: bool = True,
     ) -> None:
         self.gains = gains or PGainConfig()
         self.camera = camera or CameraConfig()
         self.render_every_step = render_every_step
+        self.render_on_reset = render_on_reset
         self._build_world()
         self._scene: Scene | None = None
         self._step = 0
@@ -140,7 +142,7 @@ class BlockWorld(ABC):
         self._apply_scene(scene)
         self._scene = scene
         self._step = 0
-        return self.observe(render=True)
+        return self.observe(render=self.render_on_reset)
 
     def step(self, action: ArrayLike) -> Observation:
         """Apply one absolute EE-goal action (8 values) for one control step (40 ms)."""
