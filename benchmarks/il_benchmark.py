@@ -14,10 +14,14 @@ the paper. The feed-forward agent alone is evaluated on the same trials' scenes.
 stack-trained policies and the stack run's annotation are also evaluated on
 ``stack-walking``. The paper's numbers stand beside ours.
 
-Every step writes its result into ``--work`` and is skipped when that result is there, so
-an interrupted study continues where it stopped: rerun the same command. The full study is
-about 8 hours on one CPU thread (24 trainings of 8000 steps, ~16 min each; 75 evaluations
-of 50 episodes, ~1-2 min each), so plan it over several sessions.
+Every step writes its result into ``--results`` (small files, committed: the source demo,
+the generated datasets and annotations, one JSON record per trained policy and per
+evaluation) and is skipped when that result is there, so an interrupted study continues
+where it stopped, on this machine or after a fresh clone: rerun the same command. Each
+policy is trained in ``--work`` (scratch) and evaluated right away, so no checkpoint has to
+outlive its session. The full study is about 8 hours on one CPU thread (24 trainings of 8000
+steps, ~16 min each; 75 evaluations of 50 episodes, ~1-2 min each), so plan it over several
+sessions; `--nice` runs it at the lowest CPU priority beside other work.
 The table goes to ``--out``; ``--quick`` writes elsewhere by default and labels its table
 as a smoke run: it is not the study.
 """
@@ -28,6 +32,7 @@ import argparse
 import json
 import os
 import platform
+import tempfile
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -80,7 +85,8 @@ class Study:
     train_seeds: tuple[int, ...]
     episodes: int
     epochs: int | None
-    work: Path
+    results: Path  # kept: datasets and records
+    work: Path  # scratch: checkpoints
     quick: bool
 
 
@@ -102,7 +108,7 @@ def _save(path: Path, value: dict[str, Any]) -> dict[str, Any]:
 
 def ensure_run(task: str, study: Study) -> Path:
     """A generation run of ``max(sizes)`` demos of ``task`` (resumed if it was cut short)."""
-    root = study.work / task
+    root = study.results / task
     source = root / "source.hdf5"
     if not source.exists():
         root.mkdir(parents=True, exist_ok=True)
@@ -118,11 +124,18 @@ def ensure_run(task: str, study: Study) -> Path:
     return run
 
 
-def ensure_policy(task: str, run: Path, size: int, seed: int, study: Study) -> dict[str, Any]:
-    """Train (or reuse) the policy on the first ``size`` demos with training seed ``seed``."""
+def ensure_policy(
+    task: str, run: Path, size: int, seed: int, study: Study, *, checkpoint: bool
+) -> dict[str, Any]:
+    """Train (or reuse) the policy on the first ``size`` demos with training seed ``seed``.
+
+    With ``checkpoint`` the policy itself is needed, so a record whose checkpoint is gone
+    (a fresh clone, a cleaned scratch folder) is trained again.
+    """
     out = study.work / task / f"policy-{size}-seed{seed}"
-    record = _cached(out / "benchmark.json")
-    if record is not None:
+    path = study.results / "policies" / f"{task}-{size}-seed{seed}.json"
+    record = _cached(path)
+    if record is not None and not (checkpoint and not out.exists()):
         return record
     _log(f"training {task}: {size} demos, seed {seed}")
     fields: dict[str, Any] = {"epochs": study.epochs} if study.epochs is not None else {}
@@ -131,9 +144,9 @@ def ensure_policy(task: str, run: Path, size: int, seed: int, study: Study) -> d
     )
     result = train_policy(config)
     return _save(
-        out / "benchmark.json",
+        path,
         {
-            "policy": str(out),
+            "policy": str(out),  # scratch: evaluated right away
             "seconds": result.seconds,
             "samples_per_s": result.samples_per_s,
             "frames": result.n_frames,
@@ -143,9 +156,13 @@ def ensure_policy(task: str, run: Path, size: int, seed: int, study: Study) -> d
     )
 
 
+def _eval_path(name: str, study: Study) -> Path:
+    return study.results / "evals" / f"{name}.json"
+
+
 def ensure_eval(name: str, config: EvaluateConfig, study: Study) -> dict[str, Any]:
     """Evaluate (or reuse) one agent; the cached record holds the rates and wall time."""
-    path = study.work / "evals" / f"{name}.json"
+    path = _eval_path(name, study)
     record = _cached(path)
     if record is not None:
         return record
@@ -164,39 +181,43 @@ def ensure_eval(name: str, config: EvaluateConfig, study: Study) -> dict[str, An
 
 
 def run_study(study: Study) -> dict[str, Any]:
-    """Every cell of the study: per task and size, IL and ensemble per training seed; FF."""
+    """Every cell: per task and size, IL and ensemble per training seed; FF per task.
+
+    Each policy is evaluated on every task it serves as soon as it is trained.
+    """
     runs = {
         task: ensure_run(task, study) for task in sorted(set(TRAINED_ON[t] for t in study.tasks))
     }
-    policies = {
-        (task, size, seed): ensure_policy(task, runs[task], size, seed, study)
-        for task in runs
-        for size in study.sizes
-        for seed in study.train_seeds
-    }
     cells: dict[str, Any] = {}
     for task in study.tasks:
-        trained_on = TRAINED_ON[task]
         ff = ensure_eval(
             f"{task}-ff",
             EvaluateConfig(task=task, agent=AgentKind.FF, episodes=study.episodes,
-                           seeds=study.train_seeds, annotations=runs[trained_on]),
+                           seeds=study.train_seeds, annotations=runs[TRAINED_ON[task]]),
             study,
         )  # fmt: skip
-        cells[task] = {"ff": ff, "sizes": {}}
+        cells[task] = {"ff": ff, "sizes": {s: {"il": [], "ensemble": []} for s in study.sizes}}
+    policies = {}
+    for trained_on, run in runs.items():
         for size in study.sizes:
-            row: dict[str, list[float]] = {"il": [], "ensemble": []}
             for seed in study.train_seeds:
-                policy = Path(policies[trained_on, size, seed]["policy"])
-                for agent in (AgentKind.IL, AgentKind.ENSEMBLE):
+                evals = [
+                    (task, agent, f"{task}-{agent.value}-{size}-seed{seed}")
+                    for task in study.tasks
+                    if TRAINED_ON[task] == trained_on
+                    for agent in (AgentKind.IL, AgentKind.ENSEMBLE)
+                ]
+                pending = any(_cached(_eval_path(name, study)) is None for *_, name in evals)
+                record = ensure_policy(trained_on, run, size, seed, study, checkpoint=pending)
+                policies[f"{trained_on}-{size}-{seed}"] = record
+                for task, agent, name in evals:
                     config = EvaluateConfig(
                         task=task, agent=agent, episodes=study.episodes, seeds=(seed,),
-                        policy=policy, annotations=runs[trained_on],
+                        policy=Path(record["policy"]), annotations=run,
                     )  # fmt: skip
-                    record = ensure_eval(f"{task}-{agent.value}-{size}-seed{seed}", config, study)
-                    row[agent.value] += record["success_rates"]
-            cells[task]["sizes"][size] = row
-    return {"cells": cells, "policies": {f"{k[0]}-{k[1]}-{k[2]}": v for k, v in policies.items()}}
+                    rates = ensure_eval(name, config, study)["success_rates"]
+                    cells[task]["sizes"][size][agent.value] += rates
+    return {"cells": cells, "policies": policies}
 
 
 def _pct(rates: list[float]) -> str:
@@ -262,10 +283,15 @@ def main() -> None:
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
     parser.add_argument("--quick", action="store_true", help="tiny smoke run (minutes)")
-    parser.add_argument("--work", type=Path, help="folder for runs, policies, evaluations")
+    parser.add_argument("--results", type=Path, help="kept results: datasets, JSON records")
+    parser.add_argument("--work", type=Path, help="scratch folder for policy checkpoints")
+    parser.add_argument("--nice", action="store_true", help="run at the lowest CPU priority")
     parser.add_argument("--out", type=Path, help="the markdown table")
     parser.add_argument("--episodes", type=int, help="evaluation episodes per trial")
     args = parser.parse_args()
+    if args.nice:
+        os.nice(19)
+    scratch = Path(tempfile.gettempdir()) / "demoforge-il-quick"
     if args.quick:
         study = Study(
             ("stack", "pick-place", "stack-walking"),
@@ -273,10 +299,11 @@ def main() -> None:
             (0,),
             args.episodes or 2,
             2,
-            args.work or Path("/tmp/demoforge-il-quick"),
+            args.results or scratch / "results",
+            args.work or scratch / "work",
             True,
         )
-        out = args.out or Path("/tmp/il_quick.md")
+        out = args.out or scratch / "il_quick.md"
     else:
         study = Study(
             ("stack", "pick-place", "stack-walking"),
@@ -284,6 +311,7 @@ def main() -> None:
             (0, 1, 2),
             args.episodes or 50,
             None,
+            args.results or Path("benchmarks/results/il-study"),
             args.work or Path("runs/il-benchmark"),
             False,
         )
@@ -294,7 +322,7 @@ def main() -> None:
     results = run_study(study)
     command = "python benchmarks/il_benchmark.py" + (" --quick" if study.quick else "")
     text = markdown(study, results, command, time.perf_counter() - start)
-    _save(study.work / "results.json", results)
+    _save(study.results / "results.json", results)
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(text + "\n")
     print(text)
