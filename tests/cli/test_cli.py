@@ -12,31 +12,14 @@ import h5py
 import numpy as np
 import pytest
 
+from clitools import assert_one_error_line, run_cli
 from demoforge.data.hdf5_layout import read_demo
-
-
-def run(*args: str | Path, cwd: Path | None = None) -> subprocess.CompletedProcess[str]:
-    return subprocess.run(
-        [sys.executable, "-m", "demoforge", *map(str, args)],
-        capture_output=True,
-        text=True,
-        cwd=cwd,
-        timeout=300,
-    )
-
-
-def assert_clean_error(result: subprocess.CompletedProcess[str], pattern: str) -> None:
-    assert result.returncode == 2, result.stderr
-    assert "Traceback" not in result.stderr + result.stdout
-    lines = [line for line in result.stderr.splitlines() if line.strip()]
-    assert len(lines) == 1, result.stderr
-    assert pattern in lines[0], lines[0]
 
 
 @pytest.fixture(scope="module")
 def pick_place_file(tmp_path_factory: pytest.TempPathFactory) -> Path:
     out = tmp_path_factory.mktemp("rec") / "pp.hdf5"
-    result = run("record", "--task", "pick-place", "--num", "1", "--seed", "0", "--out", out)
+    result = run_cli("record", "--task", "pick-place", "--num", "1", "--seed", "0", "--out", out)
     assert result.returncode == 0, result.stderr
     return out
 
@@ -51,7 +34,7 @@ def test_help_and_tasks_load_no_simulator() -> None:
         subprocess.run([sys.executable, "-c", code], capture_output=True, text=True).stdout.strip()
         == "False"
     )
-    result = run("tasks", "--json")
+    result = run_cli("tasks", "--json")
     assert result.returncode == 0
     tasks = {t["name"]: t for t in json.loads(result.stdout)}
     assert {"pick-place", "stack", "stack-flipped", "stack-walking"} <= set(tasks)
@@ -59,12 +42,12 @@ def test_help_and_tasks_load_no_simulator() -> None:
 
 
 def test_record_inspect_replay(pick_place_file: Path) -> None:
-    result = run("inspect", pick_place_file, "--json")
+    result = run_cli("inspect", pick_place_file, "--json")
     assert result.returncode == 0, result.stderr
     info = json.loads(result.stdout)
     assert info["demos"] == 1 and info["task"] == "pick-place" and info["successful"] == 1
     assert "overview" in info["cameras"]
-    result = run("replay", pick_place_file, "--task", "pick-place", "--json")
+    result = run_cli("replay", pick_place_file, "--task", "pick-place", "--json")
     assert result.returncode == 0, result.stderr
     assert json.loads(result.stdout)["replay_successes"] == 1
 
@@ -103,12 +86,12 @@ def test_import_trajectory_replays_to_success(pick_place_file: Path, tmp_path: P
         )
     )
     out = tmp_path / "imported.hdf5"
-    result = run(
+    result = run_cli(
         "record", "--task", "pick-place", "--from-trajectory", traj, "--scene", scene, "--out", out
     )
     assert result.returncode == 0, result.stderr
     assert "succeeded" in result.stdout
-    assert run("replay", out, "--task", "pick-place").returncode == 0
+    assert run_cli("replay", out, "--task", "pick-place").returncode == 0
 
 
 BAD_CSVS = {
@@ -131,10 +114,10 @@ def test_bad_trajectory_gives_one_line_and_no_file(case: str, tmp_path: Path) ->
         json.dumps({"objects": {"green_block": [0.1, 0, 0.02], "goal_region": [0, 0.1, 0.02]}})
     )
     out = tmp_path / "out.hdf5"
-    result = run(
+    result = run_cli(
         "record", "--task", "pick-place", "--from-trajectory", traj, "--scene", scene, "--out", out
     )
-    assert_clean_error(result, pattern)
+    assert_one_error_line(result, pattern)
     assert sorted(tmp_path.iterdir()) == sorted([traj, scene])  # no output, no temp file
 
 
@@ -145,32 +128,34 @@ def test_scene_missing_an_object(tmp_path: Path) -> None:
     scene = tmp_path / "scene.json"
     scene.write_text(json.dumps({"objects": {"green_block": [0.1, 0, 0.02]}}))
     out = tmp_path / "out.hdf5"
-    result = run(
+    result = run_cli(
         "record", "--task", "pick-place", "--from-trajectory", traj, "--scene", scene, "--out", out
     )
-    assert_clean_error(result, "goal_region")
+    assert_one_error_line(result, "goal_region")
     assert not out.exists()
 
 
 def test_unknown_task(tmp_path: Path) -> None:
     out = tmp_path / "x.hdf5"
-    assert_clean_error(run("record", "--task", "stak", "--out", out), "Did you mean 'stack'")
+    assert_one_error_line(run_cli("record", "--task", "stak", "--out", out), "Did you mean 'stack'")
     assert not out.exists()
 
 
 def test_missing_and_corrupt_hdf5(tmp_path: Path) -> None:
-    assert_clean_error(run("inspect", tmp_path / "nope.hdf5"), "nope.hdf5")
+    assert_one_error_line(run_cli("inspect", tmp_path / "nope.hdf5"), "nope.hdf5")
     corrupt = tmp_path / "corrupt.hdf5"
     corrupt.write_bytes(np.random.default_rng(0).bytes(4096))
-    assert_clean_error(run("inspect", corrupt), "corrupt.hdf5")
-    assert_clean_error(run("replay", corrupt, "--task", "stack"), "corrupt.hdf5")
+    assert_one_error_line(run_cli("inspect", corrupt), "corrupt.hdf5")
+    assert_one_error_line(run_cli("replay", corrupt, "--task", "stack"), "corrupt.hdf5")
 
 
 def test_replay_with_the_wrong_task(pick_place_file: Path) -> None:
-    assert_clean_error(run("replay", pick_place_file, "--task", "stack"), "not 'stack'")
+    assert_one_error_line(run_cli("replay", pick_place_file, "--task", "stack"), "not 'stack'")
 
 
 def test_existing_output_is_kept(pick_place_file: Path) -> None:
     before = pick_place_file.read_bytes()
-    assert_clean_error(run("record", "--task", "pick-place", "--out", pick_place_file), "--force")
+    assert_one_error_line(
+        run_cli("record", "--task", "pick-place", "--out", pick_place_file), "--force"
+    )
     assert pick_place_file.read_bytes() == before

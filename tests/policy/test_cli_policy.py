@@ -9,24 +9,9 @@ from pathlib import Path
 
 import pytest
 
+from clitools import assert_one_error_line, run_cli
+
 pytest.importorskip("torch")
-
-
-def run(*args: str | Path) -> subprocess.CompletedProcess[str]:
-    return subprocess.run(
-        [sys.executable, "-m", "demoforge", *map(str, args)],
-        capture_output=True,
-        text=True,
-        timeout=300,
-    )
-
-
-def assert_one_error_line(result: subprocess.CompletedProcess[str], pattern: str) -> None:
-    assert result.returncode == 2, result.stderr
-    assert "Traceback" not in result.stderr + result.stdout
-    lines = [line for line in result.stderr.splitlines() if line.strip()]
-    assert len(lines) == 1, result.stderr
-    assert pattern in lines[0], lines[0]
 
 
 def test_help_loads_no_torch() -> None:
@@ -44,7 +29,7 @@ def test_help_loads_no_torch() -> None:
 @pytest.fixture(scope="module")
 def cli_policy(stack_run: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
     out = tmp_path_factory.mktemp("cli") / "policy"
-    result = run(
+    result = run_cli(
         "train", "--data", stack_run / "demos.hdf5", "--out", out, "--num-demos", "2",
         "--epochs", "1", "--chunk-size", "10", "--threads", "1",
     )  # fmt: skip
@@ -54,7 +39,7 @@ def cli_policy(stack_run: Path, tmp_path_factory: pytest.TempPathFactory) -> Pat
 
 
 def test_train_then_evaluate_ensemble_json(cli_policy: Path, stack_run: Path) -> None:
-    result = run(
+    result = run_cli(
         "evaluate", "--task", "stack", "--agent", "ensemble", "--policy", cli_policy,
         "--annotations", stack_run, "--episodes", "1", "--seeds", "0,1", "--max-steps", "30",
         "--json",
@@ -66,7 +51,7 @@ def test_train_then_evaluate_ensemble_json(cli_policy: Path, stack_run: Path) ->
 
 
 def test_evaluate_table(cli_policy: Path) -> None:
-    result = run(
+    result = run_cli(
         "evaluate", "--task", "stack-walking", "--agent", "il", "--policy", cli_policy,
         "--episodes", "1", "--max-steps", "20", "--temporal", "exponential",
     )  # fmt: skip
@@ -75,7 +60,7 @@ def test_evaluate_table(cli_policy: Path) -> None:
 
 
 def test_policy_for_another_task_is_one_line(cli_policy: Path) -> None:
-    result = run(
+    result = run_cli(
         "evaluate", "--task", "pick-place", "--agent", "il", "--policy", cli_policy,
         "--episodes", "1",
     )  # fmt: skip
@@ -85,23 +70,25 @@ def test_policy_for_another_task_is_one_line(cli_policy: Path) -> None:
 def test_corrupt_checkpoint_is_one_line(tmp_path: Path) -> None:
     bad = tmp_path / "policy.pt"
     bad.write_bytes(b"PK\x03\x04 this is not a checkpoint")
-    result = run("evaluate", "--task", "stack", "--agent", "il", "--policy", bad, "--episodes", "1")
+    result = run_cli(
+        "evaluate", "--task", "stack", "--agent", "il", "--policy", bad, "--episodes", "1"
+    )
     assert_one_error_line(result, "is not readable (corrupt or truncated?)")
 
 
 def test_bad_settings_are_one_line(cli_policy: Path, stack_run: Path) -> None:
     assert_one_error_line(
-        run("evaluate", "--task", "stack", "--agent", "ensemble", "--policy", cli_policy,
+        run_cli("evaluate", "--task", "stack", "--agent", "ensemble", "--policy", cli_policy,
             "--episodes", "1"),
         "--agent ensemble needs --annotations",
     )  # fmt: skip
     assert_one_error_line(
-        run("evaluate", "--task", "stack", "--agent", "ff", "--annotations", stack_run,
+        run_cli("evaluate", "--task", "stack", "--agent", "ff", "--annotations", stack_run,
             "--episodes", "1", "--seeds", "a"),
         "--seeds takes non-negative integers",
     )  # fmt: skip
     assert_one_error_line(
-        run("train", "--data", stack_run / "demos.hdf5", "--out", cli_policy),
+        run_cli("train", "--data", stack_run / "demos.hdf5", "--out", cli_policy),
         "already holds a policy; pass --force",
     )
 

@@ -4,8 +4,6 @@ from __future__ import annotations
 
 import base64
 import re
-import subprocess
-import sys
 from collections.abc import Callable
 from pathlib import Path
 
@@ -13,27 +11,12 @@ import numpy as np
 import pytest
 from PIL import Image, ImageSequence
 
+from clitools import assert_one_error_line, run_cli
 from demoforge.core.demo import Demo, Scene
 from demoforge.data import dataset_summary, write_demos
 from demoforge.report.video import VideoError, even_frames, write_demo_video
 
 FIGURES = {"progress", "annotations", "key_poses", "images", "time"}
-
-
-def cli(*args: str | Path) -> subprocess.CompletedProcess[str]:
-    return subprocess.run(
-        [sys.executable, "-m", "demoforge", *map(str, args)],
-        capture_output=True,
-        text=True,
-        timeout=300,
-    )
-
-
-def assert_one_line_error(result: subprocess.CompletedProcess[str], text: str) -> None:
-    assert result.returncode == 2, result.stderr
-    lines = [line for line in result.stderr.splitlines() if line.strip()]
-    assert len(lines) == 1 and text in lines[0], result.stderr
-    assert "Traceback" not in result.stderr + result.stdout
 
 
 @pytest.fixture(scope="module")
@@ -42,14 +25,14 @@ def run_dir(
 ) -> Path:
     source = source_file("stack", 0)  # recorded once per session (tests/conftest.py)
     run = tmp_path_factory.mktemp("run") / "run"
-    done = cli("generate", "--task", "stack", "--source", source, "--num-demos", "3",
+    done = run_cli("generate", "--task", "stack", "--source", source, "--num-demos", "3",
                "--out", run, "--images", "--seed", "1")  # fmt: skip
     assert done.returncode == 0, done.stderr
     return run
 
 
 def test_report_writes_a_self_contained_page_and_pngs(run_dir: Path) -> None:
-    done = cli("report", run_dir)
+    done = run_cli("report", run_dir)
     assert done.returncode == 0, done.stderr
     page = (run_dir / "report.html").read_text()
     pngs = {p.stem: p for p in (run_dir / "report").glob("*.png")}
@@ -70,7 +53,7 @@ def test_report_writes_a_self_contained_page_and_pngs(run_dir: Path) -> None:
 def test_video_has_one_frame_per_step(run_dir: Path) -> None:
     import imageio_ffmpeg
 
-    done = cli("video", run_dir, "--demo", "1")
+    done = run_cli("video", run_dir, "--demo", "1")
     assert done.returncode == 0, done.stderr
     path = run_dir / "videos" / "demo_1.mp4"
     steps = dataset_summary(run_dir / "demos.hdf5").demos[1].num_samples
@@ -78,8 +61,8 @@ def test_video_has_one_frame_per_step(run_dir: Path) -> None:
     meta = next(frames)
     assert meta["size"] == (128, 128) and meta["fps"] == 25
     assert sum(1 for _ in frames) == steps
-    again = cli("video", run_dir, "--demo", "1")
-    assert_one_line_error(again, "exists; pass --force to replace it")
+    again = run_cli("video", run_dir, "--demo", "1")
+    assert_one_error_line(again, "exists; pass --force to replace it")
 
 
 def test_gif_video(run_dir: Path, tmp_path: Path) -> None:
@@ -105,13 +88,13 @@ def test_video_of_a_demo_without_images(tmp_path: Path) -> None:
     write_demos(path, [demo], {}, np.random.default_rng(0))
     with pytest.raises(VideoError, match="has no stored images; generate with --images"):
         write_demo_video(path, 0)
-    assert_one_line_error(cli("video", path, "--demo", "0"), "has no stored images")
+    assert_one_error_line(run_cli("video", path, "--demo", "0"), "has no stored images")
     assert sorted(p.name for p in tmp_path.iterdir()) == ["bare.hdf5"]
 
 
 def test_report_of_a_folder_that_is_no_run(tmp_path: Path) -> None:
-    assert_one_line_error(cli("report", tmp_path), "is not a run folder: it has no run.json")
-    assert_one_line_error(cli("report", tmp_path / "nope"), "not found")
+    assert_one_error_line(run_cli("report", tmp_path), "is not a run folder: it has no run.json")
+    assert_one_error_line(run_cli("report", tmp_path / "nope"), "not found")
 
 
 def test_odd_frames_are_padded_not_scaled() -> None:

@@ -92,26 +92,17 @@ def execute_actions(
     *,
     images: bool = False,
     source: str = "replay",
+    first: Observation | None = None,
 ) -> Demo:
-    """Execute a fixed action sequence from ``scene``; the Demo records what happened."""
-    return execute_from(env, env.reset_to(scene), actions, images=images, source=source)
+    """Execute a fixed action sequence from ``scene``; the Demo records what happened.
 
-
-def execute_from(
-    env: TaskEnv,
-    first: Observation,
-    actions: Iterable[NDArray[np.float64]],
-    *,
-    images: bool = False,
-    source: str = "replay",
-) -> Demo:
-    """Execute ``actions`` in an episode just reset, whose first observation is ``first``.
-
-    Saves the second world rebuild of :func:`execute_actions` when the caller has already
-    reset the env (e.g. to plan from its first observation).
+    ``first``: the observation that ``env.reset_to(scene)`` (or ``env.reset``) just returned,
+    when the caller has already reset the env to plan from it; it saves a second reset.
     """
-    if first.step != 0:
-        raise ValueError(f"execute_from needs an episode at step 0, got step {first.step}")
+    if first is None:
+        first = env.reset_to(scene)
+    elif first.step != 0 or env.scene is not scene:
+        raise ValueError("first must be the observation of a reset to scene, at step 0")
     recorder = EpisodeRecorder(env, first, images=images)
     for action in actions:
         recorder.step(action)

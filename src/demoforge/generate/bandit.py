@@ -376,19 +376,8 @@ def _simulate(
     Rewards are Rao-Blackwellised: a pull adds its true rate, not its 0/1 outcome.
     """
     window = max(1, steps // 10)
-    if sampler is VirtualSampler.LOGIT_NORMAL:
-        return _simulate_logit_normal(state, truth, truth_new, steps, window, rng)
-    return _simulate_beta(state, truth, truth_new, steps, window, rng)
-
-
-def _simulate_logit_normal(
-    state: BanditState,
-    truth: NDArray[np.float64],
-    truth_new: NDArray[np.float64],
-    steps: int,
-    window: int,
-    rng: np.random.Generator,
-) -> _RunTotals:
+    if sampler is VirtualSampler.BETA:
+        return _simulate_beta(state, truth, truth_new, steps, window, rng)
     from demoforge.generate.virtual_runs import logit_normal_runs  # lazy: numba compiles
 
     s, f = np.asarray(state.successes, np.int64), np.asarray(state.failures, np.int64)
@@ -396,11 +385,11 @@ def _simulate_logit_normal(
     total, before_last, tail = logit_normal_runs(
         s,
         f,
-        np.column_stack([truth, truth_new]),
+        np.column_stack([truth, truth_new]).astype(np.float32),
         special.digamma(counts).astype(np.float32),  # [c] -> ψ(c + 1)
         special.polygamma(1, counts).astype(np.float32),  # [c] -> ψ'(c + 1)
         _normal_table(),
-        int(rng.integers(0, np.iinfo(np.int64).max)),
+        np.uint64(rng.integers(0, np.iinfo(np.int64).max)),
         steps,
         window,
     )

@@ -52,7 +52,7 @@ def _keep_larger(
 
 
 @numba.njit(parallel=True, fastmath=True, error_model="numpy", cache=True)
-def _paired_runs(
+def logit_normal_runs(
     successes: NDArray[np.int64],
     failures: NDArray[np.int64],
     truth: NDArray[np.float32],
@@ -63,6 +63,25 @@ def _paired_runs(
     steps: int,
     window: int,
 ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+    """Simulate ``k`` paired virtual runs of ``steps`` Thompson-sampling pulls.
+
+    Args:
+        successes: ``(n_arms,)`` int64 successes of the real arms.
+        failures: ``(n_arms,)`` int64 failures of the real arms.
+        truth: ``(k, n_arms + 1)`` float32 true success rates per lane; the last column is the
+            virtual new arm's.
+        psi: ``ψ(c + 1)`` for counts ``c`` up to the largest count plus ``steps``.
+        psi1: ``ψ'(c + 1)`` for the same counts.
+        normal_table: standard-normal quantiles at ``(i + 1/2) / 2**16``.
+        seed: the counter-based hash's seed (``numpy.uint64``).
+        steps: pulls per run (at least 1).
+        window: the last ``window`` steps whose rewards are summed into ``tail``.
+
+    Returns:
+        ``(total, before_last, tail)``, each ``(2, k)``: expected successes after all steps
+        and after one fewer, and the reward summed over the last ``window`` steps; row 0 is
+        the run without the new arm.
+    """
     n_real = successes.shape[0]
     n_arms = n_real + 1  # the virtual new arm is the last, in run 1 only
     k = truth.shape[0]
@@ -144,46 +163,3 @@ def _paired_runs(
         before_last[:, first : first + width] = block_before_last
         tail[:, first : first + width] = block_tail
     return total, before_last, tail
-
-
-def logit_normal_runs(
-    successes: NDArray[np.int64],
-    failures: NDArray[np.int64],
-    truth: NDArray[np.float32],
-    psi: NDArray[np.float32],
-    psi1: NDArray[np.float32],
-    normal_table: NDArray[np.float32],
-    seed: int,
-    steps: int,
-    window: int,
-) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
-    """Simulate ``k`` paired virtual runs of ``steps`` Thompson-sampling pulls.
-
-    Args:
-        successes: ``(n_arms,)`` successes of the real arms.
-        failures: ``(n_arms,)`` failures of the real arms.
-        truth: ``(k, n_arms + 1)`` true success rates per lane; the last column is the
-            virtual new arm's.
-        psi: ``ψ(c + 1)`` for counts ``c`` up to the largest count plus ``steps``.
-        psi1: ``ψ'(c + 1)`` for the same counts.
-        normal_table: standard-normal quantiles at ``(i + 1/2) / 2**16``.
-        seed: the counter-based hash's seed.
-        steps: pulls per run (at least 1).
-        window: the last ``window`` steps whose rewards are summed into ``tail``.
-
-    Returns:
-        ``(total, before_last, tail)``, each ``(2, k)``: expected successes after all steps
-        and after one fewer, and the reward summed over the last ``window`` steps; row 0 is
-        the run without the new arm.
-    """
-    return _paired_runs(
-        np.ascontiguousarray(successes, np.int64),
-        np.ascontiguousarray(failures, np.int64),
-        np.ascontiguousarray(truth, np.float32),
-        psi,
-        psi1,
-        normal_table,
-        np.uint64(seed),
-        int(steps),
-        int(window),
-    )

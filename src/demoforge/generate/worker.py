@@ -23,7 +23,7 @@ from demoforge.core import Demo, Observation
 from demoforge.core.annotation import Annotation
 from demoforge.data.hdf5_layout import iter_demos
 from demoforge.envs import make_env
-from demoforge.envs.rollout import execute_from
+from demoforge.envs.rollout import execute_actions
 from demoforge.errors import DemoforgeError
 from demoforge.generate.config import AnnotatorKind, RetargetMode
 from demoforge.generate.plan import plan_actions
@@ -195,10 +195,11 @@ class AttemptRunner:
                 job, f"planning: {exc}", reset_s, plan_s, llm_s, annotation, usage_before
             )
         plan_s = time.perf_counter() - start - reset_s
-        demo = execute_from(
+        demo = execute_actions(
             self.env,
-            first,
+            self.env.scene,
             actions,
+            first=first,
             images=self.settings.images,
             source=f"generated:{annotation.annotation_id if annotation else MIMICGEN}",
         )
