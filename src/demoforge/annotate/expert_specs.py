@@ -81,6 +81,22 @@ def _stack_spec(task: str) -> ExpertSpec:
     return ExpertSpec(task, phases, anchors)
 
 
+def _coffee_spec(task: str) -> ExpertSpec:
+    # MimicGen's Coffee: grasp the pod (pod frame), then insert it and close the lid (machine
+    # frame). The anchors add the release over the holder and the second close (lid push).
+    phases = (
+        Mark(Event.CLOSE, "coffee_pod", 1, MIMICGEN_OFFSET),
+        Mark(Event.END, "coffee_machine"),
+    )
+    anchors = (
+        Mark(Event.CLOSE, "coffee_pod"),
+        Mark(Event.OPEN, "coffee_machine"),
+        Mark(Event.CLOSE, "coffee_machine", 2),
+        Mark(Event.END, "coffee_machine"),
+    )
+    return ExpertSpec(task, phases, anchors)
+
+
 EXPERT_SPECS: dict[str, ExpertSpec] = {
     "pick-place": ExpertSpec(
         "pick-place",
@@ -88,6 +104,7 @@ EXPERT_SPECS: dict[str, ExpertSpec] = {
         (Mark(Event.CLOSE, "green_block"), Mark(Event.END, "goal_region")),
     ),
     **{task: _stack_spec(task) for task in ("stack", "stack-flipped", "stack-walking")},
+    **{task: _coffee_spec(task) for task in ("coffee", "coffee-d1")},
 }
 
 

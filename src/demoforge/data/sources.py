@@ -15,7 +15,7 @@ from demoforge.data.hdf5_writer import DatasetWriter
 from demoforge.data.scene_import import load_scene_objects
 from demoforge.data.trajectory_import import load_trajectory_csv, resample_to_steps
 from demoforge.envs import TaskEnv, make_env, task_spec
-from demoforge.envs.experts import block_expert
+from demoforge.envs.experts import make_expert
 from demoforge.envs.rollout import EpisodeRecorder, execute_actions
 from demoforge.errors import DatasetError
 
@@ -26,7 +26,7 @@ SPLIT_STREAM = 2  # the train/valid split's stream
 def record_expert_demo(env: TaskEnv, seed: int, *, images: bool = True) -> Demo:
     """One scripted-expert demo in the scene drawn from ``seed`` (with overview images)."""
     first = env.reset(seed)
-    expert = block_expert(env.scene, first, derive_rng(seed, EXPERT_STREAM))
+    expert = make_expert(env.scene, first, derive_rng(seed, EXPERT_STREAM))
     recorder = EpisodeRecorder(env, first, images=images)
     obs = first
     for _ in range(env.spec.step_budget):

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import importlib
+from dataclasses import replace
 from typing import Any
 
 from demoforge.envs.base import TaskEnv, TaskSpec, Workspace
@@ -10,6 +11,39 @@ from demoforge.errors import UnknownTaskError
 
 _BLOCK_WORKSPACE = Workspace(low=(-0.35, -0.3, 0.0), high=(0.3, 0.3, 0.45))
 _BLOCKS = "demoforge.envs.blocks.tasks"
+_SUITE_WORKSPACE = Workspace(low=(-0.4, -0.45, 0.8), high=(0.35, 0.45, 1.35))
+_SUITE = "demoforge.envs.robosuite_tasks"
+
+
+def _suite_specs(
+    name: str, description: str, objects: tuple[str, ...], budget: int, entry: str
+) -> tuple[TaskSpec, TaskSpec]:
+    """A robosuite task's two initial distributions: ``name`` (d0) and ``name-d1``.
+
+    ``entry`` is ``"module:Class"`` of the d0 env, relative to the robosuite task package; the
+    d1 env is ``ClassD1`` beside it.
+    """
+    module, cls = entry.split(":")
+    d0 = TaskSpec(
+        name=name,
+        description=description,
+        object_names=objects,
+        step_budget=budget,
+        workspace=_SUITE_WORKSPACE,
+        entry_point=f"{_SUITE}.{module}:{cls}",
+        simulator="robosuite",
+        notes="d0: fixtures fixed, small object ranges.",
+        extra={"distribution": "d0"},
+    )
+    d1 = replace(
+        d0,
+        name=f"{name}-d1",
+        entry_point=f"{_SUITE}.{module}:{cls}D1",
+        notes="d1: fixtures move and turn too, objects over wider ranges, yaw included.",
+        extra={"distribution": "d1"},
+    )
+    return d0, d1
+
 
 TASKS: dict[str, TaskSpec] = {
     spec.name: spec
@@ -53,6 +87,14 @@ TASKS: dict[str, TaskSpec] = {
             entry_point=f"{_BLOCKS}:StackWalkingEnv",
             notes="Blocks on the ground take a random 0.4 mm step every control step until "
             "picked up.",
+        ),
+        *_suite_specs(
+            "coffee",
+            "Pick up the coffee pod, place it into the coffee machine, and close the coffee "
+            "machine lid.",
+            ("coffee_pod", "coffee_machine", "pod_holder", "lid"),
+            300,
+            "coffee:Coffee",
         ),
     )
 }

@@ -3,7 +3,9 @@
 A :class:`ScriptedExpert` plays a list of :class:`Segment` s. Each segment moves the
 end-effector goal from where the previous one ended toward a target that is re-read from
 every observation (so a moving block is tracked), along a minimum-jerk profile whose speed
-and time warp are drawn per segment; a segment with no motion is a pause.
+and time warp are drawn per segment; a segment with no motion is a pause. A target of 3
+values is a position [m] (the orientation is held); one of 7 adds a quaternion ``xyzw``,
+reached by slerp on the same profile.
 """
 
 from __future__ import annotations
@@ -13,12 +15,14 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
+from scipy.spatial.transform import Rotation, Slerp
 
 from demoforge.core import Observation
 from demoforge.core.demo import GRIPPER_OPEN
 
 Target = Callable[[Observation], NDArray[np.float64]]
-CONTROL_DT = 0.04  # [s] one control step of the block tasks
+CONTROL_DT = 0.04  # [s] one control step (block and robosuite tasks)
+TURN_SPEED = 1.2  # [rad/s] the slowest a segment may turn the gripper
 
 
 @dataclass(frozen=True)
@@ -76,12 +80,17 @@ class ScriptedExpert:
         style: HumanStyle | None = None,
     ) -> None:
         self.segments = list(segments)
-        self.quat = np.asarray(quat, dtype=np.float64)
+        self._rotation = Rotation.from_quat(np.asarray(quat, dtype=np.float64))
         self.rng = rng
         self.style = style or HumanStyle()
         self._index = -1
         self._goal: NDArray[np.float64] | None = None
         self._gripper = GRIPPER_OPEN
+
+    @property
+    def quat(self) -> NDArray[np.float64]:
+        """The commanded orientation now, quaternion ``xyzw``."""
+        return np.asarray(self._rotation.as_quat())
 
     @property
     def done(self) -> bool:
@@ -95,15 +104,21 @@ class ScriptedExpert:
             return
         seg = self.segments[self._index]
         self._start = self._goal.copy() if self._goal is not None else obs.eef_pose.position.copy()
+        self._start_rotation = self._rotation
         if seg.target is None:
             lo, hi = self.style.pause_range
             self._steps = (
                 seg.hold_steps if seg.hold_steps is not None else int(self.rng.integers(lo, hi + 1))
             )
         else:
-            distance = float(np.linalg.norm(seg.target(obs) - self._start))
+            target = seg.target(obs)
+            distance = float(np.linalg.norm(target[:3] - self._start))
             speed = self.rng.uniform(*self.style.speed_range)
-            self._steps = max(3, int(np.ceil(distance / (speed * CONTROL_DT))))
+            turn = 0.0
+            if len(target) == 7:
+                turn = (Rotation.from_quat(target[3:7]) * self._start_rotation.inv()).magnitude()
+            duration = max(distance / speed, turn / TURN_SPEED)
+            self._steps = max(3, int(np.ceil(duration / CONTROL_DT)))
         self._warp = self.rng.uniform(-self.style.time_warp, self.style.time_warp)
         self._wobble = self.rng.normal(0.0, self.style.noise, size=3)
 
@@ -118,13 +133,16 @@ class ScriptedExpert:
             if seg.target is None:
                 goal = self._start
             else:
+                target = seg.target(obs)
+                progress = warped_progress(tau, self._warp)
                 # A small wobble that vanishes at both ends keeps key poses exact.
                 wobble = self._wobble * np.sin(np.pi * tau)
-                goal = (
-                    self._start
-                    + warped_progress(tau, self._warp) * (seg.target(obs) - self._start)
-                    + wobble
-                )
+                goal = self._start + progress * (target[:3] - self._start) + wobble
+                if len(target) == 7:
+                    ends = Rotation.from_quat(
+                        np.stack([self._start_rotation.as_quat(), target[3:7]])
+                    )
+                    self._rotation = Slerp([0.0, 1.0], ends)(progress)
             self._goal = np.asarray(goal, dtype=np.float64)
             self._gripper = seg.gripper
         assert self._goal is not None

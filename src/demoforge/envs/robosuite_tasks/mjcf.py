@@ -1,0 +1,86 @@
+"""MJCF snippets made from primitives: the building blocks of the task models.
+
+Every length is in metres, in the frame of the enclosing body. Colours are RGBA in [0, 1].
+A geom with ``collide=False`` is visual only. robosuite counts only group-0 geoms for
+inertia and renders only group 1, so a solid geom is a pair: a group-0 collision geom and a
+group-1 visual twin (``<name>_vis``).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+Vec = Sequence[float]
+
+OBJECT_FRICTION = "1.5 0.02 0.001"  # sliding, torsional, rolling: grippable, does not spin
+# The overview camera: 0.7 m beyond the table's far edge, looking back down at the robot.
+OVERVIEW_CAMERA = '<camera name="overview" pos="0.75 0 1.5" xyaxes="0 1 0 -0.68 0 0.733"/>'
+
+
+def _v(values: Vec) -> str:
+    return " ".join(f"{float(v):.6g}" for v in values)
+
+
+_VISUAL = ' contype="0" conaffinity="0" group="1" mass="0"'
+
+
+def _geom(name: str, shape: str, collide: bool, extra: str) -> str:
+    """``shape`` (type, pos, size, rgba attributes) as a visual geom, plus a collider if asked."""
+    visual = f'<geom name="{name}_vis" {shape}{_VISUAL}/>'
+    if not collide:
+        return visual
+    return f'<geom name="{name}" {shape} group="0" {extra}/>{visual}'
+
+
+def box(name: str, pos: Vec, half: Vec, rgba: Vec, *, collide: bool = True, extra: str = "") -> str:
+    """A box geom centred at ``pos`` with half-extents ``half``."""
+    shape = f'type="box" pos="{_v(pos)}" size="{_v(half)}" rgba="{_v(rgba)}"'
+    return _geom(name, shape, collide, extra)
+
+
+def cylinder(
+    name: str,
+    pos: Vec,
+    radius: float,
+    half_height: float,
+    rgba: Vec,
+    *,
+    collide: bool = True,
+    extra: str = "",
+) -> str:
+    """A z-aligned cylinder geom centred at ``pos``."""
+    shape = (
+        f'type="cylinder" pos="{_v(pos)}" size="{radius:.6g} {half_height:.6g}" rgba="{_v(rgba)}"'
+    )
+    return _geom(name, shape, collide, extra)
+
+
+def body(name: str, pos: Vec, children: Sequence[str], *, joint: str = "") -> str:
+    """A body at ``pos`` holding ``children`` (geoms, bodies) and an optional joint."""
+    return f'<body name="{name}" pos="{_v(pos)}">{joint}{"".join(children)}</body>'
+
+
+def object_attrs(density: float) -> str:
+    """Geom attributes of a graspable object: ``density`` [kg/m³] and a grippy friction."""
+    return f'density="{density:.6g}" friction="{OBJECT_FRICTION}" condim="4"'
+
+
+def free_body(name: str, geoms: Sequence[str]) -> str:
+    """A free-floating object (its pose is set at reset); make its geoms with ``object_attrs``."""
+    return f'<body name="{name}"><freejoint name="{name}_joint"/>{"".join(geoms)}</body>'
+
+
+def hinge(name: str, axis: Vec, low: float, high: float, *, damping: float) -> str:
+    """A hinge joint about ``axis`` through the body origin, limited to [low, high] [rad]."""
+    return (
+        f'<joint name="{name}" type="hinge" axis="{_v(axis)}" limited="true" '
+        f'range="{low:.6g} {high:.6g}" damping="{damping:.6g}"/>'
+    )
+
+
+def slide(name: str, axis: Vec, low: float, high: float, *, damping: float) -> str:
+    """A slide joint along ``axis``, limited to [low, high] [m]."""
+    return (
+        f'<joint name="{name}" type="slide" axis="{_v(axis)}" limited="true" '
+        f'range="{low:.6g} {high:.6g}" damping="{damping:.6g}"/>'
+    )

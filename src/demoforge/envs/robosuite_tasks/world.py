@@ -1,0 +1,315 @@
+"""The shared robosuite world: a Panda on OSC_POSE, a table, and a task's primitive bodies.
+
+robosuite 1.5 builds the robot, its OSC_POSE controller (absolute goals in the world frame,
+full orientation) and the table arena; a task adds its bodies as MJCF made from primitives
+(:mod:`demoforge.envs.robosuite_tasks.mjcf`). An episode starts with ``mj_resetData`` on the
+one compiled model, then the scene's poses: fixtures (no joint to the world) are moved by
+their model ``body_pos``/``body_quat``, objects by their free joints. Nothing of the
+previous episode survives a reset, so a replay reproduces its recording exactly.
+
+MuJoCo's quaternions are ``wxyz``; converted here, at the boundary.
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+import xml.etree.ElementTree as ET
+from abc import ABC, abstractmethod
+from collections import OrderedDict
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from typing import Any, ClassVar
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+from scipy.spatial.transform import Rotation
+
+from demoforge.core import Observation, Pose, Scene
+from demoforge.core.demo import ACTION_DIM
+from demoforge.core.seeding import np_random
+from demoforge.envs.base import TaskSpec
+from demoforge.envs.quiet import c_output_silenced
+from demoforge.errors import DependencyNotInstalled, SceneError
+
+os.environ.setdefault("MUJOCO_GL", "egl")  # offscreen rendering without a display
+try:
+    with c_output_silenced():
+        from robosuite.controllers import load_composite_controller_config
+        from robosuite.environments.manipulation.manipulation_env import ManipulationEnv
+        from robosuite.models.arenas import TableArena
+        from robosuite.models.tasks import ManipulationTask
+except ImportError as exc:  # pragma: no cover - exercised only without the extra
+    raise DependencyNotInstalled(
+        f"the robosuite tasks need robosuite 1.5 and MuJoCo < 3.4 ({exc}); install the "
+        "'robosuite' extra: scripts/install-robosuite.sh"
+    ) from exc
+logging.getLogger("robosuite_logs").setLevel(logging.ERROR)
+
+TABLE_TOP = 0.8  # [m] height of the table surface, world frame
+TABLE_SIZE = (0.8, 1.2, 0.05)  # [m] full extents; the Panda's base sits at x = -0.56
+CONTROL_FREQ = 25  # [Hz] control steps (40 ms, as the block tasks), 20 physics steps each
+DISTRIBUTIONS = ("d0", "d1")
+OSC_KP = 300.0  # OSC_POSE stiffness (robosuite's default 150 lags 5 cm behind a 0.3 m/s goal)
+
+
+@dataclass(frozen=True)
+class CameraConfig:
+    """The overview camera: a MuJoCo camera of the model, rendered at ``width`` x ``height``."""
+
+    width: int = 128
+    height: int = 128
+    name: str = "overview"
+
+
+def yaw_pose(x: float, y: float, z: float, yaw: float) -> Pose:
+    """A pose at ``(x, y, z)`` [m] rotated by ``yaw`` [rad] about world z."""
+    return Pose(np.array([x, y, z]), Rotation.from_euler("z", yaw))
+
+
+def _osc_pose_config() -> dict[str, Any]:
+    """The BASIC composite controller of robosuite with its arm on absolute world-frame OSC_POSE."""
+    config: dict[str, Any] = load_composite_controller_config(controller="BASIC")
+    arm = config["body_parts"]["right"]
+    arm.update(input_type="absolute", input_ref_frame="world", kp=OSC_KP)
+    config["body_parts"] = {"right": arm}
+    return config
+
+
+class _PrimitiveEnv(ManipulationEnv):
+    """A robosuite env: Panda, table, the task's MJCF bodies, no observables, no reward."""
+
+    def __init__(self, bodies: Sequence[str], on_reset: Callable[[], None], **kwargs: Any):
+        self._bodies = list(bodies)
+        self._on_reset = on_reset
+        super().__init__(**kwargs)
+
+    def _load_model(self) -> None:
+        super()._load_model()
+        robot = self.robots[0].robot_model
+        robot.set_base_xpos(robot.base_xpos_offset["table"](TABLE_SIZE[0]))
+        arena = TableArena(table_full_size=TABLE_SIZE, table_offset=(0.0, 0.0, TABLE_TOP))
+        arena.set_origin([0, 0, 0])
+        self.model = ManipulationTask(mujoco_arena=arena, mujoco_robots=[robot])
+        for xml in self._bodies:
+            self.model.worldbody.append(ET.fromstring(xml))
+
+    def _setup_observables(self) -> OrderedDict[str, Any]:
+        return OrderedDict()  # we read the state directly; observables cost time every substep
+
+    def _reset_internal(self) -> None:
+        super()._reset_internal()
+        self._on_reset()
+
+    def reward(self, action: Any = None) -> float:
+        return 0.0
+
+
+class SuiteTask(ABC):
+    """Base of the robosuite tasks; a subclass defines its bodies, scenes and success test.
+
+    Subclasses provide :meth:`bodies` (MJCF strings, one per top-level body, including the
+    ``overview`` camera), :meth:`sample_scene`, :meth:`apply_scene`, :meth:`object_poses`
+    and :meth:`success_report`; :meth:`after_step` is an optional hook (e.g. to track the
+    story of a long task). ``distribution`` (``"d0"`` or ``"d1"``) says how scenes are drawn.
+    """
+
+    spec: ClassVar[TaskSpec]
+    distribution: ClassVar[str] = "d0"
+
+    def __init__(
+        self,
+        *,
+        camera: CameraConfig | None = None,
+        render_every_step: bool = False,
+        render_on_reset: bool = True,
+    ) -> None:
+        if self.distribution not in DISTRIBUTIONS:
+            raise ValueError(
+                f"distribution must be one of {DISTRIBUTIONS}, got {self.distribution!r}"
+            )
+        self.camera = camera or CameraConfig()
+        self.render_every_step = render_every_step
+        self.render_on_reset = render_on_reset
+        self._pending: Scene | None = None
+        self._scene: Scene | None = None
+        self._step = 0
+        with c_output_silenced():
+            self._env = _PrimitiveEnv(
+                self.bodies(),
+                self._place_pending_scene,
+                robots="Panda",
+                controller_configs=_osc_pose_config(),
+                initialization_noise={"magnitude": 0.0, "type": "gaussian"},
+                use_camera_obs=False,
+                has_renderer=False,
+                has_offscreen_renderer=True,
+                control_freq=CONTROL_FREQ,
+                horizon=10**9,
+                ignore_done=True,
+                hard_reset=False,
+            )
+        self.sim = self._env.sim
+        self._robot = self._env.robots[0]
+
+    # -- subclass hooks -----------------------------------------------------------------------
+    @abstractmethod
+    def bodies(self) -> list[str]:
+        """The task's MJCF bodies (and camera), added to the world body of the model."""
+
+    @abstractmethod
+    def sample_scene(self, rng: np.random.Generator, seed: int | None) -> Scene:
+        """Draw an initial scene of this task's distribution that is not already solved."""
+
+    @abstractmethod
+    def apply_scene(self, scene: Scene) -> None:
+        """Set fixture and object poses (and joints) as ``scene`` says, on a reset state."""
+
+    @abstractmethod
+    def object_poses(self) -> dict[str, Pose]:
+        """Current pose of every named object."""
+
+    @abstractmethod
+    def success_report(self) -> dict[str, bool]:
+        """Each success criterion by name."""
+
+    def after_step(self) -> None:  # noqa: B027 - an optional hook, empty by design
+        """Called after each control step."""
+
+    def after_reset(self) -> None:  # noqa: B027 - an optional hook, empty by design
+        """Called once the scene is placed, before the first observation."""
+
+    # -- TaskEnv -------------------------------------------------------------------------------
+    @property
+    def scene(self) -> Scene:
+        """The initial scene of the current episode."""
+        if self._scene is None:
+            raise RuntimeError("call reset() or reset_to() before reading the scene")
+        return self._scene
+
+    def reset(self, seed: int | None = None) -> Observation:
+        """Sample a scene from ``seed`` and start an episode in it."""
+        return self.reset_to(self.sample_scene(np_random(seed), seed))
+
+    def reset_to(self, scene: Scene) -> Observation:
+        """Reset the MuJoCo state and the controller, then place everything as ``scene`` says."""
+        if scene.task != self.spec.name:
+            raise SceneError(f"scene is for task {scene.task!r}, this env is {self.spec.name!r}")
+        missing = [n for n in self.spec.object_names if n not in scene.object_poses]
+        if missing:
+            raise SceneError(
+                f"scene for {self.spec.name!r} lacks objects {missing}; "
+                f"it needs {list(self.spec.object_names)}"
+            )
+        self._pending = scene
+        try:
+            self._env.reset()
+        finally:
+            self._pending = None
+        self._scene = scene
+        self._step = 0
+        self.after_reset()
+        return self.observe(render=self.render_on_reset)
+
+    def _place_pending_scene(self) -> None:
+        if self._pending is not None:
+            self.apply_scene(self._pending)
+            self.sim.forward()
+
+    def step(self, action: ArrayLike) -> Observation:
+        """Apply one absolute EE-goal action (8 values) for one control step (40 ms)."""
+        goal = np.asarray(action, dtype=np.float64).reshape(-1)
+        if goal.shape != (ACTION_DIM,) or not np.all(np.isfinite(goal)):
+            raise ValueError(f"action must be {ACTION_DIM} finite values, got {goal}")
+        position = self.spec.workspace.clip(goal[:3])
+        rotvec = Rotation.from_quat(goal[3:7]).as_rotvec()
+        self._env.step(np.concatenate([position, rotvec, [np.clip(goal[7], -1.0, 1.0)]]))
+        self.after_step()
+        self._step += 1
+        return self.observe(render=self.render_every_step)
+
+    def is_success(self) -> bool:
+        """All success criteria hold."""
+        return all(self.success_report().values())
+
+    def render(self, camera: str = "overview") -> NDArray[np.uint8]:
+        """RGB image ``(H, W, 3)`` from the overview camera."""
+        if camera != "overview":
+            raise ValueError(f"unknown camera {camera!r}; the robosuite tasks have 'overview'")
+        c = self.camera
+        image = self.sim.render(width=c.width, height=c.height, camera_name=c.name)
+        return np.ascontiguousarray(image[::-1], dtype=np.uint8)  # OpenGL rows run bottom-up
+
+    def close(self) -> None:
+        """Release the simulator and its renderer."""
+        self._env.close()
+
+    # -- helpers -------------------------------------------------------------------------------
+    def observe(self, *, render: bool) -> Observation:
+        """The current observation; images only when ``render``."""
+        images = {"overview": self.render()} if render else {}
+        return Observation(
+            step=self._step,
+            eef_pose=self.eef_pose(),
+            gripper_width=self.gripper_width(),
+            object_poses=self.object_poses(),
+            images=images,
+        )
+
+    def eef_pose(self) -> Pose:
+        """The grip site's world pose (the frame OSC_POSE drives)."""
+        site = self._robot.eef_site_id["right"]
+        data = self.sim.data
+        return Pose(
+            np.array(data.site_xpos[site]),
+            Rotation.from_matrix(np.array(data.site_xmat[site]).reshape(3, 3)),
+        )
+
+    def gripper_width(self) -> float:
+        """Finger opening [m]."""
+        qpos = self.sim.data.qpos[self._robot._ref_gripper_joint_pos_indexes["right"]]
+        return float(qpos[0] - qpos[1])
+
+    def body_pose(self, name: str) -> Pose:
+        """World pose of MuJoCo body ``name``."""
+        i = self.sim.model.body_name2id(name)
+        return Pose.from_pos_quat(
+            np.concatenate([self.sim.data.xpos[i], self.sim.data.xquat[i]]), scalar_first=True
+        )
+
+    def set_fixture_pose(self, name: str, pose: Pose) -> None:
+        """Move a body welded to the world (a fixture) by editing the model."""
+        i = self.sim.model.body_name2id(name)
+        self.sim.model.body_pos[i] = pose.position
+        self.sim.model.body_quat[i] = pose.as_quat(scalar_first=True)
+
+    def set_free_pose(self, name: str, pose: Pose) -> None:
+        """Teleport free body ``name`` (its joint is ``<name>_joint``) and stop it."""
+        self.sim.data.set_joint_qpos(f"{name}_joint", pose.as_pos_quat(scalar_first=True))
+        self.sim.data.set_joint_qvel(f"{name}_joint", np.zeros(6))
+
+    def joint_position(self, name: str) -> float:
+        """Position of a hinge [rad] or slide [m] joint."""
+        return float(self.sim.data.get_joint_qpos(name))
+
+    def set_joint_position(self, name: str, value: float) -> None:
+        """Set a hinge [rad] or slide [m] joint, at rest."""
+        self.sim.data.set_joint_qpos(name, value)
+        self.sim.data.set_joint_qvel(name, 0.0)
+
+    def touching_robot(self, body: str) -> bool:
+        """Whether any geom of ``body`` touches a geom of the robot or its gripper."""
+        model, data = self.sim.model, self.sim.data
+        target = model.body_name2id(body)
+        for contact in data.contact[: data.ncon]:
+            b1, b2 = model.geom_bodyid[contact.geom1], model.geom_bodyid[contact.geom2]
+            if target in (b1, b2):
+                other = b2 if b1 == target else b1
+                if model.body_id2name(other).startswith(("robot0", "gripper0")):
+                    return True
+        return False
+
+
+def relative_pose(frame: Pose, pose: Pose) -> Pose:
+    """``pose`` expressed in ``frame`` (``frame⁻¹ · pose``)."""
+    return frame.inv() @ pose
