@@ -321,6 +321,8 @@ def test_decision_latency_smoke() -> None:
 def test_virtual_runs_do_not_depend_on_the_thread_count() -> None:
     import numba
 
+    import demoforge.generate.virtual_runs  # noqa: F401 - picks numba's threading layer first
+
     state = BanditState((3, 9, 0), (5, 2, 4))
     threads = numba.get_num_threads()
     try:
@@ -331,3 +333,17 @@ def test_virtual_runs_do_not_depend_on_the_thread_count() -> None:
     finally:
         numba.set_num_threads(threads)
     assert one == many  # each virtual run's random numbers come from its own counter
+
+
+def _decide_in_child() -> None:
+    decide(BanditState((2, 1), (1, 2)), 20, rng(1), FAST)
+
+
+def test_a_process_can_fork_after_a_decision() -> None:
+    import multiprocessing
+
+    decide(BanditState((2, 1), (1, 2)), 20, rng(0), FAST)  # starts the kernel's threads
+    child = multiprocessing.get_context("fork").Process(target=_decide_in_child)
+    child.start()
+    child.join(120)
+    assert child.exitcode == 0

@@ -19,6 +19,10 @@ import numba
 import numpy as np
 from numpy.typing import NDArray
 
+# numba's default layer here, GNU OpenMP, kills a process that forks after using it (a user's
+# fork-based multiprocessing pool, say); the fork-safe layers don't.
+numba.config.THREADING_LAYER = "forksafe"
+
 _M1 = np.uint64(0xBF58476D1CE4E5B9)  # splitmix64's finaliser constants
 _M2 = np.uint64(0x94D049BB133111EB)
 _GOLDEN = np.uint64(0x9E3779B97F4A7C15)
