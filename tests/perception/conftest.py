@@ -1,0 +1,22 @@
+"""Fixtures of the perception tests: a small rendered mug episode (MuJoCo, offscreen)."""
+
+from __future__ import annotations
+
+import os
+
+import pytest
+
+from demoforge.perception.sim_blocks import RenderedEpisode, RigConfig
+
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+SMALL_RIG = RigConfig(width=160, height=120, distance=0.45)
+
+
+@pytest.fixture(scope="session")
+def mug_episode() -> RenderedEpisode:
+    """Six frames of the mug path seen by three 160x120 depth cameras."""
+    pytest.importorskip("mujoco")
+    from demoforge.perception.sim_mug import render_mug_episode
+
+    return render_mug_episode(6, rig=SMALL_RIG)
