@@ -93,13 +93,17 @@ class ReplayResult:
 
 
 def env_kwargs_for(task: str) -> dict[str, Any]:
-    """The ``env_args.env_kwargs`` written with every dataset of ``task``."""
+    """The ``env_args.env_kwargs`` written with every dataset of ``task``.
+
+    A task's ``extra`` settings (e.g. a robosuite task's initial ``distribution``) go in too.
+    """
     spec = task_spec(task)
     return {
         "task": task,
         "simulator": spec.simulator,
         "step_budget": spec.step_budget,
         "action": "absolute EE goal: position [m], quaternion xyzw, gripper (-1 open)",
+        **spec.extra,
         "demoforge_version": __version__,
     }
 

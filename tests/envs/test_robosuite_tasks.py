@@ -1,0 +1,139 @@
+"""The robosuite tasks through one env checker, plus what makes each task itself.
+
+Real MuJoCo rollouts; skipped where the ``robosuite`` extra is not installed.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+pytest.importorskip("robosuite")
+
+from demoforge.core import Pose, Scene  # noqa: E402
+from demoforge.data.sources import env_kwargs_for, record_expert_demo, replay_demo  # noqa: E402
+from demoforge.envs import TaskEnv, make_env, task_spec  # noqa: E402
+from demoforge.errors import SceneError  # noqa: E402
+
+SUITE_TASKS = ["coffee", "coffee-d1"]
+
+
+@pytest.fixture(scope="module", params=SUITE_TASKS)
+def env(request: pytest.FixtureRequest) -> Iterator[TaskEnv]:
+    env = make_env(request.param)
+    yield env
+    env.close()
+
+
+@pytest.fixture(scope="module")
+def coffee() -> Iterator[TaskEnv]:
+    env = make_env("coffee", render_on_reset=False)
+    yield env
+    env.close()
+
+
+def test_env_checker(env: TaskEnv) -> None:
+    spec = env.spec
+    obs = env.reset(3)
+    assert isinstance(env, TaskEnv)
+    assert spec.simulator == "robosuite"
+    assert set(obs.object_poses) == set(spec.object_names)
+    image = obs.images["overview"]
+    assert image.dtype == np.uint8 and image.shape == (128, 128, 3)
+    assert image.std() > 5, "the overview image must show a scene, not a blank"
+    assert spec.workspace.contains(obs.eef_pose.position)
+    rng = np.random.default_rng(0)
+    for _ in range(10):
+        turn = Rotation.from_rotvec(rng.normal(0, 0.1, 3)) * obs.eef_pose.rotation
+        goal = np.concatenate(
+            [
+                spec.workspace.clip(obs.eef_pose.position + rng.normal(0, 0.03, 3)),
+                turn.as_quat(),
+                [rng.uniform(-1, 1)],
+            ]
+        )
+        obs = env.step(goal)
+        assert np.all(np.isfinite(obs.eef_pose.position))
+    assert obs.step == 10 and not obs.images
+    with pytest.raises(ValueError, match="8 finite values"):
+        env.step(np.full(8, np.nan))
+
+
+def test_osc_pose_reaches_an_absolute_goal_with_its_orientation(env: TaskEnv) -> None:
+    obs = env.reset(0)
+    goal_rotation = Rotation.from_euler("z", 40, degrees=True) * obs.eef_pose.rotation
+    goal = np.concatenate([[0.0, 0.1, 1.0], goal_rotation.as_quat(), [-1.0]])
+    for _ in range(50):
+        obs = env.step(goal)
+    assert np.linalg.norm(obs.eef_pose.position - goal[:3]) < 0.01
+    assert (obs.eef_pose.rotation * goal_rotation.inv()).magnitude() < np.radians(2)
+
+
+def test_resets_are_reproducible_and_never_solved(env: TaskEnv) -> None:
+    yaws = []
+    for seed in range(12):
+        obs = env.reset(seed)
+        assert not env.is_success(), f"seed {seed} starts solved"
+        yaws.append(obs.object_poses["coffee_machine"].rotation.as_euler("xyz")[2])
+    if env.spec.extra["distribution"] == "d0":
+        assert np.ptp(yaws) < 1e-9, "d0 keeps the fixtures fixed"
+    else:
+        assert np.ptp(yaws) > np.radians(20), "d1 turns the machine"
+    first = env.reset(5).object_poses
+    again = env.reset_to(Scene.from_json(env.scene.to_json())).object_poses
+    for name in first:
+        assert first[name].isclose(again[name], atol_m=1e-9, atol_rad=1e-6)
+
+
+def test_expert_demo_succeeds_and_replays_exactly(env: TaskEnv) -> None:
+    demo = record_expert_demo(env, 1, images=False)  # the checker looks at images
+    assert demo.success
+    assert len(demo) <= env.spec.step_budget
+    replayed = replay_demo(env, demo)
+    assert replayed.success
+    np.testing.assert_array_equal(replayed.eef_poses, demo.eef_poses)
+    for name in demo.object_names:
+        np.testing.assert_array_equal(replayed.object_poses[name], demo.object_poses[name])
+
+
+def test_datasets_say_which_distribution() -> None:
+    assert env_kwargs_for("coffee")["distribution"] == "d0"
+    assert env_kwargs_for("coffee-d1")["distribution"] == "d1"
+    assert task_spec("coffee-d1").object_names == task_spec("coffee").object_names
+
+
+def test_scene_for_another_task_is_refused(coffee: TaskEnv) -> None:
+    scene = Scene("stack", {n: Pose.identity() for n in task_spec("stack").object_names})
+    with pytest.raises(SceneError, match="scene is for task 'stack'"):
+        coffee.reset_to(scene)
+
+
+def _with_pod(env: TaskEnv, pod: Pose) -> Scene:
+    env.reset(0)
+    poses = dict(env.scene.object_poses)
+    poses["coffee_pod"] = pod
+    return Scene(env.spec.name, poses, params=dict(env.scene.params))
+
+
+def _close_lid(env: TaskEnv) -> None:
+    env.set_joint_position("lid_hinge", 0.0)  # type: ignore[attr-defined]
+    env.sim.forward()  # type: ignore[attr-defined]
+
+
+def test_coffee_success_needs_the_pod_in_the_holder_and_the_lid_closed(coffee: TaskEnv) -> None:
+    from demoforge.envs.robosuite_tasks.coffee import POD_HALF_HEIGHT, POD_IN_TOLERANCE
+
+    obs = coffee.reset(0)
+    holder, on_table = obs.object_poses["pod_holder"], obs.object_poses["coffee_pod"]
+    coffee.reset_to(_with_pod(coffee, holder @ Pose.from_position([0, 0, POD_HALF_HEIGHT])))
+    assert coffee.success_report() == {"pod_in_holder": True, "lid_closed": False}
+    _close_lid(coffee)
+    assert coffee.is_success()
+    off_centre = Pose.from_position([POD_IN_TOLERANCE + 0.002, 0, POD_HALF_HEIGHT])
+    for pod in (on_table, holder @ Pose.from_position([0, 0, 0.1]), holder @ off_centre):
+        coffee.reset_to(_with_pod(coffee, pod))
+        _close_lid(coffee)
+        assert coffee.success_report() == {"pod_in_holder": False, "lid_closed": True}
