@@ -39,6 +39,7 @@ D1_MACHINE = ((0.02, 0.12), (-0.2, -0.06), (-np.pi / 6, np.pi / 6))
 D1_POD = ((-0.12, 0.02), (0.04, 0.2))
 MIN_POD_CLEARANCE = 0.15  # [m] pod to holder centre, in xy
 _LID_OPEN_ROTATION = Rotation.from_euler("y", LID_OPEN)
+_LID_CENTRE = Pose.from_position([-LID_HALF[0], 0.0, 0.0])  # plate centre in the hinge frame
 
 
 def _machine() -> str:
@@ -127,14 +128,21 @@ class Coffee(SuiteTask):
             if _xy_clear(xy, machine.position):
                 break
         yaw = rng.uniform(-np.pi, np.pi) if self.distribution == "d1" else 0.0
-        pod = yaw_pose(xy[0], xy[1], TABLE_TOP + POD_HALF_HEIGHT, yaw)
+        return self.make_scene(machine, yaw_pose(xy[0], xy[1], TABLE_TOP, yaw), seed)
+
+    def make_scene(self, machine: Pose, pod: Pose, seed: int | None = None) -> Scene:
+        """The scene with the machine and the pod at these poses (``pod`` at its base [m]).
+
+        The holder and the (open) lid follow from the machine.
+        """
+        lid = Pose(np.array([HINGE[0], 0.0, HINGE[1]]), _LID_OPEN_ROTATION) @ _LID_CENTRE
         return Scene(
             self.spec.name,
             {
                 "coffee_machine": machine,
                 "pod_holder": machine @ Pose.from_position([0.0, 0.0, FLOOR]),
-                "lid": machine @ Pose(np.array([HINGE[0], 0.0, HINGE[1]]), _LID_OPEN_ROTATION),
-                "coffee_pod": pod,
+                "lid": machine @ lid,
+                "coffee_pod": pod @ Pose.from_position([0.0, 0.0, POD_HALF_HEIGHT]),
             },
             params={"distribution": self.distribution},
             seed=seed,
@@ -148,8 +156,11 @@ class Coffee(SuiteTask):
         self.set_joint_position("lid_hinge", LID_OPEN)
 
     def object_poses(self) -> dict[str, Pose]:
-        """Machine, holder (its floor centre), lid (its hinge frame, turning) and pod."""
-        return {name: self.body_pose(name) for name in self.spec.object_names}
+        """Machine, holder (its floor centre), lid (its plate's centre: it moves as it shuts)."""
+        poses = {name: self.body_pose(name) for name in ("coffee_machine", "pod_holder")}
+        poses["lid"] = self.body_pose("lid") @ _LID_CENTRE
+        poses["coffee_pod"] = self.body_pose("coffee_pod")
+        return poses
 
     def success_report(self) -> dict[str, bool]:
         """The pod sits in the holder (centred, down on the floor) and the lid is closed."""
