@@ -1,7 +1,7 @@
 """The two model interfaces of perception: an open-vocabulary detector, a box-prompted segmenter.
 
-Implementations over transformers (Grounding DINO, SAM) are in
-:mod:`demoforge.perception.hf_models`; any other model fills the same two methods.
+Any model fills them through these two methods; the Grounding DINO and SAM implementations
+over transformers are not written yet.
 
 Boxes are ``(x0, y0, x1, y1)`` in pixels of the image they were found in.
 """
