@@ -1,0 +1,153 @@
+"""The robosuite tasks: expert success, env speed and generation rates beside the paper.
+
+Run from the repository root (needs the ``robosuite`` extra):
+
+    .venv/bin/python benchmarks/robosuite_tasks.py                  # full study
+    .venv/bin/python benchmarks/robosuite_tasks.py --quick          # smoke run
+
+Writes a markdown report (default ``benchmarks/results/robosuite_tasks.md``).
+
+1. Experts: the scripted expert in the scenes of seeds ``0..--seeds-1`` of every task and
+   distribution (as ``demoforge record`` records them, minus images), each success replayed.
+   Env steps/s is the experts' control steps over their wall time, resets included.
+2. Generation: ``--sources`` expert demos of the ``d0`` task (seeds 0.., as MimicGen's
+   source demos come from D0) go to ``generate`` once per annotator (the heuristic
+   annotator with the bandit, and the MimicGen baseline), one worker, run seed 0, until
+   ``--num-demos`` successes in ``d0`` scenes. Rates are read from each run's ``stats.json``;
+   only the paper's figures are written here by hand.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import platform
+import shlex
+import sys
+import tempfile
+import time
+from pathlib import Path
+from typing import Any
+
+from expert_success import measure
+
+from demoforge.data.sources import record_expert_demo, write_source_dataset
+from demoforge.envs import make_env
+from demoforge.generate.config import GenerateConfig
+from demoforge.generate.loop import generate
+
+TASKS = ["coffee"]
+ANNOTATORS = ["heuristic", "mimicgen"]
+# Table I of the paper (%): best annotation and the MimicGen baseline.
+PAPER = {"mug-cleanup": (44.0, 29.5), "kitchen": (60.0, 42.7), "coffee": (89.0, 78.2)}
+
+
+def expert_rows(tasks: list[str], seeds: int) -> list[str]:
+    rows = []
+    for base in tasks:
+        for task in (base, f"{base}-d1"):
+            start = time.perf_counter()
+            r = measure(task, seeds)
+            wall = time.perf_counter() - start
+            steps_per_s = r["mean_len"] / r["s_per_demo"]
+            rows.append(
+                f"| {task} | {r['success']:.0%} | {r['replay']:.0%} | {r['mean_len']:.0f} | "
+                f"{r['max_len']:.0f} | {r['budget']:.0f} | {steps_per_s:.0f} | {wall:.0f} |"
+            )
+            print(rows[-1], flush=True)
+    return rows
+
+
+def record_sources(task: str, n: int, path: Path) -> int:
+    env = make_env(task, render_on_reset=False)
+    try:
+        demos = [record_expert_demo(env, seed, images=False) for seed in range(n)]
+    finally:
+        env.close()
+    kept = [d for d in demos if d.success]
+    write_source_dataset(path, task, kept, 0)
+    return len(kept)
+
+
+def run(task: str, annotator: str, source: Path, out: Path, num_demos: int) -> dict[str, Any]:
+    config = GenerateConfig(
+        task=task, source=source, out=out, num_demos=num_demos, annotator=annotator, seed=0
+    )
+    generate(config)
+    stats: dict[str, Any] = json.loads((out / "stats.json").read_text())
+    return stats
+
+
+def generation_rows(tasks: list[str], n_sources: int, num_demos: int, work: Path) -> list[str]:
+    rows = []
+    for task in tasks:
+        source = work / f"{task}-sources.hdf5"
+        kept = record_sources(task, n_sources, source)
+        best_paper, baseline_paper = PAPER[task]
+        for annotator in ANNOTATORS:
+            stats = run(task, annotator, source, work / f"{task}-{annotator}", num_demos)
+            best = stats["best_annotation"]
+            best_rate = f"{best['success_rate']:.1%} ({best['attempts']})" if best else "-"
+            paper = best_paper if annotator == "heuristic" else baseline_paper
+            rows.append(
+                f"| {task} | {annotator} | {kept} | {stats['successes']}/{stats['attempts']} | "
+                f"{stats['success_rate']:.1%} | {best_rate} | {paper:.1f}% | "
+                f"{stats['time_s']['wall']:.0f} |"
+            )
+            print(rows[-1], flush=True)
+    return rows
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    parser.add_argument("--tasks", nargs="+", default=TASKS, choices=sorted(PAPER))
+    parser.add_argument("--seeds", type=int, default=50)
+    parser.add_argument("--sources", type=int, default=10)
+    parser.add_argument("--num-demos", type=int, default=50)
+    parser.add_argument("--quick", action="store_true", help="3 seeds, 2 sources, 3 demos")
+    parser.add_argument("--out", type=Path, default=Path("benchmarks/results/robosuite_tasks.md"))
+    args = parser.parse_args()
+    if args.quick:
+        args.seeds, args.sources, args.num_demos = 3, 2, 3
+    command = "python benchmarks/robosuite_tasks.py " + shlex.join(sys.argv[1:])
+    lines = [
+        "# The robosuite tasks: experts, env speed, generation",
+        "",
+        f"Command: `{command.strip()}`  ",
+        f"Machine: {platform.machine()}, Python {platform.python_version()}, 2 shared CPU "
+        "cores, no GPU; MuJoCo renders offscreen with EGL (images off in these runs).",
+        "",
+        "## Scripted experts",
+        "",
+        f"Seeds 0..{args.seeds - 1}. Replay: the stored actions, re-executed from the stored "
+        "scene, also succeed. Steps/s: control steps (40 ms, 20 physics steps each) per "
+        "second of wall time, resets included.",
+        "",
+        "| task | success | replays to success | mean steps | max steps | step budget "
+        "| env steps/s | wall s |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- |",
+        *expert_rows(args.tasks, args.seeds),
+        "",
+        "## Generation, beside the paper's Table I",
+        "",
+        f"{args.num_demos} successes per run from the successful ones of {args.sources} "
+        "expert source demos of the d0 task, d0 scenes, one worker. Total: successes over "
+        "attempts. Best annotation: the success rate of the bandit's best arm (its "
+        "attempts). The paper's column: its best-annotation rate (GPT-4o) for the "
+        "heuristic row, its MimicGen baseline for the mimicgen row.",
+        "",
+        "| task | annotator | sources | successes/attempts | total | best annotation "
+        "| paper | wall s |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- |",
+    ]
+    with tempfile.TemporaryDirectory() as work:
+        lines += generation_rows(args.tasks, args.sources, args.num_demos, Path(work))
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    args.out.write_text("\n".join(lines) + "\n")
+    print("\n".join(lines))
+
+
+if __name__ == "__main__":
+    main()
