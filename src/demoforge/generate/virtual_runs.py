@@ -21,7 +21,7 @@ from numpy.typing import NDArray
 
 # numba's default layer here, GNU OpenMP, kills a process that forks after using it (a user's
 # fork-based multiprocessing pool, say); the fork-safe layers don't.
-numba.config.THREADING_LAYER = "forksafe"
+numba.config.THREADING_LAYER = "forksafe"  # type: ignore[attr-defined]
 
 _M1 = np.uint64(0xBF58476D1CE4E5B9)  # splitmix64's finaliser constants
 _M2 = np.uint64(0x94D049BB133111EB)
