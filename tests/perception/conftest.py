@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+from pathlib import Path
 
 import pytest
 
@@ -20,3 +21,14 @@ def mug_episode() -> RenderedEpisode:
     from demoforge.perception.sim_mug import render_mug_episode
 
     return render_mug_episode(6, rig=SMALL_RIG)
+
+
+@pytest.fixture(scope="session")
+def tiny_model_dirs(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Path]:
+    """Folders holding a TINY RANDOM Grounding DINO and SAM (stand-ins: plumbing only)."""
+    pytest.importorskip("transformers")
+    pytest.importorskip("torch")
+    from .tiny_models import save_tiny_grounding_dino, save_tiny_sam
+
+    root = tmp_path_factory.mktemp("tiny-models")
+    return save_tiny_grounding_dino(root / "grounding-dino"), save_tiny_sam(root / "sam")

@@ -7,6 +7,7 @@ need one call :func:`require`, which names the ``perception`` extra when it is m
 from __future__ import annotations
 
 import importlib
+import sys
 from types import ModuleType
 
 from demoforge.errors import DependencyNotInstalled
@@ -31,3 +32,42 @@ def have_open3d() -> bool:
     except ImportError:
         return False
     return True
+
+
+def require_transformers(what: str) -> ModuleType:
+    """Import transformers for ``what`` (with torch), or raise :class:`DependencyNotInstalled`.
+
+    A torchvision that is installed but cannot be imported (built for another torch) makes
+    transformers fail to import any model; transformers needs torchvision only for its fast
+    image processors, so such a torchvision is hidden from it and the slow (PIL) processors
+    are used.
+    """
+    require("torch", what)
+    broken = _hide_broken_torchvision()
+    transformers = require("transformers", what)
+    if broken:  # transformers may have looked for torchvision before it was hidden
+        import_utils = importlib.import_module("transformers.utils.import_utils")
+        import_utils._torchvision_available = False  # type: ignore[attr-defined]
+    return transformers
+
+
+def _hide_broken_torchvision() -> bool:
+    """Whether torchvision is installed but fails to import (then it is hidden from imports)."""
+    if "torchvision" in sys.modules:
+        return sys.modules["torchvision"] is None
+    try:
+        importlib.import_module("torchvision")
+    except ImportError:
+        return False  # not installed: transformers sees that itself
+    except Exception:  # installed but broken, e.g. "operator torchvision::nms does not exist"
+        for name in [n for n in sys.modules if n == "torchvision" or n.startswith("torchvision.")]:
+            del sys.modules[name]
+        sys.modules["torchvision"] = None  # type: ignore[assignment]  # find_spec: not found
+        return True
+    return False
+
+
+def first_line(exc: BaseException) -> str:
+    """The first line of an exception's message (its type name when it has none)."""
+    text = str(exc).strip()
+    return text.splitlines()[0] if text else type(exc).__name__
