@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import difflib
+import importlib
 from collections.abc import Iterable
+from types import ModuleType
 
 
 class DemoforgeError(Exception):
@@ -38,3 +40,13 @@ class SceneError(DemoforgeError):
 
 class DependencyNotInstalled(DemoforgeError, ImportError):
     """An optional dependency is missing; the message names the extra to install."""
+
+
+def require_module(module: str, what: str, install_hint: str) -> ModuleType:
+    """Import ``module`` for ``what``, or raise :class:`DependencyNotInstalled` with the hint."""
+    try:
+        return importlib.import_module(module)
+    except ImportError as exc:
+        raise DependencyNotInstalled(
+            f"{what} needs {module}, which is not installed; {install_hint}"
+        ) from exc

@@ -9,7 +9,7 @@ from __future__ import annotations
 import importlib
 from types import ModuleType
 
-from demoforge.errors import DependencyNotInstalled
+from demoforge.errors import require_module
 
 _INSTALL_HINT = (
     "install the IL extra: pip install torch (its CPU build, first) and pip install -e '.[il]'"
@@ -17,12 +17,7 @@ _INSTALL_HINT = (
 
 
 def _require(module: str, what: str) -> ModuleType:
-    try:
-        return importlib.import_module(module)
-    except ImportError as exc:
-        raise DependencyNotInstalled(
-            f"{what} needs {module}, which is not installed; {_INSTALL_HINT}"
-        ) from exc
+    return require_module(module, what, _INSTALL_HINT)
 
 
 def require_torch() -> ModuleType:
