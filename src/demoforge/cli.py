@@ -73,6 +73,40 @@ def tasks(as_json: JsonFlag = False) -> None:
     out.print(table)
 
 
+RGBDObjects = Annotated[
+    str | None,
+    typer.Option(
+        "--objects",
+        help='perceive: detector prompts, e.g. "green block, blue block". record --from-rgbd: '
+        'NAME=PROMPT pairs for the task\'s objects, e.g. "green_block=green cube" (default: '
+        "each name in words).",
+    ),
+]
+MasksFrom = Annotated[
+    str,
+    typer.Option(
+        "--masks",
+        help="models (Grounding DINO + SAM) or recorded (the folder's masks/: a stand-in for "
+        "the models, e.g. a simulator's segmentation).",
+    ),
+]
+DetectorModel = Annotated[
+    str | None,
+    typer.Option(
+        "--detector",
+        help="Grounding DINO: Hugging Face name or local folder "
+        "(default IDEA-Research/grounding-dino-tiny).",
+    ),
+]
+SegmenterModel = Annotated[
+    str | None,
+    typer.Option(
+        "--segmenter",
+        help="SAM: Hugging Face name or local folder (default facebook/sam-vit-base).",
+    ),
+]
+
+
 @app.command()
 def record(
     task: Annotated[str, typer.Option("--task", "-t", help="Task name (see `demoforge tasks`).")],
@@ -92,7 +126,8 @@ def record(
         typer.Option(
             "--scene",
             help='JSON {"objects": {NAME: [x,y,z] or [x,y,z,qx,qy,qz,qw]}} placing the '
-            "task's objects; required with --from-trajectory.",
+            "task's objects; required with --from-trajectory. With --from-rgbd: fixed poses of "
+            "the objects perception does not look for (e.g. a goal marker).",
         ),
     ] = None,
     gripper_width: Annotated[
@@ -102,17 +137,32 @@ def record(
             help="Read the CSV's gripper column as finger width [m], not a command in [-1, 1].",
         ),
     ] = False,
+    from_rgbd: Annotated[
+        Path | None,
+        typer.Option(
+            "--from-rgbd",
+            help="Recorded RGB-D episode folder (docs/rgbd-format.md): object poses from "
+            "perception, the robot from its frames.csv.",
+        ),
+    ] = None,
+    objects: RGBDObjects = None,
+    masks: MasksFrom = "models",
+    detector: DetectorModel = None,
+    segmenter: SegmenterModel = None,
     force: Annotated[
         bool, typer.Option("--force", help="Replace an existing output file.")
     ] = False,
 ) -> None:
-    """Record source demos: scripted expert demos, or an imported EE trajectory."""
+    """Record source demos: scripted expert demos, an imported trajectory, or an RGB-D episode."""
     from demoforge.data import sources
     from demoforge.envs import task_spec
 
     task_spec(task)
     if output.exists() and not force:
         raise DemoforgeError(f"{output} exists; pass --force to replace it")
+    if from_rgbd is not None:
+        _record_from_rgbd(task, from_rgbd, output, seed, scene, objects, masks, detector, segmenter)
+        return
     if from_trajectory is not None:
         if scene is None:
             raise DemoforgeError(
@@ -139,6 +189,134 @@ def record(
             output, task, sources.record_expert_demos(task, num, seed), seed, on_demo=advance
         )
     out.print(f"recorded {count} {task} demos ({sum(successes)} successful) -> {output}")
+
+
+def _perceive_config(rgbd: Path, prompts: tuple[str, ...], **fields: Any) -> Any:
+    from demoforge.perception.perceive import PerceiveConfig
+
+    chosen = {k: v for k, v in fields.items() if v is not None}
+    return PerceiveConfig(rgbd=rgbd, objects=prompts, **chosen)
+
+
+def _record_from_rgbd(
+    task: str,
+    folder: Path,
+    output: Path,
+    seed: int,
+    scene: Path | None,
+    objects: str | None,
+    masks: str,
+    detector: str | None,
+    segmenter: str | None,
+) -> None:
+    from demoforge.data import sources
+    from demoforge.data.scene_import import load_scene_objects
+    from demoforge.envs import task_spec
+    from demoforge.perception.rgbd_demo import object_prompts, rgbd_source_demo
+
+    names = task_spec(task).object_names
+    fixed = load_scene_objects(scene, names, subset=True) if scene is not None else {}
+    prompts = object_prompts(objects, [n for n in names if n not in fixed])
+    config = _perceive_config(
+        folder,
+        tuple(prompts.values()),
+        masks=masks,
+        detector=detector,
+        segmenter=segmenter,
+        seed=seed,
+    )
+    with _progress() as progress:
+        bar = progress.add_task(f"perceiving {folder.name}", total=None)
+        demo, run = rgbd_source_demo(
+            task, config, prompts, fixed=fixed, on_frame=lambda _: progress.advance(bar)
+        )
+    sources.write_source_dataset(output, task, [demo], seed)
+    unposed = len(run.poses.failures())
+    out.print(
+        f"built 1 demo of {len(demo)} steps from {folder} ({len(prompts)} objects, "
+        f"{unposed} object-frames without a pose held from a neighbour) -> {output}"
+    )
+
+
+@app.command()
+def perceive(
+    rgbd: Annotated[
+        Path, typer.Option("--rgbd", help="RGB-D episode folder (docs/rgbd-format.md).")
+    ],
+    objects: RGBDObjects = None,
+    llm: Annotated[
+        str | None,
+        typer.Option("--llm", help="Without --objects: the model that names the objects."),
+    ] = None,
+    description: Annotated[
+        str | None,
+        typer.Option("--description", help="With --llm: the task, e.g. 'stack green on blue'."),
+    ] = None,
+    llm_base_url: LLMBaseURL = None,
+    no_cache: NoCache = False,
+    llm_timeout: LLMTimeout = 60.0,
+    prompt_dir: PromptDir = None,
+    masks: MasksFrom = "models",
+    detector: DetectorModel = None,
+    segmenter: SegmenterModel = None,
+    box_threshold: Annotated[
+        float, typer.Option("--box-threshold", help="Smallest detection score kept, in [0, 1].")
+    ] = 0.35,
+    device: Annotated[str, typer.Option("--device", help="torch device of the models.")] = "cpu",
+    seed: Annotated[int, typer.Option("--seed", min=0, help="Seed of registration.")] = 0,
+    as_json: JsonFlag = False,
+) -> None:
+    """Object poses in every frame of an RGB-D episode (paper §III-F).
+
+    Exits 1 when an object was never posed; the others are reported all the same.
+    """
+    from demoforge.perception.perceive import parse_objects, perceive_folder, poses_json
+
+    config = _perceive_config(
+        rgbd,
+        parse_objects(objects or ""),
+        masks=masks,
+        detector=detector,
+        segmenter=segmenter,
+        box_threshold=box_threshold,
+        device=device,
+        seed=seed,
+        llm=_llm_config(llm, llm_base_url, no_cache, llm_timeout) if llm else None,
+        description=description,
+        prompt_dir=prompt_dir,
+    )
+    with _progress() as progress:
+        bar = progress.add_task(f"perceiving {rgbd.name}", total=None)
+        run = perceive_folder(config, on_frame=lambda _: progress.advance(bar))
+    never = run.poses.never_posed()
+    if as_json:
+        out.print_json(json.dumps({"rgbd": str(rgbd), **poses_json(run)}))
+    else:
+        _print_poses(run)
+    if never:
+        raise typer.Exit(1)
+
+
+def _print_poses(run: Any) -> None:
+    from collections import Counter
+
+    import numpy as np
+
+    from demoforge.perception.track import PoseEstimate, PoseFailure
+
+    source = " (named by the LLM)" if run.objects_from_llm else ""
+    out.print(f"{len(run.poses.frames)} frames, objects{source}: {', '.join(run.objects)}")
+    table = Table("object", "posed", "no pose", "first pose [m]", "last pose [m]")
+    for name in run.objects:
+        rows = run.poses.results[name]
+        posed = [r for r in rows if isinstance(r, PoseEstimate)]
+        reasons = Counter(r.reason.value for r in rows if isinstance(r, PoseFailure))
+        gaps = ", ".join(f"{n} {reason}" for reason, n in reasons.most_common()) or "-"
+        ends = [np.array2string(p.pose.position, precision=3) for p in (posed[:1] + posed[-1:])]
+        table.add_row(name, f"{len(posed)}/{len(rows)}", gaps, *(ends or ["-", "-"]))
+    out.print(table)
+    for message in run.poses.never_posed().values():
+        out.print(f"[yellow]{escape(message)}[/]")
 
 
 @app.command()

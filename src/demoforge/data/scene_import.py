@@ -24,11 +24,12 @@ _FORMAT = '{"objects": {NAME: [x, y, z] or [x, y, z, qx, qy, qz, qw]}}'
 
 
 def load_scene_objects(
-    path: str | os.PathLike[str], required_names: Sequence[str]
+    path: str | os.PathLike[str], required_names: Sequence[str], *, subset: bool = False
 ) -> dict[str, Pose]:
     """Read the object poses at ``path``; the file must name exactly ``required_names``.
 
-    Returns the poses in the order of ``required_names``.
+    Returns the poses in the order of ``required_names``. With ``subset`` the file may leave
+    some of them out (it still names no other object).
     """
     file = Path(path)
     objects = _read_objects(file)
@@ -42,6 +43,8 @@ def load_scene_objects(
                 f"{file}: unknown object {name!r}{hint}; the task's objects are: {expected}"
             )
     missing = [name for name in required if name not in objects]
+    if subset:
+        return {name: _pose(file, name, objects[name]) for name in required if name in objects}
     if missing:
         raise SceneError(
             f"{file}: missing object(s) {', '.join(map(repr, missing))}; the task needs: {expected}"

@@ -65,7 +65,7 @@ def import_trajectory_demo(
         home_quat = env.reset(0).eef_pose.as_quat()
         traj = load_trajectory_csv(trajectory, gripper_width=gripper_width, default_quat=home_quat)
         actions = resample_to_steps(traj, env.spec.step_budget)
-        scene = Scene(task, objects, params=_default_params(env), seed=None)
+        scene = Scene(task, objects, params=default_scene_params(env), seed=None)
         return execute_actions(
             env, scene, actions, images=True, source=f"trajectory:{trajectory.name}"
         )
@@ -73,7 +73,7 @@ def import_trajectory_demo(
         env.close()
 
 
-def _default_params(env: TaskEnv) -> dict[str, bool | int | float | str]:
+def default_scene_params(env: TaskEnv) -> dict[str, bool | int | float | str]:
     """Task parameters of an imported scene: seed 0's (e.g. ``flipped``), never flipped."""
     env.reset(0)
     params = dict(env.scene.params)

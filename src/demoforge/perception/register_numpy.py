@@ -10,6 +10,8 @@ fitted with :meth:`scipy.spatial.transform.Rotation.align_vectors`.
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 from numpy.typing import NDArray
 from scipy.spatial import cKDTree
@@ -29,7 +31,9 @@ def fit_rigid(source: Points, target: Points) -> Pose:
     source_mean, target_mean = source.mean(axis=0), target.mean(axis=0)
     if len(source) < 2:
         return Pose.from_position(target_mean - source_mean)
-    rotation, _ = Rotation.align_vectors(target - target_mean, source - source_mean)
+    with warnings.catch_warnings():  # a degenerate RANSAC sample: its fit just scores badly
+        warnings.simplefilter("ignore", UserWarning)
+        rotation, _ = Rotation.align_vectors(target - target_mean, source - source_mean)
     return Pose(target_mean - rotation.apply(source_mean), rotation)
 
 
