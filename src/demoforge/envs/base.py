@@ -9,6 +9,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from demoforge.core import Observation, Scene
+from demoforge.errors import SceneError
 
 
 @dataclass(frozen=True)
@@ -55,6 +56,17 @@ class TaskSpec:
     simulator: str = "pybullet"
     notes: str = ""
     extra: dict[str, str] = field(default_factory=dict)
+
+    def check_scene(self, scene: Scene) -> None:
+        """Raise :class:`SceneError` unless ``scene`` is of this task and places every object."""
+        if scene.task != self.name:
+            raise SceneError(f"scene is for task {scene.task!r}, this env is {self.name!r}")
+        missing = [n for n in self.object_names if n not in scene.object_poses]
+        if missing:
+            raise SceneError(
+                f"scene for {self.name!r} lacks objects {missing}; "
+                f"it needs {list(self.object_names)}"
+            )
 
 
 @runtime_checkable

@@ -19,7 +19,6 @@ from demoforge.core.seeding import np_random
 from demoforge.envs.base import TaskSpec
 from demoforge.envs.controller import PGainConfig, goal_to_displacement_action
 from demoforge.envs.quiet import c_output_silenced
-from demoforge.errors import SceneError
 
 BLOCK_SIZE = 0.04  # [m] edge of every cube
 GREEN = (0.1, 0.9, 0.1)
@@ -127,14 +126,7 @@ class BlockWorld(ABC):
 
     def reset_to(self, scene: Scene) -> Observation:
         """Restore the world as built, then place everything as ``scene`` says."""
-        if scene.task != self.spec.name:
-            raise SceneError(f"scene is for task {scene.task!r}, this env is {self.spec.name!r}")
-        missing = [n for n in self.spec.object_names if n not in scene.object_poses]
-        if missing:
-            raise SceneError(
-                f"scene for {self.spec.name!r} lacks objects {missing}; "
-                f"it needs {list(self.spec.object_names)}"
-            )
+        self.spec.check_scene(scene)
         if not self._fresh:
             self.sim.close()
             self._build_world()

@@ -30,7 +30,7 @@ from demoforge.core.demo import ACTION_DIM
 from demoforge.core.seeding import np_random
 from demoforge.envs.base import TaskSpec
 from demoforge.envs.quiet import c_output_silenced
-from demoforge.errors import DependencyNotInstalled, SceneError
+from demoforge.errors import DependencyNotInstalled
 
 os.environ.setdefault("MUJOCO_GL", "egl")  # offscreen rendering without a display
 try:
@@ -193,14 +193,7 @@ class SuiteTask(ABC):
 
     def reset_to(self, scene: Scene) -> Observation:
         """Reset the MuJoCo state and the controller, then place everything as ``scene`` says."""
-        if scene.task != self.spec.name:
-            raise SceneError(f"scene is for task {scene.task!r}, this env is {self.spec.name!r}")
-        missing = [n for n in self.spec.object_names if n not in scene.object_poses]
-        if missing:
-            raise SceneError(
-                f"scene for {self.spec.name!r} lacks objects {missing}; "
-                f"it needs {list(self.spec.object_names)}"
-            )
+        self.spec.check_scene(scene)
         self._pending = scene
         try:
             self._env.reset()
