@@ -18,7 +18,8 @@ from demoforge.data.sources import env_kwargs_for, record_expert_demo, replay_de
 from demoforge.envs import TaskEnv, make_env, task_spec  # noqa: E402
 from demoforge.errors import SceneError  # noqa: E402
 
-SUITE_TASKS = ["coffee", "coffee-d1"]
+SUITE_TASKS = ["coffee", "coffee-d1", "mug-cleanup", "mug-cleanup-d1"]
+FIXTURES = {"coffee": "coffee_machine", "mug-cleanup": "cabinet"}  # what d1 moves and turns
 
 
 @pytest.fixture(scope="module", params=SUITE_TASKS)
@@ -73,15 +74,16 @@ def test_osc_pose_reaches_an_absolute_goal_with_its_orientation(env: TaskEnv) ->
 
 
 def test_resets_are_reproducible_and_never_solved(env: TaskEnv) -> None:
+    fixture = FIXTURES[env.spec.name.removesuffix("-d1")]
     yaws = []
     for seed in range(12):
         obs = env.reset(seed)
         assert not env.is_success(), f"seed {seed} starts solved"
-        yaws.append(obs.object_poses["coffee_machine"].rotation.as_euler("xyz")[2])
+        yaws.append(obs.object_poses[fixture].rotation.as_euler("xyz")[2])
     if env.spec.extra["distribution"] == "d0":
         assert np.ptp(yaws) < 1e-9, "d0 keeps the fixtures fixed"
     else:
-        assert np.ptp(yaws) > np.radians(20), "d1 turns the machine"
+        assert np.ptp(yaws) > np.radians(20), f"d1 turns the {fixture}"
     first = env.reset(5).object_poses
     again = env.reset_to(Scene.from_json(env.scene.to_json())).object_poses
     for name in first:
@@ -99,10 +101,11 @@ def test_expert_demo_succeeds_and_replays_exactly(env: TaskEnv) -> None:
         np.testing.assert_array_equal(replayed.object_poses[name], demo.object_poses[name])
 
 
-def test_datasets_say_which_distribution() -> None:
-    assert env_kwargs_for("coffee")["distribution"] == "d0"
-    assert env_kwargs_for("coffee-d1")["distribution"] == "d1"
-    assert task_spec("coffee-d1").object_names == task_spec("coffee").object_names
+@pytest.mark.parametrize("task", list(FIXTURES))
+def test_datasets_say_which_distribution(task: str) -> None:
+    assert env_kwargs_for(task)["distribution"] == "d0"
+    assert env_kwargs_for(f"{task}-d1")["distribution"] == "d1"
+    assert task_spec(f"{task}-d1").object_names == task_spec(task).object_names
 
 
 def test_scene_for_another_task_is_refused(coffee: TaskEnv) -> None:
@@ -137,3 +140,60 @@ def test_coffee_success_needs_the_pod_in_the_holder_and_the_lid_closed(coffee: T
         coffee.reset_to(_with_pod(coffee, pod))
         _close_lid(coffee)
         assert coffee.success_report() == {"pod_in_holder": False, "lid_closed": True}
+
+
+@pytest.fixture(scope="module")
+def mug_cleanup() -> Iterator[TaskEnv]:
+    env = make_env("mug-cleanup", render_on_reset=False)
+    yield env
+    env.close()
+
+
+def test_mug_cleanup_d1_turns_the_mug_by_more_than_45_degrees_each_way() -> None:
+    from demoforge.envs.robosuite_tasks.mug_cleanup import MugCleanupD1
+
+    env = MugCleanupD1(render_on_reset=False)
+    try:
+        rng = np.random.default_rng(0)
+        yaws = [
+            env.sample_scene(rng, None).object_poses["mug"].rotation.as_euler("xyz")[2]
+            for _ in range(200)
+        ]
+    finally:
+        env.close()
+    assert min(yaws) < -np.radians(45) and max(yaws) > np.radians(45)
+
+
+def test_mug_cleanup_success_needs_the_mug_upright_in_the_closed_drawer(
+    mug_cleanup: TaskEnv,
+) -> None:
+    from demoforge.envs.robosuite_tasks.mug_cleanup import INNER, TRAVEL, open_drawer_floor
+
+    env = mug_cleanup
+    obs = env.reset(0)
+    cabinet, drawer = obs.object_poses["cabinet"], obs.object_poses["drawer"]
+    on_table = env.scene.object_poses["mug"] @ Pose.from_position([0, 0, -0.035])
+    in_drawer = drawer @ Pose.from_position([0.01, -0.01, 0])
+    env.reset_to(env.make_scene(cabinet, in_drawer))  # type: ignore[attr-defined]
+    assert env.is_success()
+    tipped = in_drawer @ Pose(np.zeros(3), Rotation.from_euler("x", 30, degrees=True))
+    env.reset_to(env.make_scene(cabinet, tipped))  # type: ignore[attr-defined]
+    assert env.success_report() == {
+        "mug_in_drawer": True,
+        "mug_upright": False,
+        "drawer_closed": True,
+    }
+    outside = drawer @ Pose.from_position([0.0, INNER[1] + 0.06, 0])
+    for mug in (on_table, outside, in_drawer @ Pose.from_position([0, 0, 0.1])):
+        env.reset_to(env.make_scene(cabinet, mug))  # type: ignore[attr-defined]
+        assert env.success_report()["mug_in_drawer"] is False
+    env.reset_to(env.make_scene(cabinet, on_table))  # type: ignore[attr-defined]
+    env.set_joint_position("drawer_slide", TRAVEL)  # type: ignore[attr-defined]
+    opened = open_drawer_floor(cabinet) @ Pose.from_position([0, 0, 0.035])
+    env.set_free_pose("mug", opened)  # type: ignore[attr-defined]
+    env.sim.forward()  # type: ignore[attr-defined]
+    assert env.success_report() == {
+        "mug_in_drawer": True,
+        "mug_upright": True,
+        "drawer_closed": False,
+    }

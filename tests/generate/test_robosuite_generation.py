@@ -18,6 +18,7 @@ pytest.importorskip("robosuite")
 
 from demoforge.annotate import HeuristicAnnotator, SourceRef  # noqa: E402
 from demoforge.annotate.expert_specs import expert_spec  # noqa: E402
+from demoforge.annotate.keyframes import FrameReason, gripper_events  # noqa: E402
 from demoforge.core import Demo, Pose  # noqa: E402
 from demoforge.data.hdf5_layout import iter_demos  # noqa: E402
 from demoforge.data.sources import (  # noqa: E402
@@ -26,6 +27,7 @@ from demoforge.data.sources import (  # noqa: E402
     write_source_dataset,
 )
 from demoforge.envs.robosuite_tasks.coffee import Coffee  # noqa: E402
+from demoforge.envs.robosuite_tasks.mug_cleanup import MugCleanup, mug_grip_point  # noqa: E402
 from demoforge.envs.rollout import execute_actions  # noqa: E402
 from demoforge.generate.config import GenerateConfig  # noqa: E402
 from demoforge.generate.loop import generate  # noqa: E402
@@ -34,6 +36,7 @@ from demoforge.retarget import GeometricRetargeter  # noqa: E402
 from demoforge.retarget.mimicgen import plan_mimicgen  # noqa: E402
 
 TURN = np.radians(35.0)
+MUG_TURN = np.radians(40.0)
 
 
 @pytest.fixture(scope="module")
@@ -110,3 +113,46 @@ def test_generate_makes_coffee_demos_that_replay(source: Demo, tmp_path: Path) -
             assert replay_demo(env, demo).success
     finally:
         env.close()
+
+
+@pytest.fixture(scope="module")
+def mug_cleanup() -> Iterator[MugCleanup]:
+    env = MugCleanup(render_on_reset=False)
+    yield env
+    env.close()
+
+
+def _turned_mug_scene(env: MugCleanup, source: Demo) -> Pose:
+    """Reset ``env`` to the source scene with the mug moved and turned by MUG_TURN."""
+    mug = source.scene.object_poses["mug"]
+    turned = Pose(
+        mug.position + [0.02, 0.02, 0.0], Rotation.from_euler("z", MUG_TURN) * mug.rotation
+    )
+    base = turned @ Pose.from_position(
+        [0.0, 0.0, -mug.position[2] + env.scene.object_poses["cabinet"].position[2]]
+    )
+    env.reset_to(env.make_scene(source.scene.object_poses["cabinet"], base))
+    return turned
+
+
+def test_a_turned_mug_is_grasped_by_its_turned_handle(mug_cleanup: MugCleanup) -> None:
+    source = record_expert_demo(mug_cleanup, 0, images=False)
+    assert source.success
+    turned = _turned_mug_scene(mug_cleanup, source)
+    first = mug_cleanup.observe(render=False)
+    annotation = HeuristicAnnotator().annotate(
+        source, SourceRef("memory", 0), np.random.default_rng(0)
+    )
+    result = GeometricRetargeter().retarget(annotation, source, first)
+    plan = plan_actions(source, annotation, result.key_poses)
+    demo = execute_actions(mug_cleanup, mug_cleanup.scene, plan.actions, first=first)
+    assert demo.success, mug_cleanup.success_report()
+    closes = [
+        f.timestep
+        for f in gripper_events(source.actions[:, 7])
+        if f.reason is FrameReason.GRIPPER_CLOSES
+    ]
+    grasp = closes[1]  # the first close holds the drawer handle, the second the mug's
+    assert abs(_yaw_change(demo, source, grasp, grasp) - MUG_TURN) < np.radians(3)
+    handle = (turned @ mug_grip_point()).position
+    assert np.linalg.norm(demo.eef_poses[grasp, :3] - handle) < 0.01

@@ -97,6 +97,26 @@ def _coffee_spec(task: str) -> ExpertSpec:
     return ExpertSpec(task, phases, anchors)
 
 
+def _mug_cleanup_spec(task: str) -> ExpertSpec:
+    # MimicGen's MugCleanup: open the drawer (drawer frame), grasp the mug (mug frame), then
+    # place it and close the drawer. Objects are read in the new scene's first observation,
+    # where the drawer is still closed: what happens with it open follows the cabinet.
+    phases = (
+        Mark(Event.OPEN, "drawer", 1, MIMICGEN_OFFSET),
+        Mark(Event.CLOSE, "mug", 2, MIMICGEN_OFFSET),
+        Mark(Event.END, "cabinet"),
+    )
+    anchors = (
+        Mark(Event.CLOSE, "drawer_handle"),
+        Mark(Event.OPEN, "cabinet"),
+        Mark(Event.CLOSE, "mug", 2),
+        Mark(Event.OPEN, "cabinet", 2),
+        Mark(Event.CLOSE, "cabinet", 3),
+        Mark(Event.END, "cabinet"),
+    )
+    return ExpertSpec(task, phases, anchors)
+
+
 EXPERT_SPECS: dict[str, ExpertSpec] = {
     "pick-place": ExpertSpec(
         "pick-place",
@@ -105,6 +125,7 @@ EXPERT_SPECS: dict[str, ExpertSpec] = {
     ),
     **{task: _stack_spec(task) for task in ("stack", "stack-flipped", "stack-walking")},
     **{task: _coffee_spec(task) for task in ("coffee", "coffee-d1")},
+    **{task: _mug_cleanup_spec(task) for task in ("mug-cleanup", "mug-cleanup-d1")},
 }
 
 

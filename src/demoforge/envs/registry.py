@@ -96,6 +96,13 @@ TASKS: dict[str, TaskSpec] = {
             300,
             "coffee:Coffee",
         ),
+        *_suite_specs(
+            "mug-cleanup",
+            "Open the drawer, pick up the mug, place it in the drawer, then close the drawer.",
+            ("mug", "cabinet", "drawer", "drawer_handle"),
+            500,
+            "mug_cleanup:MugCleanup",
+        ),
     )
 }
 

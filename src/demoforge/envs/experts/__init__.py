@@ -11,7 +11,10 @@ from demoforge.envs.experts.blocks import block_expert
 from demoforge.envs.experts.motion import HumanStyle, ScriptedExpert, Segment
 
 # The robosuite tasks' experts, imported only when asked (they import the task models).
-_SUITE_EXPERTS = {"coffee": "coffee:coffee_expert"}
+_SUITE_EXPERTS = {
+    "coffee": "coffee:coffee_expert",
+    "mug-cleanup": "mug_cleanup:mug_cleanup_expert",
+}
 
 
 def make_expert(scene: Scene, first_obs: Observation, rng: np.random.Generator) -> ScriptedExpert:

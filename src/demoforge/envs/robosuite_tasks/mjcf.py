@@ -78,9 +78,12 @@ def hinge(name: str, axis: Vec, low: float, high: float, *, damping: float) -> s
     )
 
 
-def slide(name: str, axis: Vec, low: float, high: float, *, damping: float) -> str:
-    """A slide joint along ``axis``, limited to [low, high] [m]."""
+def slide(
+    name: str, axis: Vec, low: float, high: float, *, damping: float, frictionloss: float = 0.0
+) -> str:
+    """A slide joint along ``axis``, limited to [low, high] [m]; ``frictionloss`` [N] holds it."""
     return (
         f'<joint name="{name}" type="slide" axis="{_v(axis)}" limited="true" '
-        f'range="{low:.6g} {high:.6g}" damping="{damping:.6g}"/>'
+        f'range="{low:.6g} {high:.6g}" damping="{damping:.6g}" '
+        f'frictionloss="{frictionloss:.6g}"/>'
     )
