@@ -2,12 +2,17 @@
 
 from __future__ import annotations
 
+import os
 from collections.abc import Callable
 from pathlib import Path
 
 import pytest
 
 from demoforge.data.sources import record_expert_demos, write_source_dataset
+
+# MuJoCo picks its GL backend when first imported, by whichever test imports it first (robosuite
+# does so on collection): offscreen EGL, as the library itself defaults to, for every test.
+os.environ.setdefault("MUJOCO_GL", "egl")
 
 
 @pytest.fixture(scope="session")

@@ -10,6 +10,8 @@ offscreen (``MUJOCO_GL=egl`` where there is no display).
 
 from __future__ import annotations
 
+import os
+
 import numpy as np
 from numpy.typing import NDArray
 from scipy.spatial.transform import Rotation
@@ -100,6 +102,7 @@ def render_mug_episode(
 
     ``depth_noise`` [m] is the standard deviation of Gaussian noise added to the depth.
     """
+    os.environ.setdefault("MUJOCO_GL", "egl")  # offscreen, no display needed (before import)
     mujoco = require("mujoco", "the simulated mug scene")
     rig = rig or RigConfig()
     cameras = ring_cameras(rig)
