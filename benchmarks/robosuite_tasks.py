@@ -36,7 +36,7 @@ from demoforge.envs import make_env
 from demoforge.generate.config import GenerateConfig
 from demoforge.generate.loop import generate
 
-TASKS = ["coffee"]
+TASKS = ["coffee", "mug-cleanup"]
 ANNOTATORS = ["heuristic", "mimicgen"]
 # Table I of the paper (%): best annotation and the MimicGen baseline.
 PAPER = {"mug-cleanup": (44.0, 29.5), "kitchen": (60.0, 42.7), "coffee": (89.0, 78.2)}

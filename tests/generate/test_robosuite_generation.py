@@ -27,7 +27,11 @@ from demoforge.data.sources import (  # noqa: E402
     write_source_dataset,
 )
 from demoforge.envs.robosuite_tasks.coffee import Coffee  # noqa: E402
-from demoforge.envs.robosuite_tasks.mug_cleanup import MugCleanup, mug_grip_point  # noqa: E402
+from demoforge.envs.robosuite_tasks.mug_cleanup import (  # noqa: E402
+    MUG_HALF_HEIGHT,
+    MugCleanup,
+    mug_grip_point,
+)
 from demoforge.envs.rollout import execute_actions  # noqa: E402
 from demoforge.generate.config import GenerateConfig  # noqa: E402
 from demoforge.generate.loop import generate  # noqa: E402
@@ -122,37 +126,66 @@ def mug_cleanup() -> Iterator[MugCleanup]:
     env.close()
 
 
+@pytest.fixture(scope="module")
+def mug_source(mug_cleanup: MugCleanup) -> Demo:
+    demo = record_expert_demo(mug_cleanup, 0, images=False)
+    assert demo.success
+    return demo
+
+
 def _turned_mug_scene(env: MugCleanup, source: Demo) -> Pose:
     """Reset ``env`` to the source scene with the mug moved and turned by MUG_TURN."""
     mug = source.scene.object_poses["mug"]
     turned = Pose(
         mug.position + [0.02, 0.02, 0.0], Rotation.from_euler("z", MUG_TURN) * mug.rotation
     )
-    base = turned @ Pose.from_position(
-        [0.0, 0.0, -mug.position[2] + env.scene.object_poses["cabinet"].position[2]]
-    )
+    base = turned @ Pose.from_position([0.0, 0.0, -MUG_HALF_HEIGHT])
     env.reset_to(env.make_scene(source.scene.object_poses["cabinet"], base))
     return turned
 
 
-def test_a_turned_mug_is_grasped_by_its_turned_handle(mug_cleanup: MugCleanup) -> None:
-    source = record_expert_demo(mug_cleanup, 0, images=False)
-    assert source.success
-    turned = _turned_mug_scene(mug_cleanup, source)
-    first = mug_cleanup.observe(render=False)
-    annotation = HeuristicAnnotator().annotate(
-        source, SourceRef("memory", 0), np.random.default_rng(0)
-    )
-    result = GeometricRetargeter().retarget(annotation, source, first)
-    plan = plan_actions(source, annotation, result.key_poses)
-    demo = execute_actions(mug_cleanup, mug_cleanup.scene, plan.actions, first=first)
-    assert demo.success, mug_cleanup.success_report()
+def _mug_grasp_step(source: Demo) -> int:
     closes = [
         f.timestep
         for f in gripper_events(source.actions[:, 7])
         if f.reason is FrameReason.GRIPPER_CLOSES
     ]
-    grasp = closes[1]  # the first close holds the drawer handle, the second the mug's
-    assert abs(_yaw_change(demo, source, grasp, grasp) - MUG_TURN) < np.radians(3)
+    return closes[1]  # the first close holds the drawer handle, the second the mug's
+
+
+def test_a_turned_mug_is_grasped_by_its_turned_handle(
+    mug_cleanup: MugCleanup, mug_source: Demo
+) -> None:
+    turned = _turned_mug_scene(mug_cleanup, mug_source)
+    first = mug_cleanup.observe(render=False)
+    annotation = HeuristicAnnotator().annotate(
+        mug_source, SourceRef("memory", 0), np.random.default_rng(0)
+    )
+    result = GeometricRetargeter().retarget(annotation, mug_source, first)
+    plan = plan_actions(mug_source, annotation, result.key_poses)
+    demo = execute_actions(mug_cleanup, mug_cleanup.scene, plan.actions, first=first)
+    assert demo.success, mug_cleanup.success_report()
+    grasp = _mug_grasp_step(mug_source)
+    assert abs(_yaw_change(demo, mug_source, grasp, grasp) - MUG_TURN) < np.radians(3)
     handle = (turned @ mug_grip_point()).position
     assert np.linalg.norm(demo.eef_poses[grasp, :3] - handle) < 0.01
+
+
+def test_mimicgen_grasps_the_turned_mug_by_its_turned_handle(
+    mug_cleanup: MugCleanup, mug_source: Demo
+) -> None:
+    turned = _turned_mug_scene(mug_cleanup, mug_source)
+    first = mug_cleanup.observe(render=False)
+    spec = expert_spec("mug-cleanup")
+    actions = plan_mimicgen(mug_source, spec, first, np.random.default_rng(0))
+    demo = execute_actions(mug_cleanup, mug_cleanup.scene, actions, first=first)
+    assert demo.success, mug_cleanup.success_report()
+    handle = (turned @ mug_grip_point()).position
+    at_handle = int(np.argmin(np.linalg.norm(actions[:, :3] - handle, axis=1)))
+    assert np.linalg.norm(actions[at_handle, :3] - handle) < 0.01
+    grasp = _mug_grasp_step(mug_source)
+    turn = (
+        Rotation.from_quat(actions[at_handle, 3:7])
+        * Rotation.from_quat(mug_source.actions[grasp, 3:7]).inv()
+    )
+    assert abs(turn.as_rotvec()[2] - MUG_TURN) < np.radians(1)

@@ -27,6 +27,7 @@ DROP = 0.006  # [m] the mug's base over the drawer floor at release
 PULL_SHORT = 0.004  # [m] stop the pull this short of the drawer's end stop
 PUSH_PAST = 0.008  # [m] push this far past the closed position (the end stop holds it)
 CLOSE_STEPS = 12  # control steps the gripper needs to close on a handle
+LINE_UP_STEPS = 10  # control steps to settle over a grasp point (after a large turn, too)
 
 
 def _yaw(pose: Pose) -> float:
@@ -41,7 +42,7 @@ def _grasp(at: Pose, *, then: list[Segment]) -> list[Segment]:
     """Come down onto ``at`` from above, close, then play ``then`` (closed)."""
     return [
         Segment(pose_target(_up(at, ABOVE))),
-        Segment(None),  # line up over the grasp point before going down
+        Segment(None, hold_steps=LINE_UP_STEPS),  # settle over the grasp point, then go down
         Segment(pose_target(at)),
         Segment(None),
         Segment(None, gripper=GRIPPER_CLOSED, hold_steps=CLOSE_STEPS),

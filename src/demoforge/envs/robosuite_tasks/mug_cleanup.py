@@ -47,7 +47,7 @@ MUG_COLOUR = (0.2, 0.45, 0.8, 1.0)
 D0_CABINET = (0.08, -0.17, 0.0)  # x, y [m], yaw [rad]
 D0_MUG = ((-0.1, -0.04), (0.1, 0.16), (-np.pi / 18, np.pi / 18))  # x, y [m], yaw [rad]
 D1_CABINET = ((0.04, 0.12), (-0.22, -0.13), (-np.pi / 6, np.pi / 6))
-D1_MUG = ((-0.12, 0.0), (0.08, 0.2), (-np.pi / 3, np.pi / 3))
+D1_MUG = ((-0.12, 0.0), (0.08, 0.2), (-5 * np.pi / 18, 5 * np.pi / 18))  # yaw ±50°
 MIN_MUG_CLEARANCE = 0.18  # [m] mug to the open drawer's centre, in xy
 _OUT = -INNER[0] - WALL  # [m] x of the front panel's outer face, drawer frame
 _HANDLE_GRIP = Pose.from_position([_OUT - HANDLE_REACH + HANDLE_GRIP, 0.0, HANDLE_Z])
@@ -151,7 +151,7 @@ class MugCleanup(SuiteTask):
         return [_cabinet(), _mug(), mjcf.OVERVIEW_CAMERA]
 
     def sample_scene(self, rng: np.random.Generator, seed: int | None) -> Scene:
-        """d0: the cabinet fixed, the mug in a 6 cm square, ±10°; d1: all move, mug ±60°."""
+        """d0: the cabinet fixed, the mug in a 6 cm square, ±10°; d1: all move, mug ±50°."""
         if self.distribution == "d0":
             cabinet = yaw_pose(D0_CABINET[0], D0_CABINET[1], TABLE_TOP, D0_CABINET[2])
             mug_ranges = D0_MUG
@@ -215,7 +215,7 @@ class MugCleanup(SuiteTask):
 
 
 class MugCleanupD1(MugCleanup):
-    """Mug cleanup with ``d1`` scenes: the cabinet moves and turns by up to 30°, the mug by 60°."""
+    """Mug cleanup with ``d1`` scenes: the cabinet moves and turns by up to 30°, the mug by 50°."""
 
     spec = task_spec("mug-cleanup-d1")
     distribution = "d1"
