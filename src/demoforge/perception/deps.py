@@ -9,8 +9,10 @@ from __future__ import annotations
 import importlib
 import sys
 from types import ModuleType
+from typing import Any
 
 from demoforge.errors import require_module
+from demoforge.perception.errors import PerceptionError
 
 INSTALL_HINT = "install the perception extra: pip install -e '.[perception]'"
 
@@ -66,3 +68,23 @@ def first_line(exc: BaseException) -> str:
     """The first line of an exception's message (its type name when it has none)."""
     text = str(exc).strip()
     return text.splitlines()[0] if text else type(exc).__name__
+
+
+def load_pretrained(
+    model_class: str, processor_class: str, name_or_path: str, label: str, needs: str
+) -> tuple[Any, Any]:
+    """A transformers model and its processor from a Hub name or a local folder.
+
+    ``label`` names the model in errors (e.g. "SAM"); ``needs`` says what a local folder
+    must hold. Any failure to load is one :class:`PerceptionError`.
+    """
+    transformers = require_transformers(label)
+    try:
+        processor = getattr(transformers, processor_class).from_pretrained(name_or_path)
+        model = getattr(transformers, model_class).from_pretrained(name_or_path)
+    except (OSError, ValueError) as exc:
+        raise PerceptionError(
+            f"cannot load {label} from {name_or_path!r}: {first_line(exc)}; give a Hugging "
+            f"Face model name (fetched once, needs the network) or a local folder holding {needs}"
+        ) from exc
+    return model, processor

@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from demoforge.perception.deps import first_line, require_transformers
+from demoforge.perception.deps import load_pretrained
 from demoforge.perception.detect import Detection
 from demoforge.perception.errors import PerceptionError
 
@@ -97,16 +97,13 @@ class GroundingDinoDetector:
         cls, name_or_path: str, *, box_threshold: float = 0.35, device: str = "cpu"
     ) -> GroundingDinoDetector:
         """The model and processor named ``name_or_path`` (Hub name or local folder)."""
-        transformers = require_transformers("Grounding DINO detection")
-        try:
-            processor = transformers.GroundingDinoProcessor.from_pretrained(name_or_path)
-            model = transformers.GroundingDinoForObjectDetection.from_pretrained(name_or_path)
-        except (OSError, ValueError) as exc:
-            raise PerceptionError(
-                f"cannot load Grounding DINO from {name_or_path!r}: {first_line(exc)}; give a "
-                f"Hugging Face model name (fetched once, needs the network) or a local folder "
-                f"holding config.json, the weights and the processor files"
-            ) from exc
+        model, processor = load_pretrained(
+            "GroundingDinoForObjectDetection",
+            "GroundingDinoProcessor",
+            name_or_path,
+            "Grounding DINO",
+            "config.json, the weights and the processor files",
+        )
         return cls(model, processor, box_threshold=box_threshold, device=device)
 
     def detect(self, rgb: NDArray[np.uint8], prompts: Sequence[str]) -> list[Detection]:

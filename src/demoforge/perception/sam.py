@@ -13,8 +13,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from demoforge.perception.deps import first_line, require_transformers
-from demoforge.perception.errors import PerceptionError
+from demoforge.perception.deps import load_pretrained
 
 DEFAULT_SEGMENTER = "facebook/sam-vit-base"
 
@@ -38,16 +37,13 @@ class SamSegmenter:
         cls, name_or_path: str, *, mask_threshold: float = 0.0, device: str = "cpu"
     ) -> SamSegmenter:
         """The model and processor named ``name_or_path`` (Hub name or local folder)."""
-        transformers = require_transformers("SAM segmentation")
-        try:
-            processor = transformers.SamProcessor.from_pretrained(name_or_path)
-            model = transformers.SamModel.from_pretrained(name_or_path)
-        except (OSError, ValueError) as exc:
-            raise PerceptionError(
-                f"cannot load SAM from {name_or_path!r}: {first_line(exc)}; give a Hugging "
-                f"Face model name (fetched once, needs the network) or a local folder holding "
-                f"config.json, the weights and preprocessor_config.json"
-            ) from exc
+        model, processor = load_pretrained(
+            "SamModel",
+            "SamProcessor",
+            name_or_path,
+            "SAM",
+            "config.json, the weights and preprocessor_config.json",
+        )
         return cls(model, processor, mask_threshold=mask_threshold, device=device)
 
     def segment(self, rgb: NDArray[np.uint8], boxes: NDArray[np.float64]) -> NDArray[np.bool_]:
