@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from abc import ABC, abstractmethod
 from dataclasses import dataclass, field
 from typing import Protocol, runtime_checkable
 
@@ -9,6 +10,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from demoforge.core import Observation, Scene
+from demoforge.core.seeding import np_random
 from demoforge.errors import SceneError
 
 
@@ -114,3 +116,31 @@ class TaskEnv(Protocol):
     def close(self) -> None:
         """Release the simulator."""
         ...
+
+
+class SceneEpisodes(ABC):
+    """What the simulated tasks share: an episode starts from a scene, sampled or stored.
+
+    Subclasses provide :meth:`sample_scene` and :meth:`reset_to`, and set ``_scene`` there.
+    """
+
+    _scene: Scene | None = None
+
+    @abstractmethod
+    def sample_scene(self, rng: np.random.Generator, seed: int | None) -> Scene:
+        """Draw an initial scene that is not already solved."""
+
+    @abstractmethod
+    def reset_to(self, scene: Scene) -> Observation:
+        """Restore ``scene`` exactly and return the first observation."""
+
+    @property
+    def scene(self) -> Scene:
+        """The initial scene of the current episode."""
+        if self._scene is None:
+            raise RuntimeError("call reset() or reset_to() before reading the scene")
+        return self._scene
+
+    def reset(self, seed: int | None = None) -> Observation:
+        """Sample a scene from ``seed`` and start an episode in it."""
+        return self.reset_to(self.sample_scene(np_random(seed), seed))

@@ -6,7 +6,7 @@ base at x = -0.6 m, panda-gym's end-effector IK with the gripper pointing down.
 
 from __future__ import annotations
 
-from abc import ABC, abstractmethod
+from abc import abstractmethod
 from collections.abc import Mapping
 from dataclasses import dataclass
 
@@ -15,8 +15,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from demoforge.core import Observation, Pose, Scene
 from demoforge.core.demo import ACTION_DIM
-from demoforge.core.seeding import np_random
-from demoforge.envs.base import TaskSpec
+from demoforge.envs.base import SceneEpisodes, TaskSpec
 from demoforge.envs.controller import PGainConfig, goal_to_displacement_action
 from demoforge.envs.quiet import c_output_silenced
 
@@ -39,7 +38,7 @@ class CameraConfig:
     fov: float = 60.0
 
 
-class BlockWorld(ABC):
+class BlockWorld(SceneEpisodes):
     """Base of the block tasks; a subclass defines its bodies, scenes and success test.
 
     Subclasses provide :meth:`_build_bodies`, :meth:`sample_scene`, :meth:`_apply_scene`,
@@ -94,10 +93,6 @@ class BlockWorld(ABC):
         """Create the task's blocks and ghosts in ``self.sim``."""
 
     @abstractmethod
-    def sample_scene(self, rng: np.random.Generator, seed: int | None) -> Scene:
-        """Draw an initial scene that is not already solved."""
-
-    @abstractmethod
     def _apply_scene(self, scene: Scene) -> None:
         """Place bodies as ``scene`` says (called on a freshly restored world)."""
 
@@ -113,17 +108,6 @@ class BlockWorld(ABC):
         """Called after each control step (e.g. to move walking blocks)."""
 
     # -- TaskEnv -------------------------------------------------------------------------------
-    @property
-    def scene(self) -> Scene:
-        """The initial scene of the current episode."""
-        if self._scene is None:
-            raise RuntimeError("call reset() or reset_to() before reading the scene")
-        return self._scene
-
-    def reset(self, seed: int | None = None) -> Observation:
-        """Sample a scene from ``seed`` and start an episode in it."""
-        return self.reset_to(self.sample_scene(np_random(seed), seed))
-
     def reset_to(self, scene: Scene) -> Observation:
         """Restore the world as built, then place everything as ``scene`` says."""
         self.spec.check_scene(scene)

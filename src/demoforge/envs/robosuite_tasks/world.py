@@ -15,7 +15,7 @@ from __future__ import annotations
 import logging
 import os
 import xml.etree.ElementTree as ET
-from abc import ABC, abstractmethod
+from abc import abstractmethod
 from collections import OrderedDict
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -27,8 +27,7 @@ from scipy.spatial.transform import Rotation
 
 from demoforge.core import Observation, Pose, Scene
 from demoforge.core.demo import ACTION_DIM
-from demoforge.core.seeding import np_random
-from demoforge.envs.base import TaskSpec
+from demoforge.envs.base import SceneEpisodes, TaskSpec
 from demoforge.envs.quiet import c_output_silenced
 from demoforge.errors import DependencyNotInstalled
 
@@ -105,7 +104,7 @@ class _PrimitiveEnv(ManipulationEnv):
         return 0.0
 
 
-class SuiteTask(ABC):
+class SuiteTask(SceneEpisodes):
     """Base of the robosuite tasks; a subclass defines its bodies, scenes and success test.
 
     Subclasses provide :meth:`bodies` (MJCF strings, one per top-level body, including the
@@ -180,17 +179,6 @@ class SuiteTask(ABC):
         """Called once the scene is placed, before the first observation."""
 
     # -- TaskEnv -------------------------------------------------------------------------------
-    @property
-    def scene(self) -> Scene:
-        """The initial scene of the current episode."""
-        if self._scene is None:
-            raise RuntimeError("call reset() or reset_to() before reading the scene")
-        return self._scene
-
-    def reset(self, seed: int | None = None) -> Observation:
-        """Sample a scene from ``seed`` and start an episode in it."""
-        return self.reset_to(self.sample_scene(np_random(seed), seed))
-
     def reset_to(self, scene: Scene) -> Observation:
         """Reset the MuJoCo state and the controller, then place everything as ``scene`` says."""
         self.spec.check_scene(scene)
