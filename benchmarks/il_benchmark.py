@@ -1,7 +1,7 @@
 """Imitation learning on generated data: IL alone vs the ensemble vs the feed-forward agent.
 
     python benchmarks/il_benchmark.py                       # the study -> benchmarks/results/il.md
-    python benchmarks/il_benchmark.py --quick               # a smoke run, written to the temp folder
+    python benchmarks/il_benchmark.py --quick               # a smoke run, to the temp folder
 
 The study of the paper's Tables II-III on our block tasks: for ``stack`` and ``pick-place``,
 one scripted source demo (seed 0) is turned into 200 demos by ``demoforge generate``
