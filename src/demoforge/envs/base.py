@@ -121,7 +121,8 @@ class TaskEnv(Protocol):
 class SceneEpisodes(ABC):
     """What the simulated tasks share: an episode starts from a scene, sampled or stored.
 
-    Subclasses provide :meth:`sample_scene` and :meth:`reset_to`, and set ``_scene`` there.
+    Subclasses provide :meth:`sample_scene`, :meth:`reset_to` (which sets ``_scene``) and
+    :meth:`success_report`.
     """
 
     _scene: Scene | None = None
@@ -133,6 +134,10 @@ class SceneEpisodes(ABC):
     @abstractmethod
     def reset_to(self, scene: Scene) -> Observation:
         """Restore ``scene`` exactly and return the first observation."""
+
+    @abstractmethod
+    def success_report(self) -> dict[str, bool]:
+        """Each success criterion by name."""
 
     @property
     def scene(self) -> Scene:

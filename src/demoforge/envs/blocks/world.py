@@ -100,10 +100,6 @@ class BlockWorld(SceneEpisodes):
     def _object_poses(self) -> dict[str, Pose]:
         """Current pose of every named object."""
 
-    @abstractmethod
-    def success_report(self) -> dict[str, bool]:
-        """Each success criterion by name."""
-
     def _after_step(self) -> None:  # noqa: B027 - an optional hook, empty by design
         """Called after each control step (e.g. to move walking blocks)."""
 

@@ -157,20 +157,12 @@ class SuiteTask(SceneEpisodes):
         """The task's MJCF bodies (and camera), added to the world body of the model."""
 
     @abstractmethod
-    def sample_scene(self, rng: np.random.Generator, seed: int | None) -> Scene:
-        """Draw an initial scene of this task's distribution that is not already solved."""
-
-    @abstractmethod
     def apply_scene(self, scene: Scene) -> None:
         """Set fixture and object poses (and joints) as ``scene`` says, on a reset state."""
 
     @abstractmethod
     def object_poses(self) -> dict[str, Pose]:
         """Current pose of every named object."""
-
-    @abstractmethod
-    def success_report(self) -> dict[str, bool]:
-        """Each success criterion by name."""
 
     def after_step(self) -> None:  # noqa: B027 - an optional hook, empty by design
         """Called after each control step."""
