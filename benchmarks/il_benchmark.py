@@ -180,16 +180,20 @@ def ensure_eval(name: str, config: EvaluateConfig, study: Study) -> dict[str, An
     )
 
 
-def run_study(study: Study) -> dict[str, Any]:
+def run_study(study: Study, trained_on: str | None = None) -> dict[str, Any]:
     """Every cell: per task and size, IL and ensemble per training seed; FF per task.
 
-    Each policy is evaluated on every task it serves as soon as it is trained.
+    Each policy is evaluated on every task it serves as soon as it is trained. With
+    ``trained_on`` only the policies trained on that task (and their evaluations) are made,
+    so two processes can share the study, one core each.
     """
     runs = {
-        task: ensure_run(task, study) for task in sorted(set(TRAINED_ON[t] for t in study.tasks))
+        task: ensure_run(task, study)
+        for task in sorted(set(TRAINED_ON[t] for t in study.tasks))
+        if trained_on in (None, task)
     }
     cells: dict[str, Any] = {}
-    for task in study.tasks:
+    for task in (t for t in study.tasks if TRAINED_ON[t] in runs):
         ff = ensure_eval(
             f"{task}-ff",
             EvaluateConfig(task=task, agent=AgentKind.FF, episodes=study.episodes,
@@ -288,6 +292,12 @@ def main() -> None:
     parser.add_argument("--nice", action="store_true", help="run at the lowest CPU priority")
     parser.add_argument("--out", type=Path, help="the markdown table")
     parser.add_argument("--episodes", type=int, help="evaluation episodes per trial")
+    parser.add_argument(
+        "--trained-on",
+        choices=sorted(set(TRAINED_ON.values())),
+        help="only the policies trained on this task and their cells (no table): a second "
+        "process can take the other task; rerun without it to write the table",
+    )
     args = parser.parse_args()
     if args.nice:
         os.nice(19)
@@ -319,7 +329,10 @@ def main() -> None:
     if study.quick and out.resolve().is_relative_to(Path("benchmarks/results").resolve()):
         raise SystemExit("a --quick table is not the study: write it outside benchmarks/results")
     start = time.perf_counter()
-    results = run_study(study)
+    results = run_study(study, args.trained_on)
+    if args.trained_on:
+        _log(f"the cells of the {args.trained_on} policies are done; rerun without --trained-on")
+        return
     command = "python benchmarks/il_benchmark.py" + (" --quick" if study.quick else "")
     text = markdown(study, results, command, time.perf_counter() - start)
     _save(study.results / "results.json", results)
