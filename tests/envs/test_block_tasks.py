@@ -198,12 +198,16 @@ def test_walking_blocks_move_until_picked_up() -> None:
     try:
         obs = env.reset(0)
         home = np.concatenate([obs.eef_pose.as_pos_quat(), [-1.0]])
-        for _ in range(10):
+        steps = []
+        for _ in range(50):
             before = {n: obs.object_poses[n].position for n in ("blue_block", "green_block")}
             obs = env.step(home)
             for name, p0 in before.items():
-                step = np.linalg.norm(obs.object_poses[name].position[:2] - p0[:2])
-                assert step == pytest.approx(0.0004, abs=5e-5)
+                steps.append(np.linalg.norm(obs.object_poses[name].position[:2] - p0[:2]))
+        # 20 physics steps of 0.4 mm in random directions per control step: at most 8 mm,
+        # sqrt(20) x 0.4 mm = 1.8 mm RMS.
+        assert 0.0 < min(steps) and max(steps) <= 20 * 0.0004 + 1e-9
+        assert np.sqrt(np.mean(np.square(steps))) == pytest.approx(np.sqrt(20) * 0.0004, rel=0.3)
         # Once the expert has picked and placed both blocks they walk no more.
         demo = record_expert_demo(env, 2)
         assert demo.success

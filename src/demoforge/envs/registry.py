@@ -85,7 +85,7 @@ TASKS: dict[str, TaskSpec] = {
             step_budget=300,
             workspace=_BLOCK_WORKSPACE,
             entry_point=f"{_BLOCKS}:StackWalkingEnv",
-            notes="Blocks on the ground take a random 0.4 mm step every control step until "
+            notes="Blocks on the ground take a random 0.4 mm step every physics step (2 ms) until "
             "picked up.",
         ),
         *_suite_specs(
@@ -102,6 +102,14 @@ TASKS: dict[str, TaskSpec] = {
             ("mug", "cabinet", "drawer", "drawer_handle"),
             500,
             "mug_cleanup:MugCleanup",
+        ),
+        *_suite_specs(
+            "kitchen",
+            "Turn on the stove, place the pot on the stove, add the bread to the pot, move the "
+            "pot from the stove to the serving area, then turn off the stove.",
+            ("pot", "bread", "stove", "button", "serving_region"),
+            900,
+            "kitchen:Kitchen",
         ),
     )
 }

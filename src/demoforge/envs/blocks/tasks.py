@@ -24,7 +24,11 @@ MIN_BLOCK_SEPARATION = 0.1  # [m] between block centres, in xy
 MIN_GOAL_CLEARANCE = 0.08  # [m] between a block and the goal, in xy: never already solved
 AIR_GOAL_PROBABILITY = 0.7  # panda-gym's pick-and-place: 30% of goals lie on the table
 AIR_GOAL_HEIGHT = 0.2  # [m] highest goal above the table-top block height
-WALK_STEP = 0.0004  # [m] a walking block's random step per control step
+# [m] a walking block's random step per physics time step (2 ms; 20 to a control step), as
+# the paper says "0.4 mm in a random direction each timestep": about 1.8 mm per control step
+# and 2.4 cm over a 180-step episode (at 0.4 mm per control step the blocks drift only 5 mm,
+# and an open-loop plan barely notices, unlike the paper's 14% feed-forward success).
+WALK_STEP = 0.0004
 LIFT_HEIGHT = BLOCK_SIZE / 2 + 0.01  # [m] above this a block counts as picked up
 
 
@@ -163,7 +167,7 @@ class StackFlippedEnv(StackEnv):
 
 
 class StackWalkingEnv(StackEnv):
-    """As stack, but blocks on the ground take a random 0.4 mm step every control step.
+    """As stack, but blocks on the ground take a random 0.4 mm step every physics step.
 
     A block stops for good once the robot touches it or lifts it.
     """
@@ -184,6 +188,7 @@ class StackWalkingEnv(StackEnv):
             if self._stopped[block] or pose.position[2] > LIFT_HEIGHT or self.touching_robot(block):
                 self._stopped[block] = True
                 continue
-            angle = self._walk_rng.uniform(0.0, 2 * np.pi)
-            step = WALK_STEP * np.array([np.cos(angle), np.sin(angle), 0.0])
+            # The physics steps of this control step's walk, applied at its end.
+            angles = self._walk_rng.uniform(0.0, 2 * np.pi, size=self.sim.n_substeps)
+            step = WALK_STEP * np.array([np.cos(angles).sum(), np.sin(angles).sum(), 0.0])
             self.set_body_pose(block, Pose(pose.position + step, pose.rotation))
