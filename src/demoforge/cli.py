@@ -34,7 +34,8 @@ JsonFlag = Annotated[
 ]
 
 
-def _progress() -> Any:
+def _progress(*, quiet: bool = False) -> Any:
+    """A progress bar on the terminal (none with ``quiet``: e.g. while an operator is asked)."""
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
     return Progress(
@@ -44,7 +45,7 @@ def _progress() -> Any:
         TimeElapsedColumn(),
         console=err,
         transient=True,
-        disable=not err.is_terminal,  # a log file gets the summary line, not bar redraws
+        disable=quiet or not err.is_terminal,  # a log file gets the summary, not bar redraws
     )
 
 
@@ -558,6 +559,14 @@ def generate(
             "--annotation-attempts", min=1, help="Tries per LLM annotation (reject and retry)."
         ),
     ] = 3,
+    robot: Annotated[
+        Path | None,
+        typer.Option(
+            "--robot",
+            help="Hardware set-up YAML (see demoforge.robot.setup): roll out on the robot, one "
+            "attempt at a time; the terminal asks you to set up each scene and to judge it.",
+        ),
+    ] = None,
 ) -> None:
     """Generate demos: retarget and warp the source demo to new scenes, keep the successes."""
     from demoforge.generate.config import GenerateConfig
@@ -584,8 +593,9 @@ def generate(
         description=description,
         prompt_dir=prompt_dir,
         llm_annotation_attempts=annotation_attempts,
+        robot=robot,
     )
-    with _progress() as progress:
+    with _progress(quiet=robot is not None) as progress:  # a bar would redraw over the prompts
         bar = progress.add_task(f"generating {task}", total=num_demos)
 
         def show(stats: dict[str, Any]) -> None:
@@ -597,6 +607,8 @@ def generate(
             )
 
         result = run_generation(config, resume=resume, on_progress=show)
+    if result.aborted:
+        raise DemoforgeError(result.message)
     _report_generation(result)
     if not result.complete:
         raise typer.Exit(1)

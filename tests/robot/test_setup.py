@@ -5,6 +5,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from demoforge.core import Pose
 from demoforge.robot import setup as hardware_setup
 from demoforge.robot.errors import RobotConfigError
 from demoforge.robot.setup import load_setup
@@ -20,13 +21,23 @@ def test_the_documented_example_loads(tmp_path: Path) -> None:
     assert setup.limits.max_step == 0.02 and setup.limits.workspace.high == (0.75, 0.35, 0.6)
     assert np.allclose(setup.home_pose().position, [0.45, 0.0, 0.35])
     assert [c.name for c in setup.cameras] == ["overview"] and setup.cameras[0].fps == 30
+    perception = setup.perception
+    assert perception is not None and perception.reference == tmp_path / "demo-rgbd"  # beside it
+    assert perception.objects["green_block"] == "green cube"
+    assert perception.fixed_poses()["goal_region"].isclose(Pose.from_position([0.5, 0.1, 0.02]))
 
 
 @pytest.mark.parametrize(
     ("change", "message"),
     [
         (("max_step: 0.02", "max_step: -1"), r"limits: .*SafetyLimits.max_step must be positive"),
-        (("host: 172.16.0.2", "hots: 172.16.0.2"), r"host: Field required; hots: Extra inputs"),
+        (("host: 172.16.0.2", "hots: 172.16.0.2"), r"hots: Extra inputs are not permitted"),
+        (("host: 172.16.0.2", ""), r"setup: .*the franka driver needs host .* and cameras"),
+        (
+            ("      fixed:", "      masks: recorded\n      fixed:"),
+            r"recorded stands in .* simulated driver only",
+        ),
+        (("driver: franka", "driver: simulated"), r"driver: simulated needs simulated:"),
         (("high: [0.75, 0.35, 0.6]", "high: [0.75, 0.35, 0.0]"), r"workspace low .* below high"),
     ],
 )

@@ -15,7 +15,7 @@ from collections import deque
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from pathlib import Path
 from types import TracebackType
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from typing_extensions import override
 
@@ -28,6 +28,9 @@ from demoforge.generate.worker import (
     init_worker,
     run_attempt,
 )
+
+if TYPE_CHECKING:
+    from demoforge.robot.operator import Operator
 
 
 class Backend(ABC):
@@ -70,11 +73,14 @@ class Backend(ABC):
 
 
 class InlineBackend(Backend):
-    """One worker: the attempt runs in this process when its outcome is asked for."""
+    """One worker: the attempt runs in this process when its outcome is asked for.
 
-    def __init__(self, settings: WorkerSettings) -> None:
+    The only backend for a robot (``operator``: who is in its loop; see ``AttemptRunner``).
+    """
+
+    def __init__(self, settings: WorkerSettings, operator: Operator | None = None) -> None:
         super().__init__(1)
-        self._runner = AttemptRunner(settings)
+        self._runner = AttemptRunner(settings, operator)
         self._queue: deque[AttemptJob] = deque()
 
     @override

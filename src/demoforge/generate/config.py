@@ -55,6 +55,8 @@ class GenerateConfig(BaseModel):
     ``max_attempts`` bounds the rollouts of the whole run (default: 20 per requested demo,
     at least 100), so a run whose every attempt fails stops by itself; so does a run whose
     annotator gave no usable annotation ``max_annotation_failures`` times in a row.
+    ``robot``: a hardware set-up file (:mod:`demoforge.robot.setup`); the rollouts then run on
+    that robot, one at a time, with an operator in the loop, instead of in the simulator.
     """
 
     model_config = ConfigDict(frozen=True, extra="forbid")
@@ -78,12 +80,22 @@ class GenerateConfig(BaseModel):
     prompt_dir: Path | None = None
     llm_annotation_attempts: int = Field(default=3, ge=1)
     max_annotation_failures: int = Field(default=10, ge=1)
+    robot: Path | None = None
 
     @model_validator(mode="after")
     def _llm_needs_a_model(self) -> GenerateConfig:
         if self.annotator is AnnotatorKind.LLM and self.llm is None:
             raise ValueError(
                 "--annotator llm needs an LLM (--llm MODEL, and --llm-base-url for a local server)"
+            )
+        return self
+
+    @model_validator(mode="after")
+    def _hardware_runs_inline(self) -> GenerateConfig:
+        if self.robot is not None and (self.workers > 1 or self.backend is BackendKind.RAY):
+            raise ValueError(
+                "--robot rolls out on one robot, one attempt at a time: drop --workers and "
+                "--backend ray"
             )
         return self
 
@@ -111,6 +123,7 @@ class GenerateConfig(BaseModel):
             "seed": self.seed,
             "images": self.images,
             "retarget": self.retarget.value,
+            "robot": str(self.robot.resolve()) if self.robot is not None else None,
         }
 
     def to_record(self) -> dict[str, Any]:
@@ -118,4 +131,4 @@ class GenerateConfig(BaseModel):
         return {**self.model_dump(mode="json"), **self.identity()}
 
 
-RESUME_KEYS = ("task", "source", "annotator", "seed", "images", "retarget")
+RESUME_KEYS = ("task", "source", "annotator", "seed", "images", "retarget", "robot")

@@ -3,7 +3,9 @@
 Until ``num_demos`` successes: the bandit picks an annotation (or asks for a new one), a
 worker retargets and warps it to a fresh scene and rolls it out, a success is saved at
 once, and the outcome updates the bandit. Everything the loop learns is in the run store's
-journal, so ``resume`` rebuilds the exact state of a killed run.
+journal, so ``resume`` rebuilds the exact state of a killed run. On a robot the operator
+may stop the run (:class:`~demoforge.robot.errors.OperatorAbort`): the attempt under way
+is dropped, everything before it is kept, and ``resume`` goes on from there.
 """
 
 from __future__ import annotations
@@ -11,7 +13,7 @@ from __future__ import annotations
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -27,6 +29,10 @@ from demoforge.generate.sources import load_checked_sources
 from demoforge.generate.stats import run_stats
 from demoforge.generate.store import AttemptRecord, RunStore, RunStoreError
 from demoforge.generate.worker import MIMICGEN, AttemptJob, AttemptOutcome, WorkerSettings
+from demoforge.robot.errors import OperatorAbort
+
+if TYPE_CHECKING:
+    from demoforge.robot.operator import Operator
 
 DECISION_STREAM, SCENE_STREAM, NOISE_STREAM = 10, 11, 12
 
@@ -72,12 +78,13 @@ class RunState:
 
 @dataclass(frozen=True)
 class GenerateResult:
-    """Where the run's outputs are and what it achieved."""
+    """Where the run's outputs are and what it achieved (``aborted``: the operator stopped it)."""
 
     store: RunStore
     stats: dict[str, Any]
     complete: bool
     message: str
+    aborted: bool = False
 
 
 ProgressHook = Callable[[dict[str, Any]], None]
@@ -86,10 +93,14 @@ ProgressHook = Callable[[dict[str, Any]], None]
 class Generator:
     """One run of the loop; see :func:`generate`."""
 
-    def __init__(self, config: GenerateConfig, resume: bool) -> None:
+    def __init__(
+        self, config: GenerateConfig, resume: bool, operator: Operator | None = None
+    ) -> None:
         self.config = config
+        self.operator = operator
         self.store = RunStore(config.out)
-        self.sources = load_checked_sources(config.source, config.task)
+        # demos recorded on a robot have no simulator to replay in
+        self.sources = load_checked_sources(config.source, config.task, replay=config.robot is None)
         if resume:
             self.store.open_existing(config.identity(), keys=RESUME_KEYS)
         else:
@@ -260,7 +271,11 @@ class Generator:
             c.llm,
             c.prompt_dir,
             c.llm_annotation_attempts,
+            c.robot,
+            c.seed,
         )
+        if c.robot is not None:  # GenerateConfig allows a robot only with one local worker
+            return InlineBackend(settings, self.operator)
         if self.config.backend is BackendKind.RAY:
             return RayBackend(
                 settings, self.config.workers, self.config.ray_address, self.store.root / "ray"
@@ -274,16 +289,22 @@ REPORT_EVERY_S = 0.5  # stats.json and the progress hook, at most this often (an
 
 
 def generate(
-    config: GenerateConfig, *, resume: bool = False, on_progress: ProgressHook | None = None
+    config: GenerateConfig,
+    *,
+    resume: bool = False,
+    on_progress: ProgressHook | None = None,
+    operator: Operator | None = None,
 ) -> GenerateResult:
     """Generate ``config.num_demos`` successful demos into ``config.out`` (see module doc).
 
     Start-up (checking the sources, starting the workers) is timed apart from the run. With
     parallel workers the next attempt is decided while they run, so a worker that returns
     gets its next attempt at once; that decision counts the running attempts as pending.
+    ``operator``: who is in the loop of a robot run (default: the terminal).
     """
     launch = time.perf_counter()
-    run = Generator(config, resume)
+    run = Generator(config, resume, operator)
+    stopped: OperatorAbort | None = None
     waiting = 0.0
     attempts_left = config.attempt_limit - len(run.state.records)
     with run.backend() as backend:
@@ -302,7 +323,11 @@ def generate(
             if backend.capacity > 1 and spare is None and attempts_left > 0:
                 spare = run.next_job()
             wait_start = time.perf_counter()
-            outcome = backend.next_outcome()
+            try:
+                outcome = backend.next_outcome()
+            except OperatorAbort as exc:  # the attempt under way is dropped, not journaled
+                stopped = exc
+                break
             waiting += time.perf_counter() - wait_start
             needed -= outcome.success
             if spare is not None and 0 < needed and backend.in_flight < needed:
@@ -326,16 +351,26 @@ def generate(
     if run.state.successes:
         count = run.store.assemble_dataset(config.task, env_kwargs_for(config.task), config.seed)
     run.store.write_stats(stats)
-    message = _summary(run, config, complete, count)
-    return GenerateResult(run.store, stats, complete, message)
+    message = _summary(run, config, complete, count, stopped)
+    return GenerateResult(run.store, stats, complete, message, stopped is not None)
 
 
-def _summary(run: Generator, config: GenerateConfig, complete: bool, count: int) -> str:
+def _summary(
+    run: Generator,
+    config: GenerateConfig,
+    complete: bool,
+    count: int,
+    stopped: OperatorAbort | None = None,
+) -> str:
     """One line on how the run ended."""
     if complete:
         return f"{count} demos in {run.store.dataset_path}"
     attempts = len(run.state.records)
-    if run.annotator_gave_up():
+    if stopped is not None:
+        ended = (
+            f"{stopped} after {attempts} attempts; continue it with --resume --out {run.store.root}"
+        )
+    elif run.annotator_gave_up():
         last = next(r.failure for r in reversed(run.state.records) if r.kind == "new")
         ended = (
             f"stopped: the annotator gave no usable annotation {config.max_annotation_failures} "

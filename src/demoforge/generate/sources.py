@@ -11,11 +11,12 @@ from demoforge.envs import make_env
 from demoforge.errors import DatasetError
 
 
-def load_checked_sources(path: Path, task: str) -> list[Demo]:
-    """The demos of ``path``, each checked to be of ``task`` and to replay to success.
+def load_checked_sources(path: Path, task: str, *, replay: bool = True) -> list[Demo]:
+    """The demos of ``path``, each checked to be of ``task`` and (``replay``) to replay to success.
 
     A source demo that does not replay would be warped into failures forever; better to
-    say so before the run starts.
+    say so before the run starts. A demo recorded on a robot has no simulator to replay
+    in (``replay=False``): there only its task is checked.
     """
     summary = dataset_summary(path)
     if summary.env_name != task:
@@ -23,6 +24,8 @@ def load_checked_sources(path: Path, task: str) -> list[Demo]:
     if summary.n_demos == 0:
         raise DatasetError(f"{path} holds no demos")
     demos = list(iter_demos(path))
+    if not replay:
+        return demos
     env = make_env(task)
     try:
         for record, demo in zip(summary.demos, demos, strict=True):

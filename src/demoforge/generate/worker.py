@@ -4,6 +4,10 @@ The same :func:`run_attempt` runs inline, in a local process pool, or on a Ray a
 holds its env, source demos, annotator and retargeter in an :class:`AttemptRunner` built
 once per process. New annotations are made here too, so LLM calls run in parallel with
 other workers' rollouts.
+
+With a robot set-up the env is a :class:`~demoforge.robot.hardware_env.HardwareTaskEnv`
+(inline only): a plan is checked against the safety limits before anything moves, and a
+refused plan or command is a failed attempt with the reason.
 """
 
 from __future__ import annotations
@@ -23,6 +27,7 @@ from demoforge.core import Demo, Observation
 from demoforge.core.annotation import Annotation
 from demoforge.data.hdf5_layout import iter_demos
 from demoforge.envs import make_env
+from demoforge.envs.base import TaskEnv
 from demoforge.envs.rollout import execute_actions
 from demoforge.errors import DemoforgeError
 from demoforge.generate.config import AnnotatorKind, RetargetMode
@@ -30,9 +35,12 @@ from demoforge.generate.plan import plan_actions
 from demoforge.retarget.base import Retargeter, validate_key_poses
 from demoforge.retarget.geometric import GeometricRetargeter
 from demoforge.retarget.mimicgen import plan_mimicgen
+from demoforge.robot.errors import UnsafeCommandError
 
 if TYPE_CHECKING:
     from demoforge.llm.config import LLMConfig
+    from demoforge.robot.hardware_env import HardwareTaskEnv
+    from demoforge.robot.operator import Operator
 
 MIMICGEN = "mimicgen"  # the job "annotation id" of MimicGen attempts, which have no annotation
 
@@ -50,6 +58,8 @@ class WorkerSettings:
     llm: LLMConfig | None = None
     prompt_dir: Path | None = None
     llm_annotation_attempts: int = 3
+    robot: Path | None = None
+    seed: int = 0
 
 
 @dataclass(frozen=True)
@@ -93,9 +103,13 @@ class AttemptOutcome:
 
 
 class AttemptRunner:
-    """A task env, the source demos, an annotator and a retargeter, kept across attempts."""
+    """A task env, the source demos, an annotator and a retargeter, kept across attempts.
 
-    def __init__(self, settings: WorkerSettings) -> None:
+    With ``settings.robot`` the env is that robot's, with ``operator`` in the loop (the
+    terminal's :class:`~demoforge.robot.operator.ConsoleOperator` when none is given).
+    """
+
+    def __init__(self, settings: WorkerSettings, operator: Operator | None = None) -> None:
         self.settings = settings
         self.sources = list(iter_demos(settings.source))
         self.client: Any = None
@@ -106,7 +120,12 @@ class AttemptRunner:
         self.retargeter = self._retargeter()
         # G looks at the new scene's image; other retargeting only at object poses
         looks = settings.images or self.retargeter.name == "llm"
-        self.env = make_env(settings.task, render_on_reset=looks)
+        self.hardware: HardwareTaskEnv | None = None
+        if settings.robot is None:
+            self.env: TaskEnv = make_env(settings.task, render_on_reset=looks)
+        else:
+            self.hardware = _hardware_env(settings, operator, looks)
+            self.env = self.hardware
 
     def _retargeter(self) -> Retargeter:
         if (
@@ -195,14 +214,18 @@ class AttemptRunner:
                 job, f"planning: {exc}", reset_s, plan_s, llm_s, annotation, usage_before
             )
         plan_s = time.perf_counter() - start - reset_s
-        demo = execute_actions(
-            self.env,
-            self.env.scene,
-            actions,
-            first=first,
-            images=self.settings.images,
-            source=f"generated:{annotation.annotation_id if annotation else MIMICGEN}",
-        )
+        try:
+            demo = self._execute(actions, first, annotation)
+        except UnsafeCommandError as exc:
+            return self._failed(
+                job,
+                f"unsafe: {exc}",
+                time.perf_counter() - start - plan_s,
+                plan_s,
+                llm_s,
+                annotation,
+                usage_before,
+            )
         sim_s = time.perf_counter() - start - plan_s
         if self.client is not None and self.retargeter.name == "llm":
             llm_s, plan_s = llm_s + plan_s, 0.0  # G's time is the LLM call
@@ -220,6 +243,24 @@ class AttemptRunner:
             llm_s,
             _new(job, annotation),
             self._usage_since(usage_before),
+        )
+
+    def _execute(
+        self, actions: NDArray[np.float64], first: Observation, annotation: Annotation | None
+    ) -> Demo:
+        """Roll ``actions`` out from ``first``; on a robot the whole plan is checked first."""
+        if self.hardware is not None:
+            try:
+                self.hardware.check_plan(actions)
+            except UnsafeCommandError as exc:
+                raise UnsafeCommandError(f"plan refused before moving: {exc}") from None
+        return execute_actions(
+            self.env,
+            self.env.scene,
+            actions,
+            first=first,
+            images=self.settings.images,
+            source=f"generated:{annotation.annotation_id if annotation else MIMICGEN}",
         )
 
     def _failed(
@@ -254,6 +295,25 @@ class AttemptRunner:
     def close(self) -> None:
         """Release the simulator."""
         self.env.close()
+
+
+def _hardware_env(
+    settings: WorkerSettings, operator: Operator | None, looks: bool
+) -> HardwareTaskEnv:
+    """The task on the robot of ``settings.robot`` (imports the robot layer only then)."""
+    from demoforge.envs import task_spec
+    from demoforge.robot.operator import ConsoleOperator
+    from demoforge.robot.session import open_hardware_env
+    from demoforge.robot.setup import load_setup
+
+    assert settings.robot is not None
+    return open_hardware_env(
+        load_setup(settings.robot),
+        task_spec(settings.task),
+        operator if operator is not None else ConsoleOperator(),
+        seed=settings.seed,
+        render_on_reset=looks,
+    )
 
 
 def _new(job: AttemptJob, annotation: Annotation | None) -> Annotation | None:

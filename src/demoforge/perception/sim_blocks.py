@@ -112,6 +112,50 @@ def _render(
     return RGBDImage(rgb, depth.astype(np.float32)), masks
 
 
+def _render_frame(
+    world: object,
+    cameras: dict[str, Camera],
+    depth_noise: float,
+    rng: np.random.Generator,
+    index: int,
+    time: float,
+) -> RGBDFrame:
+    """Frame ``index`` at ``time`` [s]: every camera's render of the block world ``world``."""
+    ids = world.sim._bodies_idx  # type: ignore[attr-defined]
+    body_ids = {n: ids[b] for n, b in BLOCK_BODIES.items() if b in ids}  # pick-place: one block
+    client = world.sim.physics_client  # type: ignore[attr-defined]
+    rendered = {c: _render(client, cam, body_ids, depth_noise, rng) for c, cam in cameras.items()}
+    return RGBDFrame(
+        index, time, {c: r[0] for c, r in rendered.items()}, {c: r[1] for c, r in rendered.items()}
+    )
+
+
+def render_block_scenes(
+    task: str, scenes: list[Scene], *, rig: RigConfig | None = None
+) -> RenderedEpisode:
+    """Each of ``scenes`` (of ``task``) at rest, as one frame, with the robot at home.
+
+    What a camera sees of a new scene the operator set up; frame ``k`` is ``scenes[k]``.
+    """
+    from demoforge.envs import make_env
+
+    cameras = ring_cameras(rig or RigConfig())
+    env = make_env(task, render_on_reset=False)
+    frames: list[RGBDFrame] = []
+    truth: dict[str, list[Pose]] = {
+        name: [] for name in BLOCK_BODIES if name in scenes[0].object_poses
+    }
+    try:
+        for k, scene in enumerate(scenes):
+            obs = env.reset_to(scene)
+            frames.append(_render_frame(env, cameras, 0.0, np.random.default_rng(k), k, float(k)))
+            for name, poses in truth.items():
+                poses.append(obs.object_poses[name])
+    finally:
+        env.close()
+    return RenderedEpisode(RGBDEpisode(cameras, frames, "cam0"), truth)
+
+
 def _yawed(scene: Scene, rng: np.random.Generator) -> Scene:
     """The scene with each block turned about z by up to 40 degrees."""
     poses = dict(scene.object_poses)
@@ -143,8 +187,6 @@ def render_block_episode(
         env.reset(seed)
         first = env.reset_to(_yawed(env.scene, rng))
         expert = block_expert(env.scene, first, derive_rng(seed, 1))
-        world = env  # a BlockWorld: its pybullet client renders the depth cameras
-        body_ids = {n: world.sim._bodies_idx[b] for n, b in BLOCK_BODIES.items()}  # type: ignore[attr-defined]
         frames: list[RGBDFrame] = []
         truth: dict[str, list[Pose]] = {name: [] for name in BLOCK_BODIES}
         robot_rows: list[tuple[NDArray[np.float64], float, float]] = []
@@ -154,19 +196,9 @@ def render_block_episode(
             if expert.done:
                 break
             action = expert.act(obs)
-            if step % every == 0:
-                client = world.sim.physics_client  # type: ignore[attr-defined]
-                rendered = {
-                    c: _render(client, cam, body_ids, depth_noise, rng)
-                    for c, cam in cameras.items()
-                }
+            if step % every == 0:  # env is a BlockWorld: its pybullet client renders
                 frames.append(
-                    RGBDFrame(
-                        len(frames),
-                        step * 0.04,
-                        {c: r[0] for c, r in rendered.items()},
-                        {c: r[1] for c, r in rendered.items()},
-                    )
+                    _render_frame(env, cameras, depth_noise, rng, len(frames), step * 0.04)
                 )
                 for name in BLOCK_BODIES:
                     truth[name].append(obs.object_poses[name])

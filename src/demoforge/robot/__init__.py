@@ -10,7 +10,8 @@
   (:mod:`~demoforge.robot.object_poses`), so ``generate`` runs on hardware.
 - Drivers, imported only when asked: :mod:`~demoforge.robot.franky` (Franka Panda through
   franky-control) and :mod:`~demoforge.robot.realsense` (RealSense RGB-D cameras).
-- :mod:`~demoforge.robot.setup`: the hardware set-up file (YAML) and ``connect``.
+- :mod:`~demoforge.robot.setup`: the hardware set-up file (YAML) and ``connect``;
+  :mod:`~demoforge.robot.session` opens one as the env ``generate --robot`` rolls out on.
 - :class:`~demoforge.robot.simulated.SimulatedRobot`: a kinematic STAND-IN for tests.
 
 Importing this package loads no driver.

@@ -9,7 +9,7 @@ the demo, and the capture's pose is ``T_ref→obs · P_ref``.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from typing import Protocol
 
 import numpy as np
@@ -36,26 +36,31 @@ class ObjectPoseSource(Protocol):
 class PerceivedPoses:
     """Poses from the perception pipeline, against the references of ``reference``.
 
-    ``reference`` is an RGB-D episode recorded with the demo (keep it short: each of its
-    frames is registered again for every capture); ``masker`` finds the objects in an
-    image (the detector and segmenter, on hardware).
+    ``objects``: the objects to perceive, as names (each its own detector prompt) or as
+    name -> prompt. ``reference`` is an RGB-D episode recorded with the demo (keep it short:
+    each of its frames is registered again for every capture); ``masker`` finds the objects
+    in an image (the detector and segmenter, on hardware). ``fixed``: poses of objects that
+    perception does not look for (a goal marker), returned as they are.
     """
 
     def __init__(
         self,
-        objects: Sequence[str],
+        objects: Sequence[str] | Mapping[str, str],
         reference: RGBDEpisode,
         masker: ObjectMasker,
         config: TrackerConfig,
         rng: np.random.Generator,
+        fixed: Mapping[str, Pose] | None = None,
     ) -> None:
         if not reference.frames:
             raise PerceptionError("the reference episode has no frames")
-        self.objects = tuple(objects)
+        self.prompts = dict(objects) if isinstance(objects, Mapping) else {n: n for n in objects}
+        self.objects = tuple(self.prompts)
         self.reference = reference
         self.masker = masker
         self.config = config
         self.rng = rng
+        self.fixed = dict(fixed or {})
 
     def episode(self, capture: Capture) -> RGBDEpisode:
         """The reference frames then the capture (its cameras renamed ``live/<name>``).
@@ -70,6 +75,7 @@ class PerceivedPoses:
             last.index + 1,
             capture.time,
             {LIVE + name: image for name, image in capture.images.items()},
+            {LIVE + name: masks for name, masks in capture.masks.items()},
         )
         return RGBDEpisode(cameras, [*self.reference.frames, live], self.reference.overview)
 
@@ -77,11 +83,12 @@ class PerceivedPoses:
         """Every object's pose in ``capture``; one error lists every object not posed."""
         episode = self.episode(capture)
         live = episode.frames[-1].index
-        result = perceive_episode(episode, self.objects, self.masker, self.config, self.rng)
+        prompts = list(self.prompts.values())
+        result = perceive_episode(episode, prompts, self.masker, self.config, self.rng)
         found: dict[str, Pose] = {}
         failures: list[str] = []
-        for name in self.objects:
-            last = result.results[name][-1]
+        for name, prompt in self.prompts.items():
+            last = result.results[prompt][-1]
             if isinstance(last, PoseFailure):
                 failures.append(last.message)
             elif last.reference_frame == live:
@@ -93,4 +100,4 @@ class PerceivedPoses:
                 found[name] = last.pose
         if failures:
             raise PerceptionError("objects not posed in the capture: " + "; ".join(failures))
-        return found
+        return {**found, **self.fixed}

@@ -26,7 +26,7 @@ class Operator(Protocol):
 
 
 class ConsoleOperator:
-    """Prompts on the terminal; ``q`` at any prompt aborts the run.
+    """Prompts on the terminal; ``q`` at any prompt (or the end of input) aborts the run.
 
     ``ask`` reads one answer for a prompt (``input`` unless a caller passes another).
     """
@@ -35,7 +35,10 @@ class ConsoleOperator:
         self.ask = ask
 
     def _answer(self, prompt: str) -> str:
-        answer = self.ask(prompt).strip().lower()
+        try:
+            answer = self.ask(prompt).strip().lower()
+        except EOFError:  # the terminal (or the piped answers) ended: nobody is there to ask
+            raise OperatorAbort("the operator's input ended") from None
         if answer in ("q", "quit"):
             raise OperatorAbort("the operator stopped the run")
         return answer

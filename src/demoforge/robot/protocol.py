@@ -9,13 +9,13 @@ tool centre point the task's actions command. Gripper commands are in [-1, 1], -
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from types import MappingProxyType
 from typing import Protocol, runtime_checkable
 
 from demoforge.core import Pose
 from demoforge.perception.cameras import Camera, RGBDImage
-from demoforge.perception.frames import RGBDFrame
+from demoforge.perception.frames import ObjectMasks, RGBDFrame
 from demoforge.robot.errors import RobotError
 
 
@@ -23,12 +23,14 @@ from demoforge.robot.errors import RobotError
 class Capture:
     """One reading of every camera: calibrated ``cameras`` and an image from each.
 
-    ``time`` [s] is when it was taken (the driver's monotonic clock).
+    ``time`` [s] is when it was taken (the driver's monotonic clock). ``masks`` (camera ->
+    object -> mask) are a simulator's segmentation; real cameras give none.
     """
 
     cameras: Mapping[str, Camera]
     images: Mapping[str, RGBDImage]
     time: float
+    masks: Mapping[str, ObjectMasks] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         if set(self.images) != set(self.cameras):
@@ -38,10 +40,11 @@ class Capture:
             )
         object.__setattr__(self, "cameras", MappingProxyType(dict(self.cameras)))
         object.__setattr__(self, "images", MappingProxyType(dict(self.images)))
+        object.__setattr__(self, "masks", MappingProxyType(dict(self.masks)))
 
     def frame(self, index: int) -> RGBDFrame:
         """The capture as the perception stage's frame number ``index``."""
-        return RGBDFrame(index, self.time, self.images)
+        return RGBDFrame(index, self.time, self.images, self.masks)
 
 
 class CameraRig(Protocol):

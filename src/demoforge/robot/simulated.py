@@ -7,7 +7,7 @@ recorded, so a test can assert what reached the "driver" and what did not.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -15,7 +15,9 @@ from scipy.spatial.transform import Rotation
 
 from demoforge.core import Pose
 from demoforge.perception.cameras import Camera, CameraIntrinsics, RGBDImage
+from demoforge.perception.frames import ObjectMasks, RGBDFrame
 from demoforge.robot.errors import RobotError
+from demoforge.robot.operator import Operator
 from demoforge.robot.protocol import Capture
 
 OPEN_WIDTH = 0.08  # [m] the Franka hand's full opening
@@ -58,6 +60,7 @@ class SimulatedRobot:
             cameras, images = {camera.name: camera}, {camera.name: image}
         self.cameras = dict(cameras)
         self.images = dict(images)
+        self.masks: dict[str, ObjectMasks] = {}
         self.closed_width = closed_width
         self.moves: list[Move] = []
         self.gripper_commands: list[float] = []
@@ -67,9 +70,12 @@ class SimulatedRobot:
         self._gripper = -1.0
         self._time = 0.0
 
-    def show(self, images: Mapping[str, RGBDImage]) -> None:
-        """What the cameras see from now on."""
+    def show(
+        self, images: Mapping[str, RGBDImage], masks: Mapping[str, ObjectMasks] | None = None
+    ) -> None:
+        """What the cameras see from now on (and, optionally, the scene's segmentation)."""
         self.images = dict(images)
+        self.masks = dict(masks or {})
 
     def _check_open(self) -> None:
         if self.closed:
@@ -99,7 +105,7 @@ class SimulatedRobot:
     def capture(self) -> Capture:
         """The images the cameras show."""
         self._check_open()
-        return Capture(self.cameras, self.images, self._time)
+        return Capture(self.cameras, self.images, self._time, self.masks)
 
     def stop(self) -> None:
         """Record the stop."""
@@ -108,3 +114,36 @@ class SimulatedRobot:
     def close(self) -> None:
         """Refuse further commands."""
         self.closed = True
+
+
+class ScenePlayback:
+    """The STAND-IN for a world around a :class:`SimulatedRobot`: recorded scenes in turn.
+
+    Each time ``operator`` resets the scene, ``robot``'s cameras show the next of ``scenes``
+    (their images and recorded masks), so perception sees a new arrangement of the objects.
+    The scenes are a rendered RGB-D episode with one frame per scene; running out of them is
+    an error. Success is still the operator's to say.
+    """
+
+    def __init__(self, operator: Operator, robot: SimulatedRobot, scenes: Sequence[RGBDFrame]):
+        if not scenes:
+            raise RobotError("the simulated robot needs at least one scene to show")
+        self.operator = operator
+        self.robot = robot
+        self.scenes = list(scenes)
+        self.shown = 0
+
+    def reset_scene(self, request: str) -> None:
+        """The operator's reset, then the next scene on the cameras."""
+        self.operator.reset_scene(request)
+        if self.shown >= len(self.scenes):
+            raise RobotError(
+                f"the simulated robot has shown all {len(self.scenes)} of its recorded scenes"
+            )
+        scene = self.scenes[self.shown]
+        self.robot.show(scene.images, scene.masks)
+        self.shown += 1
+
+    def confirm_success(self, task: str) -> bool:
+        """The operator's verdict."""
+        return self.operator.confirm_success(task)
