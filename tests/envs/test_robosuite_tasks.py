@@ -18,8 +18,9 @@ from demoforge.data.sources import env_kwargs_for, record_expert_demo, replay_de
 from demoforge.envs import TaskEnv, make_env, task_spec  # noqa: E402
 from demoforge.errors import SceneError  # noqa: E402
 
-SUITE_TASKS = ["coffee", "coffee-d1", "mug-cleanup", "mug-cleanup-d1"]
-FIXTURES = {"coffee": "coffee_machine", "mug-cleanup": "cabinet"}  # what d1 moves and turns
+SUITE_TASKS = ["coffee", "coffee-d1", "mug-cleanup", "mug-cleanup-d1", "kitchen", "kitchen-d1"]
+# What d1 moves and turns.
+FIXTURES = {"coffee": "coffee_machine", "mug-cleanup": "cabinet", "kitchen": "stove"}
 
 
 @pytest.fixture(scope="module", params=SUITE_TASKS)
@@ -90,6 +91,14 @@ def test_resets_are_reproducible_and_never_solved(env: TaskEnv) -> None:
         assert first[name].isclose(again[name], atol_m=1e-9, atol_rad=1e-6)
 
 
+# A kitchen demo is ~550 steps; CI records the d1 one (the same expert), the d0 one is slow.
+EXPERT_TASKS = [
+    *(t for t in SUITE_TASKS if t != "kitchen"),
+    pytest.param("kitchen", marks=pytest.mark.slow),
+]
+
+
+@pytest.mark.parametrize("env", EXPERT_TASKS, indirect=True)
 def test_expert_demo_succeeds_and_replays_exactly(env: TaskEnv) -> None:
     demo = record_expert_demo(env, 1, images=False)  # the checker looks at images
     assert demo.success
@@ -197,3 +206,102 @@ def test_mug_cleanup_success_needs_the_mug_upright_in_the_closed_drawer(
         "mug_upright": True,
         "drawer_closed": False,
     }
+
+
+@pytest.fixture(scope="module")
+def kitchen() -> Iterator[TaskEnv]:
+    env = make_env("kitchen", render_on_reset=False)
+    yield env
+    env.close()
+
+
+def test_kitchen_story_toggles_with_hysteresis_and_cooks_only_with_the_stove_on() -> None:
+    from demoforge.envs.robosuite_tasks.kitchen import SWITCH_RANGE, KitchenStory
+
+    off = KitchenStory()
+    assert off.advance(SWITCH_RANGE, True, True) == KitchenStory(stove_on=True, cooked=True)
+    assert off.advance(-SWITCH_RANGE, True, True) == off, "an off stove cooks nothing"
+    on = off.advance(SWITCH_RANGE, True, False)
+    assert on == KitchenStory(stove_on=True, cooked=False), "no bread in the pot yet"
+    assert on.advance(0.0, False, False) == on, "a switch between the thresholds keeps its state"
+    assert on.advance(SWITCH_RANGE, False, True).cooked is False, "the pot is not on the burner"
+    cooked = on.advance(SWITCH_RANGE, True, True)
+    later = cooked.advance(-SWITCH_RANGE, False, False)
+    assert later == KitchenStory(stove_on=False, cooked=True), "cooking is history: it stays"
+
+
+def _hold(env: TaskEnv, steps: int) -> None:
+    """Step with the gripper held where it is (open), far above everything."""
+    eef = env.observe(render=False).eef_pose  # type: ignore[attr-defined]
+    for _ in range(steps):
+        env.step(np.concatenate([eef.as_pos_quat(), [-1.0]]))
+
+
+def test_kitchen_success_needs_the_whole_story(kitchen: TaskEnv) -> None:
+    from demoforge.envs.robosuite_tasks.kitchen import POT_FLOOR, SWITCH_RANGE, burner_top
+
+    env = kitchen
+    poses = env.reset(0).object_poses
+    stove, serving = poses["stove"], poses["serving_region"]
+    bread_in = Pose.from_position([0.0, 0.0, POT_FLOOR])  # the bread's base, in the pot's frame
+    pot = burner_top(stove)
+    env.reset_to(env.make_scene(stove, serving, pot, pot @ bread_in))  # type: ignore[attr-defined]
+    _hold(env, 5)
+    assert env.pot_on_burner() and env.bread_in_pot()  # type: ignore[attr-defined]
+    assert env.success_report()["cooked"] is False, "the stove is still off"
+    env.set_joint_position("switch_hinge", SWITCH_RANGE)  # type: ignore[attr-defined]
+    _hold(env, 3)
+    assert env.success_report() == {
+        "cooked": True,
+        "pot_served": False,
+        "bread_in_pot": True,
+        "stove_off": False,
+    }
+    env.set_free_pose("pot", serving)  # type: ignore[attr-defined]
+    env.set_free_pose("bread", serving @ bread_in @ Pose.from_position([0, 0, 0.012]))  # type: ignore[attr-defined]
+    _hold(env, 10)
+    assert env.success_report()["pot_served"] and not env.is_success(), "the stove is still on"
+    env.set_joint_position("switch_hinge", -SWITCH_RANGE)  # type: ignore[attr-defined]
+    _hold(env, 3)
+    assert env.is_success()
+    # The same end state with a stove that was never on is no success.
+    env.reset_to(env.make_scene(stove, serving, serving, serving @ bread_in))  # type: ignore[attr-defined]
+    _hold(env, 5)
+    assert env.success_report() == {
+        "cooked": False,
+        "pot_served": True,
+        "bread_in_pot": True,
+        "stove_off": True,
+    }
+
+
+def test_kitchen_d1_moves_and_turns_everything_and_keeps_them_apart() -> None:
+    from demoforge.envs.robosuite_tasks.kitchen import MIN_BREAD_CLEARANCE, KitchenD1
+
+    env = KitchenD1(render_on_reset=False)
+    try:
+        rng = np.random.default_rng(0)
+        scenes = [env.sample_scene(rng, None).object_poses for _ in range(200)]
+    finally:
+        env.close()
+    spans = {"stove": 50, "serving_region": 80, "pot": 80, "bread": 160}  # [deg], at least
+    for name, span in spans.items():
+        yaws = np.degrees([s[name].rotation.as_euler("xyz")[2] for s in scenes])
+        assert np.ptp(yaws) > span, f"d1 turns the {name}"
+        xy = np.array([s[name].position[:2] for s in scenes])
+        assert np.all(np.ptp(xy, axis=0) > 0.05), f"d1 moves the {name}"
+    for s in scenes:
+        assert (
+            np.linalg.norm(s["pot"].position[:2] - s["bread"].position[:2]) >= MIN_BREAD_CLEARANCE
+        )
+        assert np.linalg.norm(s["stove"].position[:2] - s["serving_region"].position[:2]) > 0.16
+
+
+@pytest.mark.slow
+def test_kitchen_expert_solves_90_percent_of_50_d1_seeds() -> None:
+    env = make_env("kitchen-d1", render_on_reset=False)
+    try:
+        successes = sum(record_expert_demo(env, seed, images=False).success for seed in range(50))
+    finally:
+        env.close()
+    assert successes >= 45

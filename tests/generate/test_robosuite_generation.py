@@ -12,6 +12,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from numpy.typing import NDArray
 from scipy.spatial.transform import Rotation
 
 pytest.importorskip("robosuite")
@@ -27,11 +28,18 @@ from demoforge.data.sources import (  # noqa: E402
     write_source_dataset,
 )
 from demoforge.envs.robosuite_tasks.coffee import Coffee  # noqa: E402
+from demoforge.envs.robosuite_tasks.kitchen import (  # noqa: E402
+    BREAD_HALF,
+    Kitchen,
+    burner_top,
+    pot_grip_point,
+)
 from demoforge.envs.robosuite_tasks.mug_cleanup import (  # noqa: E402
     MUG_HALF_HEIGHT,
     MugCleanup,
     mug_grip_point,
 )
+from demoforge.envs.robosuite_tasks.world import SuiteTask  # noqa: E402
 from demoforge.envs.rollout import execute_actions  # noqa: E402
 from demoforge.generate.config import GenerateConfig  # noqa: E402
 from demoforge.generate.loop import generate  # noqa: E402
@@ -41,6 +49,7 @@ from demoforge.retarget.mimicgen import plan_mimicgen  # noqa: E402
 
 TURN = np.radians(35.0)
 MUG_TURN = np.radians(40.0)
+STOVE_TURN = np.radians(30.0)
 
 
 @pytest.fixture(scope="module")
@@ -52,9 +61,7 @@ def coffee() -> Iterator[Coffee]:
 
 @pytest.fixture(scope="module")
 def source(coffee: Coffee) -> Demo:
-    demo = record_expert_demo(coffee, 0, images=False)
-    assert demo.success
-    return demo
+    return _expert_source(coffee)
 
 
 def _turned_scene(coffee: Coffee, source: Demo) -> Pose:
@@ -75,16 +82,49 @@ def _yaw_change(demo: Demo, source: Demo, t_new: int, t_src: int) -> float:
     return float((new * old.inv()).as_rotvec()[2])
 
 
-def test_a_turned_machine_is_served_by_a_turned_gripper(coffee: Coffee, source: Demo) -> None:
-    _turned_scene(coffee, source)
-    first = coffee.observe(render=False)
+def _expert_source(env: SuiteTask) -> Demo:
+    demo = record_expert_demo(env, 0, images=False)
+    assert demo.success
+    return demo
+
+
+def _heuristic_rollout(env: SuiteTask, source: Demo) -> Demo:
+    """Heuristic annotation, geometric retargeting and the warp, run in ``env``'s scene."""
+    first = env.observe(render=False)
     annotation = HeuristicAnnotator().annotate(
         source, SourceRef("memory", 0), np.random.default_rng(0)
     )
     result = GeometricRetargeter().retarget(annotation, source, first)
     plan = plan_actions(source, annotation, result.key_poses)
-    demo = execute_actions(coffee, coffee.scene, plan.actions, first=first)
-    assert demo.success, coffee.success_report()
+    demo = execute_actions(env, env.scene, plan.actions, first=first)
+    assert demo.success, env.success_report()
+    return demo
+
+
+def _mimicgen_rollout(env: SuiteTask, source: Demo) -> NDArray[np.float64]:
+    """The MimicGen plan for ``env``'s scene, checked to succeed there; its actions."""
+    first = env.observe(render=False)
+    actions = plan_mimicgen(source, expert_spec(source.task), first, np.random.default_rng(0))
+    demo = execute_actions(env, env.scene, actions, first=first)
+    assert demo.success, env.success_report()
+    return actions
+
+
+def _assert_generated_demos_replay(env: SuiteTask, source: Demo, tmp_path: Path) -> None:
+    task = env.spec.name
+    path = tmp_path / f"{task}.hdf5"
+    write_source_dataset(path, task, [source], 0)
+    result = generate(GenerateConfig(task=task, source=path, out=tmp_path / "run", num_demos=2))
+    assert result.complete
+    demos = list(iter_demos(result.store.dataset_path))
+    assert len(demos) == 2
+    for demo in demos:
+        assert replay_demo(env, demo).success
+
+
+def test_a_turned_machine_is_served_by_a_turned_gripper(coffee: Coffee, source: Demo) -> None:
+    _turned_scene(coffee, source)
+    demo = _heuristic_rollout(coffee, source)
     last = len(source) - 1  # the lid press: the gripper faces the turned machine
     assert abs(_yaw_change(demo, source, last, last) - TURN) < np.radians(3)
 
@@ -93,10 +133,8 @@ def test_mimicgen_moves_whole_segments_with_the_turned_machine(
     coffee: Coffee, source: Demo
 ) -> None:
     turned = _turned_scene(coffee, source)
+    actions = _mimicgen_rollout(coffee, source)
     first = coffee.observe(render=False)
-    actions = plan_mimicgen(source, expert_spec("coffee"), first, np.random.default_rng(0))
-    demo = execute_actions(coffee, coffee.scene, actions, first=first)
-    assert demo.success, coffee.success_report()
     lid_goal = (
         Rotation.from_quat(actions[-1, 3:7]) * Rotation.from_quat(source.actions[-1, 3:7]).inv()
     )
@@ -104,19 +142,10 @@ def test_mimicgen_moves_whole_segments_with_the_turned_machine(
     assert np.allclose(turned.position[:2], first.object_poses["coffee_machine"].position[:2])
 
 
-def test_generate_makes_coffee_demos_that_replay(source: Demo, tmp_path: Path) -> None:
-    path = tmp_path / "coffee.hdf5"
-    write_source_dataset(path, "coffee", [source], 0)
-    result = generate(GenerateConfig(task="coffee", source=path, out=tmp_path / "run", num_demos=2))
-    assert result.complete
-    env = Coffee(render_on_reset=False)
-    try:
-        demos = list(iter_demos(result.store.dataset_path))
-        assert len(demos) == 2
-        for demo in demos:
-            assert replay_demo(env, demo).success
-    finally:
-        env.close()
+def test_generate_makes_coffee_demos_that_replay(
+    coffee: Coffee, source: Demo, tmp_path: Path
+) -> None:
+    _assert_generated_demos_replay(coffee, source, tmp_path)
 
 
 @pytest.fixture(scope="module")
@@ -128,9 +157,7 @@ def mug_cleanup() -> Iterator[MugCleanup]:
 
 @pytest.fixture(scope="module")
 def mug_source(mug_cleanup: MugCleanup) -> Demo:
-    demo = record_expert_demo(mug_cleanup, 0, images=False)
-    assert demo.success
-    return demo
+    return _expert_source(mug_cleanup)
 
 
 def _turned_mug_scene(env: MugCleanup, source: Demo) -> Pose:
@@ -144,27 +171,20 @@ def _turned_mug_scene(env: MugCleanup, source: Demo) -> Pose:
     return turned
 
 
+def _event_steps(source: Demo, reason: FrameReason) -> list[int]:
+    return [f.timestep for f in gripper_events(source.actions[:, 7]) if f.reason is reason]
+
+
 def _mug_grasp_step(source: Demo) -> int:
-    closes = [
-        f.timestep
-        for f in gripper_events(source.actions[:, 7])
-        if f.reason is FrameReason.GRIPPER_CLOSES
-    ]
-    return closes[1]  # the first close holds the drawer handle, the second the mug's
+    # The first close holds the drawer handle, the second the mug's.
+    return _event_steps(source, FrameReason.GRIPPER_CLOSES)[1]
 
 
 def test_a_turned_mug_is_grasped_by_its_turned_handle(
     mug_cleanup: MugCleanup, mug_source: Demo
 ) -> None:
     turned = _turned_mug_scene(mug_cleanup, mug_source)
-    first = mug_cleanup.observe(render=False)
-    annotation = HeuristicAnnotator().annotate(
-        mug_source, SourceRef("memory", 0), np.random.default_rng(0)
-    )
-    result = GeometricRetargeter().retarget(annotation, mug_source, first)
-    plan = plan_actions(mug_source, annotation, result.key_poses)
-    demo = execute_actions(mug_cleanup, mug_cleanup.scene, plan.actions, first=first)
-    assert demo.success, mug_cleanup.success_report()
+    demo = _heuristic_rollout(mug_cleanup, mug_source)
     grasp = _mug_grasp_step(mug_source)
     assert abs(_yaw_change(demo, mug_source, grasp, grasp) - MUG_TURN) < np.radians(3)
     handle = (turned @ mug_grip_point()).position
@@ -175,11 +195,7 @@ def test_mimicgen_grasps_the_turned_mug_by_its_turned_handle(
     mug_cleanup: MugCleanup, mug_source: Demo
 ) -> None:
     turned = _turned_mug_scene(mug_cleanup, mug_source)
-    first = mug_cleanup.observe(render=False)
-    spec = expert_spec("mug-cleanup")
-    actions = plan_mimicgen(mug_source, spec, first, np.random.default_rng(0))
-    demo = execute_actions(mug_cleanup, mug_cleanup.scene, actions, first=first)
-    assert demo.success, mug_cleanup.success_report()
+    actions = _mimicgen_rollout(mug_cleanup, mug_source)
     handle = (turned @ mug_grip_point()).position
     at_handle = int(np.argmin(np.linalg.norm(actions[:, :3] - handle, axis=1)))
     assert np.linalg.norm(actions[at_handle, :3] - handle) < 0.01
@@ -189,3 +205,58 @@ def test_mimicgen_grasps_the_turned_mug_by_its_turned_handle(
         * Rotation.from_quat(mug_source.actions[grasp, 3:7]).inv()
     )
     assert abs(turn.as_rotvec()[2] - MUG_TURN) < np.radians(1)
+
+
+@pytest.fixture(scope="module")
+def kitchen() -> Iterator[Kitchen]:
+    env = Kitchen(render_on_reset=False)
+    yield env
+    env.close()
+
+
+@pytest.fixture(scope="module")
+def kitchen_source(kitchen: Kitchen) -> Demo:
+    return _expert_source(kitchen)
+
+
+def _turned_stove_scene(env: Kitchen, source: Demo) -> Pose:
+    """Reset ``env`` to the source scene with the stove moved and turned by STOVE_TURN."""
+    poses = source.scene.object_poses
+    stove = poses["stove"]
+    turned = Pose(stove.position + [-0.02, 0.02, 0.0], Rotation.from_euler("z", STOVE_TURN))
+    bread = poses["bread"] @ Pose.from_position([0.0, 0.0, -BREAD_HALF[2]])  # its base
+    env.reset_to(env.make_scene(turned, poses["serving_region"], poses["pot"], bread))
+    return turned
+
+
+def _pot_on_burner_step(source: Demo) -> int:
+    # Opens: the fist before the pot, the pot on the burner, the bread, the pot served.
+    return _event_steps(source, FrameReason.GRIPPER_OPENS)[1]
+
+
+def test_a_turned_stove_gets_the_pot_turned_with_it(kitchen: Kitchen, kitchen_source: Demo) -> None:
+    turned = _turned_stove_scene(kitchen, kitchen_source)
+    demo = _heuristic_rollout(kitchen, kitchen_source)
+    placed = _pot_on_burner_step(kitchen_source)
+    assert abs(_yaw_change(demo, kitchen_source, placed, placed) - STOVE_TURN) < np.radians(3)
+    handle = (burner_top(turned) @ pot_grip_point()).position
+    assert np.linalg.norm(demo.eef_poses[placed, :2] - handle[:2]) < 0.01
+    last = len(kitchen_source) - 1  # the switch pushed off: the hand faces the turned stove
+    assert abs(_yaw_change(demo, kitchen_source, last, last) - STOVE_TURN) < np.radians(3)
+
+
+def test_mimicgen_serves_from_a_turned_stove(kitchen: Kitchen, kitchen_source: Demo) -> None:
+    _turned_stove_scene(kitchen, kitchen_source)
+    actions = _mimicgen_rollout(kitchen, kitchen_source)
+    switch_off = (
+        Rotation.from_quat(actions[-1, 3:7])
+        * Rotation.from_quat(kitchen_source.actions[-1, 3:7]).inv()
+    )
+    assert abs(switch_off.as_rotvec()[2] - STOVE_TURN) < 1e-6
+
+
+@pytest.mark.slow
+def test_generate_makes_kitchen_demos_that_replay(
+    kitchen: Kitchen, kitchen_source: Demo, tmp_path: Path
+) -> None:
+    _assert_generated_demos_replay(kitchen, kitchen_source, tmp_path)

@@ -117,6 +117,37 @@ def _mug_cleanup_spec(task: str) -> ExpertSpec:
     return ExpertSpec(task, phases, anchors)
 
 
+def _kitchen_spec(task: str) -> ExpertSpec:
+    # MimicGen's Kitchen: switch on (button frame), grasp the pot (pot frame), put it on the
+    # stove (stove frame), grasp the bread (bread frame), drop it into the pot, grasp the pot
+    # again (both: the stove, where the pot then stands; the first observation still shows
+    # the pot where it started), serve it (serving area frame), switch off (button frame).
+    # The switch is pushed with a closed hand: each push is a close and an open.
+    phases = (
+        Mark(Event.OPEN, "button", 1, MIMICGEN_OFFSET),
+        Mark(Event.CLOSE, "pot", 2, MIMICGEN_OFFSET),
+        Mark(Event.OPEN, "stove", 2, MIMICGEN_OFFSET),
+        Mark(Event.CLOSE, "bread", 3, MIMICGEN_OFFSET),
+        Mark(Event.OPEN, "stove", 3, MIMICGEN_OFFSET),
+        Mark(Event.CLOSE, "stove", 4, MIMICGEN_OFFSET),
+        Mark(Event.OPEN, "serving_region", 4, MIMICGEN_OFFSET),
+        Mark(Event.END, "button"),
+    )
+    anchors = (
+        Mark(Event.CLOSE, "button"),
+        Mark(Event.OPEN, "button"),
+        Mark(Event.CLOSE, "pot", 2),
+        Mark(Event.OPEN, "stove", 2),
+        Mark(Event.CLOSE, "bread", 3),
+        Mark(Event.OPEN, "stove", 3),
+        Mark(Event.CLOSE, "stove", 4),
+        Mark(Event.OPEN, "serving_region", 4),
+        Mark(Event.CLOSE, "button", 5),
+        Mark(Event.END, "button"),
+    )
+    return ExpertSpec(task, phases, anchors)
+
+
 EXPERT_SPECS: dict[str, ExpertSpec] = {
     "pick-place": ExpertSpec(
         "pick-place",
@@ -126,6 +157,7 @@ EXPERT_SPECS: dict[str, ExpertSpec] = {
     **{task: _stack_spec(task) for task in ("stack", "stack-flipped", "stack-walking")},
     **{task: _coffee_spec(task) for task in ("coffee", "coffee-d1")},
     **{task: _mug_cleanup_spec(task) for task in ("mug-cleanup", "mug-cleanup-d1")},
+    **{task: _kitchen_spec(task) for task in ("kitchen", "kitchen-d1")},
 }
 
 

@@ -14,6 +14,7 @@ from demoforge.envs.experts.motion import HumanStyle, ScriptedExpert, Segment
 _SUITE_EXPERTS = {
     "coffee": "coffee:coffee_expert",
     "mug-cleanup": "mug_cleanup:mug_cleanup_expert",
+    "kitchen": "kitchen:kitchen_expert",
 }
 
 

@@ -10,9 +10,16 @@ from __future__ import annotations
 import numpy as np
 
 from demoforge.core import Observation, Pose, Scene
-from demoforge.core.demo import GRIPPER_CLOSED, GRIPPER_OPEN
+from demoforge.core.demo import GRIPPER_CLOSED
 from demoforge.envs.experts.motion import HumanStyle, ScriptedExpert, Segment
-from demoforge.envs.experts.poses import grasp_rotation, pose_target
+from demoforge.envs.experts.poses import (
+    closed_to,
+    grasp_from_above,
+    grasp_rotation,
+    pose_target,
+    raised,
+    yaw_of,
+)
 from demoforge.envs.robosuite_tasks.mug_cleanup import (
     MUG_HALF_HEIGHT,
     TRAVEL,
@@ -30,41 +37,22 @@ CLOSE_STEPS = 12  # control steps the gripper needs to close on a handle
 LINE_UP_STEPS = 10  # control steps to settle over a grasp point (after a large turn, too)
 
 
-def _yaw(pose: Pose) -> float:
-    return float(pose.rotation.as_euler("xyz")[2])
-
-
-def _up(pose: Pose, dz: float) -> Pose:
-    return Pose(pose.position + [0.0, 0.0, dz], pose.rotation)
-
-
 def _grasp(at: Pose, *, then: list[Segment]) -> list[Segment]:
-    """Come down onto ``at`` from above, close, then play ``then`` (closed)."""
-    return [
-        Segment(pose_target(_up(at, ABOVE))),
-        Segment(None, hold_steps=LINE_UP_STEPS),  # settle over the grasp point, then go down
-        Segment(pose_target(at)),
-        Segment(None),
-        Segment(None, gripper=GRIPPER_CLOSED, hold_steps=CLOSE_STEPS),
-        *then,
-        Segment(None, gripper=GRIPPER_OPEN, hold_steps=CLOSE_STEPS),
-    ]
-
-
-def _closed(pose: Pose) -> Segment:
-    return Segment(pose_target(pose), gripper=GRIPPER_CLOSED)
+    return grasp_from_above(
+        at, then=then, above=ABOVE, line_up_steps=LINE_UP_STEPS, close_steps=CLOSE_STEPS
+    )
 
 
 def mug_cleanup_plan(scene: Scene) -> list[Segment]:
     """The segments that solve ``scene`` of the mug-cleanup task."""
     cabinet, mug = scene.object_poses["cabinet"], scene.object_poses["mug"]
-    facing = grasp_rotation(_yaw(cabinet))
+    facing = grasp_rotation(yaw_of(cabinet))
     handle = drawer_handle_grip().position
 
     def at_handle(out: float) -> Pose:
         return Pose(cabinet.transform_points(handle + [-out, 0.0, 0.0]), facing)
 
-    mug_rotation = grasp_rotation(_yaw(mug))
+    mug_rotation = grasp_rotation(yaw_of(mug))
     grip = mug.transform_points(mug_grip_point().position)
     offset = grip - mug.position  # the grip point from the mug's centre, world frame
     table = cabinet.position[2]
@@ -74,23 +62,23 @@ def mug_cleanup_plan(scene: Scene) -> list[Segment]:
     over_drawer = Pose(np.array([release[0], release[1], table + LIFT]), mug_rotation)
     opened = at_handle(TRAVEL - PULL_SHORT)
     return [
-        *_grasp(at_handle(0.0), then=[_closed(opened), Segment(None, gripper=GRIPPER_CLOSED)]),
-        Segment(pose_target(_up(opened, ABOVE))),
+        *_grasp(at_handle(0.0), then=[closed_to(opened), Segment(None, gripper=GRIPPER_CLOSED)]),
+        Segment(pose_target(raised(opened, ABOVE))),
         *_grasp(
             Pose(grip, mug_rotation),
             then=[
-                _closed(lifted),
-                _closed(over_drawer),
+                closed_to(lifted),
+                closed_to(over_drawer),
                 Segment(None, gripper=GRIPPER_CLOSED),  # let the mug stop swinging
-                _closed(Pose(release, mug_rotation)),
+                closed_to(Pose(release, mug_rotation)),
                 Segment(None, gripper=GRIPPER_CLOSED),
             ],
         ),
         Segment(pose_target(over_drawer)),
         *_grasp(
-            opened, then=[_closed(at_handle(-PUSH_PAST)), Segment(None, gripper=GRIPPER_CLOSED)]
+            opened, then=[closed_to(at_handle(-PUSH_PAST)), Segment(None, gripper=GRIPPER_CLOSED)]
         ),
-        Segment(pose_target(_up(at_handle(0.0), ABOVE))),
+        Segment(pose_target(raised(at_handle(0.0), ABOVE))),
     ]
 
 

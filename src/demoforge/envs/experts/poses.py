@@ -7,12 +7,15 @@ gripper's x axis, which is world +y at yaw 0.
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 from numpy.typing import NDArray
 from scipy.spatial.transform import Rotation
 
 from demoforge.core import Observation, Pose
-from demoforge.envs.experts.motion import Target
+from demoforge.core.demo import GRIPPER_CLOSED, GRIPPER_OPEN
+from demoforge.envs.experts.motion import Segment, Target
 
 FINGER_BELOW_SITE = 0.011  # [m] from the grip site down to the fingertips
 _DOWN = Rotation.from_matrix([[0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, -1.0]])
@@ -37,3 +40,45 @@ def object_target(name: str, offset: NDArray[np.float64], yaw: float = 0.0) -> T
         return np.concatenate([obs.object_poses[name].position + offset, quat])
 
     return target
+
+
+def yaw_of(pose: Pose) -> float:
+    """The yaw [rad] of ``pose`` about world z."""
+    return float(pose.rotation.as_euler("xyz")[2])
+
+
+def raised(pose: Pose, dz: float) -> Pose:
+    """``pose`` moved up by ``dz`` [m], same orientation."""
+    return Pose(pose.position + [0.0, 0.0, dz], pose.rotation)
+
+
+def closed_to(pose: Pose) -> Segment:
+    """Move to ``pose`` holding the gripper closed (carrying, pushing)."""
+    return Segment(pose_target(pose), gripper=GRIPPER_CLOSED)
+
+
+def grasp_from_above(
+    at: Pose | Callable[[float], Target],
+    *,
+    then: list[Segment],
+    above: float,
+    line_up_steps: int,
+    close_steps: int,
+) -> list[Segment]:
+    """Come down onto ``at`` from ``above`` [m] over it, close, play ``then`` (closed), open.
+
+    ``at`` is a pose, or a function from a height [m] over the grasp point to a target (a
+    grasp point that is re-read from every observation). The hand settles
+    ``line_up_steps`` over the grasp point before going down (after a large turn, too);
+    closing and opening take ``close_steps`` each.
+    """
+    over = at if callable(at) else lambda dz: pose_target(raised(at, dz))
+    return [
+        Segment(over(above)),
+        Segment(None, hold_steps=line_up_steps),
+        Segment(over(0.0)),
+        Segment(None),
+        Segment(None, gripper=GRIPPER_CLOSED, hold_steps=close_steps),
+        *then,
+        Segment(None, gripper=GRIPPER_OPEN, hold_steps=close_steps),
+    ]

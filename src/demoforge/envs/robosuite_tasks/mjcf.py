@@ -70,11 +70,26 @@ def free_body(name: str, geoms: Sequence[str]) -> str:
     return f'<body name="{name}"><freejoint name="{name}_joint"/>{"".join(geoms)}</body>'
 
 
-def hinge(name: str, axis: Vec, low: float, high: float, *, damping: float) -> str:
-    """A hinge joint about ``axis`` through the body origin, limited to [low, high] [rad]."""
+def hinge(
+    name: str,
+    axis: Vec,
+    low: float,
+    high: float,
+    *,
+    damping: float,
+    frictionloss: float = 0.0,
+    armature: float = 0.0,
+) -> str:
+    """A hinge joint about ``axis`` through the body origin, limited to [low, high] [rad].
+
+    ``frictionloss`` [N·m] holds it where it was left (a switch that stays switched);
+    ``armature`` [kg·m²] adds rotor inertia, which keeps a light part stable when a stiff
+    gripper presses it against its limit.
+    """
     return (
         f'<joint name="{name}" type="hinge" axis="{_v(axis)}" limited="true" '
-        f'range="{low:.6g} {high:.6g}" damping="{damping:.6g}"/>'
+        f'range="{low:.6g} {high:.6g}" damping="{damping:.6g}" '
+        f'frictionloss="{frictionloss:.6g}" armature="{armature:.6g}"/>'
     )
 
 
