@@ -111,3 +111,22 @@ def test_variants_need_a_non_negative_count():
     assert heuristic_variants(np.random.default_rng(0), 0) == []
     with pytest.raises(ValueError, match="n must be >= 0"):
         heuristic_variants(np.random.default_rng(0), -1)
+
+
+def test_blocks_that_walk_on_their_own_still_anchor_their_grasps():
+    # stack-walking: the blocks drift ~2 cm before they are grasped, far past the 1 cm an
+    # object may move and still anchor; their own drift before the first grasp widens that.
+    env = make_env("stack-walking")
+    try:
+        demo = record_expert_demo(env, 0, images=False)
+    finally:
+        env.close()
+    assert demo.success
+    closes = command_changes(demo)[0::2]
+    start = demo.object_poses["green_block"][0, :3]
+    assert np.linalg.norm(demo.object_poses["green_block"][closes[1], :3] - start) > 0.01
+    annotation = annotate(demo, HeuristicConfig(include_pauses=False))
+    anchors = {k.timestep: k.rule.object for k in annotation.key_poses}
+    assert [anchors[t] for t in closes] == ["blue_block", "green_block"]
+    releases = command_changes(demo)[1::2]
+    assert [anchors[t] for t in releases] == ["goal_region", "goal_region"]  # carried: no anchor

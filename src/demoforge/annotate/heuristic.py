@@ -13,7 +13,8 @@ Interior frames may be shifted by up to ``jitter`` steps (drawn from the rng), t
 closer than ``merge_within`` steps merge (endpoints win over gripper events, which win
 over pauses). Each key pose is the recorded EE pose at its step and is tied to the object
 nearest the gripper among those still within ``anchor_tolerance`` of their step-0 position
-(a carried or already placed object is no reliable anchor): rule ``follow_object``, or
+(a carried or already placed object is no reliable anchor; an object that drifts on its own,
+like a walking block, gets its drift on top): rule ``follow_object``, or
 ``fixed_world`` when none qualifies. The first key pose gets ``start_pose``.
 """
 

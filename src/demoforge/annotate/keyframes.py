@@ -104,12 +104,40 @@ def merge_key_frames(frames: list[KeyFrame], n_steps: int, merge_within: int) ->
     return sorted(taken, key=lambda f: f.timestep)
 
 
+DRIFT_ALLOWANCE = 3.0
+"""How far a drifting object may wander on its own, in units of ``median step x sqrt(t)``: a
+planar random walk leaves that circle in about 0.2% of its steps."""
+
+
+def free_drift(demo: Demo, name: str) -> float:
+    """The step [m] object ``name`` takes on its own: its median step before the first grasp.
+
+    Zero for a resting object; for a block on a random walk (``stack-walking``), its typical
+    step. Before the gripper first closes the robot has moved nothing yet, and the median
+    shrugs off a nudge on the way in.
+    """
+    closes = [
+        f.timestep
+        for f in gripper_events(demo.actions[:, 7])
+        if f.reason is FrameReason.GRIPPER_CLOSES
+    ]
+    until = closes[0] if closes else len(demo)
+    steps = np.linalg.norm(np.diff(demo.object_poses[name][:until, :3], axis=0), axis=1)
+    return float(np.median(steps)) if len(steps) else 0.0
+
+
 def unmoved_objects(demo: Demo, t: int, tolerance: float) -> list[str]:
-    """Objects whose position at step ``t`` is within ``tolerance`` [m] of their step-0 one."""
+    """Objects the robot has not moved by step ``t``.
+
+    Those within ``tolerance`` [m] of their step-0 position, widened for an object that moves
+    on its own by the drift it shows before the first grasp (:func:`free_drift`,
+    :data:`DRIFT_ALLOWANCE`).
+    """
     return [
         name
         for name, poses in demo.object_poses.items()
-        if float(np.linalg.norm(poses[t, :3] - poses[0, :3])) < tolerance
+        if float(np.linalg.norm(poses[t, :3] - poses[0, :3]))
+        < tolerance + DRIFT_ALLOWANCE * free_drift(demo, name) * np.sqrt(t)
     ]
 
 
