@@ -501,19 +501,15 @@ def _walking(rows: list[Row]) -> list[str]:
         return []
     text = (
         "- **stack-walking** has no Table I row; the paper uses it as a dynamic-scene test (its "
-        "feedforward LLM agent reaches 14% there as a *policy*). Here the blocks drift 0.4 mm "
-        "per control step until touched, and generation plans open loop from the first "
+        "feedforward LLM agent reaches 14% there as a *policy*). Here the blocks take a random "
+        "0.4 mm step every physics step (20 per control step: about 2.4 cm RMS over an "
+        "episode) until touched, and generation plans open loop from the first "
         f"observation: {'; '.join(out)}. "
     )
     if max(costs) <= 0.05:
         text += (
             "Walking costs at most 5 points against the static task for every annotator: the "
-            "steps go in random directions, so a block wanders only about 0.4 mm x sqrt(n) "
-            "(about 4 mm RMS after 100 steps), which the grasp tolerates, and a failed rollout "
-            "is simply not kept. This is far from the paper's 14% for its feedforward LLM agent, "
-            "which is open loop like a generation rollout. That suggests the paper's walk is much "
-            "harsher than ours (say, a step per physics substep rather than per control step); "
-            "worth checking before stack-walking serves as the dynamic-scene test."
+            "blocks wander less than the grasp tolerates, and a failed rollout is not kept."
         )
     else:
         text += (
