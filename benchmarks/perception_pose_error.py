@@ -119,7 +119,8 @@ def main() -> None:
         "(the reported position). **Cube errors are modulo the cube's 24 rotational "
         "symmetries**; the mug has none. Reference frames are left out (their error is 0 by "
         "definition). Flips: frames whose rotation jumps > 30 deg beyond the true change. "
-        "Failed: frames without a pose (registration refused or too few points).",
+        "Failed: frames without a pose (too few points, no registration that fits, or only "
+        "fits that turn or tip the object implausibly since its last pose).",
         "",
         "| objects | depth noise σ [mm] | backend | posed frames | pos median [mm] | pos p90 | "
         "pos max | rot median [deg] | rot p90 | rot max | flips | failed | s / frame |",

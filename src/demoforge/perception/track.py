@@ -9,10 +9,17 @@ Consistency: a symmetric object (a cube) fits equally well under several transfo
 global registration may return any of them. Each frame therefore refines several candidates
 with ICP (the global result; the previous frame's transform; the previous rotation moved
 onto the cloud's centre and turned about the vertical by evenly spaced yaws) and
-:func:`choose` keeps, among those that fit within ``tie_fitness`` of the best, the one
-nearest the previous transform. Partial views make symmetric solutions fit a little
-differently, so a cube can still switch solution when one fits clearly better; the
-benchmark counts these flips.
+:func:`choose` keeps, among the believable ones that fit about as well as the best, the one
+nearest the previous transform. "About as well" is a ratio of misfits (1 - fitness): a
+partly seen cube's symmetric solutions miss 5% and 11% of its cloud as its visible faces
+change (the same evidence), while a mug turned wrong misses 10% against 0.1% for its true
+pose (its handle: clear evidence). Misfits below ``tie_floor`` are all ties (a cube at
+rest fits 99.6% and 99.9% in two of its solutions), and a tie also needs the fitnesses
+within ``tie_gap``. Believable (:func:`believable`): the object does not tip by more than
+``max_tilt_step`` between frames (a cube's side-down solutions fit as well as the upright
+one), and turns by more than ``max_turn_step`` only on a good fit (a cube half hidden by the
+gripper fits a quarter turn as loosely as its real pose). A frame where only unbelievable
+candidates fit gets no pose rather than a flipped one; the benchmark counts the flips.
 
 Every frame an object cannot be posed in gets a :class:`PoseFailure` saying why; the other
 objects are posed all the same.
@@ -20,6 +27,7 @@ objects are posed all the same.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from enum import StrEnum
@@ -79,50 +87,123 @@ class TrackerConfig:
     """When a cloud is usable and when a registration is accepted.
 
     ``min_points``: smallest cloud to register; ``min_fitness``: smallest fraction of the
-    reference cloud that must land on the observation; ``tie_fitness``: candidates within
-    this fitness of the best count as equally good, and the one nearest the previous
-    transform wins; ``tie_distance`` [m] weighs translation against rotation [rad] there.
+    reference cloud that must land on the observation; ``tie_ratio``: candidates whose misfit
+    (1 - fitness) is at most this many times the best's, plus ``tie_floor``, count as
+    equally good, and the one
+    nearest the previous transform wins, if their fitness is also within ``tie_gap`` of the
+    best's; ``tie_distance`` [m] weighs translation against rotation [rad] there.
     ``yaw_starts``: ICP also starts from the previous rotation turned about the vertical by
-    this many evenly spaced yaws (1: only the previous rotation itself).
+    this many evenly spaced yaws (1: only the previous rotation itself). Between consecutive
+    posed frames an object may tip by at most ``max_tilt_step`` [rad], and turn by more than
+    ``max_turn_step`` [rad] only with a fitness of ``jump_fitness`` (see :func:`believable`).
+    Candidates within ``solution_spread`` [rad] of each other are one solution.
     """
 
     registration: RegistrationConfig = field(default_factory=RegistrationConfig)
     min_points: int = 30
     min_fitness: float = 0.3
-    tie_fitness: float = 0.05
+    tie_ratio: float = 3.0
+    tie_floor: float = 0.02
+    tie_gap: float = 0.15
     tie_distance: float = 0.02
     yaw_starts: int = 8
+    max_tilt_step: float = math.radians(45.0)
+    max_turn_step: float = math.radians(45.0)
+    jump_fitness: float = 0.7
+    solution_spread: float = math.radians(20.0)
 
     def __post_init__(self) -> None:
         if self.min_points < 3:
             raise PerceptionError(f"min_points must be >= 3, got {self.min_points}")
-        if not 0.0 <= self.min_fitness <= 1.0 or not 0.0 <= self.tie_fitness <= 1.0:
+        if not 0.0 <= self.min_fitness <= 1.0 or not 0.0 <= self.jump_fitness <= 1.0:
             raise PerceptionError(
-                f"min_fitness and tie_fitness must lie in [0, 1], got {self.min_fitness} "
-                f"and {self.tie_fitness}"
+                f"min_fitness and jump_fitness must lie in [0, 1], got {self.min_fitness} "
+                f"and {self.jump_fitness}"
             )
+        if self.tie_ratio < 1.0:
+            raise PerceptionError(f"tie_ratio must be >= 1, got {self.tie_ratio}")
 
 
-def transform_distance(a: Pose, b: Pose, tie_distance: float) -> float:
-    """Rotation angle [rad] between ``a`` and ``b`` plus translation gap / ``tie_distance``."""
+def transform_distance(a: Pose, b: Pose, centre: NDArray[np.float64], tie_distance: float) -> float:
+    """Rotation angle [rad] between ``a`` and ``b`` plus their gap at ``centre`` / ``tie_distance``.
+
+    The gap is between where the two carry ``centre`` (the reference cloud's centre, i.e.
+    the object's position), not between their translations: the translation of a transform
+    turned about a point away from the origin moves with the turn, so comparing translations
+    could rank a quarter-turned candidate nearer than the one that kept the rotation.
+    """
     angle = float((a.rotation.inv() * b.rotation).magnitude())
-    return angle + float(np.linalg.norm(a.position - b.position)) / tie_distance
+    gap = np.linalg.norm(a.transform_points(centre) - b.transform_points(centre))
+    return angle + float(gap) / tie_distance
+
+
+def tilt(change: Rotation) -> float:
+    """How far the world-frame rotation ``change`` tips the vertical [rad]."""
+    up = change.apply([0.0, 0.0, 1.0])
+    return float(np.arccos(np.clip(up[2], -1.0, 1.0)))
+
+
+def believable(candidate: Registration, previous: Pose, config: TrackerConfig) -> bool:
+    """Whether ``candidate`` is a motion the object can have made since ``previous``.
+
+    It may not tip the object by more than ``max_tilt_step``, and it may turn it by more
+    than ``max_turn_step`` only when it fits well (fitness >= ``jump_fitness``).
+    """
+    change = candidate.transform.rotation * previous.rotation.inv()
+    if tilt(change) > config.max_tilt_step:
+        return False
+    return bool(
+        change.magnitude() <= config.max_turn_step or candidate.fitness >= config.jump_fitness
+    )
 
 
 def choose(
-    candidates: Sequence[Registration], previous: Pose | None, config: TrackerConfig
-) -> Registration:
-    """Among the candidates that fit within ``tie_fitness`` of the best, the nearest ``previous``.
+    candidates: Sequence[Registration],
+    previous: Pose | None,
+    config: TrackerConfig,
+    centre: NDArray[np.float64] | None = None,
+) -> Registration | None:
+    """The candidate to keep, given the previous transform (``centre``: the reference's).
 
-    Without a previous transform, the best-fitting candidate (lowest RMSE on ties).
+    Only :func:`believable` candidates count: an object on a table or in a gripper does not
+    tumble between frames, yet a cube's side-down solutions fit its cloud about as well as
+    the upright one; and a partly hidden object fits a wrong turn as loosely as the right
+    one. Among those that fit (``min_fitness``) and tie with the best (``tie_*``), the
+    one nearest ``previous`` (:func:`transform_distance`) picks the solution, and the
+    best-fitting candidate within ``solution_spread`` of it is kept. None when no believable
+    candidate fits. Without a previous transform, the best-fitting candidate (lowest RMSE on
+    ties).
     """
     if not candidates:
         raise ValueError("choose needs at least one candidate")
-    best = max(c.fitness for c in candidates)
-    good = [c for c in candidates if c.fitness >= best - config.tie_fitness]
+    pool = [
+        c
+        for c in candidates
+        if c.fitness >= config.min_fitness and (previous is None or believable(c, previous, config))
+    ]
+    if not pool:
+        return None
+    best = max(c.fitness for c in pool)
+    good = [
+        c
+        for c in pool
+        if 1.0 - c.fitness <= config.tie_ratio * (1.0 - best) + config.tie_floor
+        and c.fitness >= best - config.tie_gap
+    ]
     if previous is None:
         return min(good, key=lambda c: (-c.fitness, c.rmse))
-    return min(good, key=lambda c: transform_distance(c.transform, previous, config.tie_distance))
+    at = np.zeros(3) if centre is None else centre
+    nearest = min(
+        good, key=lambda c: transform_distance(c.transform, previous, at, config.tie_distance)
+    )
+    # ICP from several starts ends near one solution several times: of those, the best fit
+    # (the one nearest the previous transform is biased towards no motion)
+    same = [c for c in pool if _angle(c.transform, nearest.transform) <= config.solution_spread]
+    return min(same, key=lambda c: (-c.fitness, c.rmse))
+
+
+def _angle(a: Pose, b: Pose) -> float:
+    return float((a.rotation.inv() * b.rotation).magnitude())
 
 
 class ObjectTracker:
@@ -150,20 +231,12 @@ class ObjectTracker:
         if self.reference is None or self.reference_pose is None:
             return self._set_reference(frame, cloud)
         starts = self._starts(cloud)
-        chosen = choose(
-            register(self.reference, cloud, self.config.registration, self.rng, starts=starts),
-            self.previous,
-            self.config,
+        candidates = register(
+            self.reference, cloud, self.config.registration, self.rng, starts=starts
         )
-        if chosen.fitness < self.config.min_fitness:
-            return PoseFailure(
-                self.name,
-                frame,
-                FailureReason.REGISTRATION_FAILED,
-                f"{self.name!r} in frame {frame}: the best registration places "
-                f"{100 * chosen.fitness:.0f}% of the reference cloud on the observation, "
-                f"expected at least {100 * self.config.min_fitness:.0f}% (is the mask right?)",
-            )
+        chosen = choose(candidates, self.previous, self.config, self.reference_pose.position)
+        if chosen is None:
+            return self._no_fit(frame, candidates)
         self.previous = chosen.transform
         return PoseEstimate(
             self.name,
@@ -174,6 +247,30 @@ class ObjectTracker:
             chosen.rmse,
             len(cloud),
             self.reference_frame,
+        )
+
+    def _no_fit(self, frame: int, candidates: Sequence[Registration]) -> PoseFailure:
+        """Why no candidate was chosen: none fits, or those that fit are not believable."""
+        best = max(candidates, key=lambda c: c.fitness)
+        if best.fitness < self.config.min_fitness:
+            why = (
+                f"the best registration places {100 * best.fitness:.0f}% of the reference "
+                f"cloud on the observation, expected at least "
+                f"{100 * self.config.min_fitness:.0f}% (is the mask right?)"
+            )
+        else:
+            assert self.previous is not None
+            change = best.transform.rotation * self.previous.rotation.inv()
+            why = (
+                f"every registration that fits turns or tips it too far since its last pose "
+                f"(the best, {100 * best.fitness:.0f}%, turns it "
+                f"{math.degrees(change.magnitude()):.0f} deg); is it partly hidden?"
+            )
+        return PoseFailure(
+            self.name,
+            frame,
+            FailureReason.REGISTRATION_FAILED,
+            f"{self.name!r} in frame {frame}: {why}",
         )
 
     def _set_reference(self, frame: int, cloud: NDArray[np.float64]) -> PoseEstimate:

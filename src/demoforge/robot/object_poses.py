@@ -9,7 +9,9 @@ the demo, and the capture's pose is ``T_ref→obs · P_ref``.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping, Sequence
+from dataclasses import replace
 from typing import Protocol
 
 import numpy as np
@@ -58,7 +60,9 @@ class PerceivedPoses:
         self.objects = tuple(self.prompts)
         self.reference = reference
         self.masker = masker
-        self.config = config
+        # a capture does not continue the reference: the operator may have turned an object
+        # any way since, so only tipping it over stays implausible
+        self.config = replace(config, max_turn_step=math.pi)
         self.rng = rng
         self.fixed = dict(fixed or {})
 
