@@ -10,8 +10,9 @@ Writes a markdown report (default ``benchmarks/results/robosuite_tasks.md``).
 1. Experts: the scripted expert in the scenes of seeds ``0..--seeds-1`` of every task and
    distribution (as ``demoforge record`` records them, minus images), each success replayed.
    Env steps/s is the experts' control steps over their wall time, resets included.
-2. Generation: ``--sources`` expert demos of the ``d0`` task (seeds 0.., as MimicGen's
-   source demos come from D0) go to ``generate`` once per annotator (the heuristic
+2. Generation: for each count of ``--sources`` (10, as the paper; 1, the one-demo setting
+   of the block tasks), the first successful expert demos of the ``d0`` task (seeds 0..,
+   as MimicGen's source demos come from D0) go to ``generate`` once per annotator (the heuristic
    annotator with the bandit, and the MimicGen baseline), one worker, run seed 0, until
    ``--num-demos`` successes in ``d0`` scenes. Rates are read from each run's ``stats.json``;
    only the paper's figures are written here by hand.
@@ -31,12 +32,13 @@ from typing import Any
 
 from expert_success import measure
 
+from demoforge.core import Demo
 from demoforge.data.sources import record_expert_demo, write_source_dataset
 from demoforge.envs import make_env
 from demoforge.generate.config import GenerateConfig
 from demoforge.generate.loop import generate
 
-TASKS = ["coffee", "mug-cleanup"]
+TASKS = ["coffee", "mug-cleanup", "kitchen"]
 ANNOTATORS = ["heuristic", "mimicgen"]
 # Table I of the paper (%): best annotation and the MimicGen baseline.
 PAPER = {"mug-cleanup": (44.0, 29.5), "kitchen": (60.0, 42.7), "coffee": (89.0, 78.2)}
@@ -58,15 +60,13 @@ def expert_rows(tasks: list[str], seeds: int) -> list[str]:
     return rows
 
 
-def record_sources(task: str, n: int, path: Path) -> int:
+def record_sources(task: str, n: int) -> list[Demo]:
     env = make_env(task, render_on_reset=False)
     try:
         demos = [record_expert_demo(env, seed, images=False) for seed in range(n)]
     finally:
         env.close()
-    kept = [d for d in demos if d.success]
-    write_source_dataset(path, task, kept, 0)
-    return len(kept)
+    return [d for d in demos if d.success]
 
 
 def run(task: str, annotator: str, source: Path, out: Path, num_demos: int) -> dict[str, Any]:
@@ -78,23 +78,28 @@ def run(task: str, annotator: str, source: Path, out: Path, num_demos: int) -> d
     return stats
 
 
-def generation_rows(tasks: list[str], n_sources: int, num_demos: int, work: Path) -> list[str]:
+def generation_rows(
+    tasks: list[str], source_counts: list[int], num_demos: int, work: Path
+) -> list[str]:
     rows = []
     for task in tasks:
-        source = work / f"{task}-sources.hdf5"
-        kept = record_sources(task, n_sources, source)
+        recorded = record_sources(task, max(source_counts))
         best_paper, baseline_paper = PAPER[task]
-        for annotator in ANNOTATORS:
-            stats = run(task, annotator, source, work / f"{task}-{annotator}", num_demos)
-            best = stats["best_annotation"]
-            best_rate = f"{best['success_rate']:.1%} ({best['attempts']})" if best else "-"
-            paper = best_paper if annotator == "heuristic" else baseline_paper
-            rows.append(
-                f"| {task} | {annotator} | {kept} | {stats['successes']}/{stats['attempts']} | "
-                f"{stats['success_rate']:.1%} | {best_rate} | {paper:.1f}% | "
-                f"{stats['time_s']['wall']:.0f} |"
-            )
-            print(rows[-1], flush=True)
+        for n in source_counts:
+            source = work / f"{task}-{n}-sources.hdf5"
+            kept = recorded[:n]  # the one-demo setting uses the first of the ten
+            write_source_dataset(source, task, kept, 0)
+            for annotator in ANNOTATORS:
+                stats = run(task, annotator, source, work / f"{task}-{n}-{annotator}", num_demos)
+                best = stats["best_annotation"]
+                best_rate = f"{best['success_rate']:.1%} ({best['attempts']})" if best else "-"
+                paper = best_paper if annotator == "heuristic" else baseline_paper
+                rows.append(
+                    f"| {task} | {annotator} | {len(kept)} | "
+                    f"{stats['successes']}/{stats['attempts']} | {stats['success_rate']:.1%} | "
+                    f"{best_rate} | {paper:.1f}% | {stats['time_s']['wall']:.0f} |"
+                )
+                print(rows[-1], flush=True)
     return rows
 
 
@@ -104,13 +109,15 @@ def main() -> None:
     )
     parser.add_argument("--tasks", nargs="+", default=TASKS, choices=sorted(PAPER))
     parser.add_argument("--seeds", type=int, default=50)
-    parser.add_argument("--sources", type=int, default=10)
+    parser.add_argument(
+        "--sources", type=int, nargs="+", default=[10, 1], help="source-demo counts, one run each"
+    )
     parser.add_argument("--num-demos", type=int, default=50)
-    parser.add_argument("--quick", action="store_true", help="3 seeds, 2 sources, 3 demos")
+    parser.add_argument("--quick", action="store_true", help="3 seeds, 2 and 1 sources, 3 demos")
     parser.add_argument("--out", type=Path, default=Path("benchmarks/results/robosuite_tasks.md"))
     args = parser.parse_args()
     if args.quick:
-        args.seeds, args.sources, args.num_demos = 3, 2, 3
+        args.seeds, args.sources, args.num_demos = 3, [2, 1], 3
     command = "python benchmarks/robosuite_tasks.py " + shlex.join(sys.argv[1:])
     lines = [
         "# The robosuite tasks: experts, env speed, generation",
@@ -132,8 +139,9 @@ def main() -> None:
         "",
         "## Generation, beside the paper's Table I",
         "",
-        f"{args.num_demos} successes per run from the successful ones of {args.sources} "
-        "expert source demos of the d0 task, d0 scenes, one worker. Total: successes over "
+        f"{args.num_demos} successes per run from the first successful expert source demos "
+        f"(seeds 0..; {' or '.join(map(str, args.sources))} of them: the sources column) "
+        "of the d0 task, d0 scenes, one worker. Total: successes over "
         "attempts. Best annotation: the success rate of the bandit's best arm (its "
         "attempts). The paper's column: its best-annotation rate (GPT-4o) for the "
         "heuristic row, its MimicGen baseline for the mimicgen row.",

@@ -39,7 +39,7 @@ SWITCH_ON = 0.15  # [rad] pushed past this, an off stove turns on
 SWITCH_OFF = -0.15  # [rad] pushed below this, an on stove turns off
 SWITCH_DAMPING = 0.01  # [N·m·s/rad]
 SWITCH_FRICTION = 0.01  # [N·m] holds the switch where it was pushed
-SWITCH_ARMATURE = 2e-4  # [kg·m²] ~100x the plate's own inertia: a fist cannot make it chatter
+SWITCH_ARMATURE = 2e-4  # [kg·m²] ~80x the plate's own inertia: a fist cannot make it chatter
 PRESS_AT = 0.017  # [m] where along the switch plate (from the hinge) a push lands
 POT_INNER = 0.04  # [m] half-width of the pot's inside
 POT_WALL = 0.005  # [m]
@@ -121,9 +121,13 @@ def _switch() -> str:
     pivot = mjcf.box(
         "switch_pivot", (0, 0, -0.006), (0.004, 0.01, 0.006), STOVE_COLOUR, collide=False
     )
-    # A dark mark on the "on" end, so the image shows which end turns the stove on.
+    # A red mark where the "on" push lands, so the image shows which end turns the stove on.
     mark = mjcf.box(
-        "switch_mark", (0.018, 0, 0.0041), (0.006, 0.01, 0.0002), BURNER_ON, collide=False
+        "switch_mark",
+        (PRESS_AT, 0, ROCKER_HALF[2] + 0.0001),
+        (0.006, 0.01, 0.0002),
+        BURNER_ON,
+        collide=False,
     )
     rocker = mjcf.body(
         "switch",
