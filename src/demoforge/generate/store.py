@@ -167,3 +167,19 @@ class RunStore:
             for demo in self.successful_demos():
                 writer.add(demo)
         return writer.n_demos
+
+
+def recorded_source(root: Path, config: Mapping[str, Any]) -> Path | None:
+    """The source dataset the run in ``root`` was generated from (``None``: none recorded).
+
+    ``run.json`` keeps the paths as given to ``generate``, so a relative one is relative to
+    where that ran. Read from another folder (or a clone, or after moving the run and its
+    source together), the source is looked for at the same place relative to the run.
+    """
+    if not config.get("source"):
+        return None
+    source = Path(str(config["source"]))
+    if source.is_absolute() or source.exists() or not config.get("out"):
+        return source
+    beside = root / os.path.relpath(source, str(config["out"]))
+    return beside if beside.exists() else source

@@ -29,7 +29,7 @@ from demoforge.data.hdf5_layout import read_demo
 from demoforge.envs.base import Workspace
 from demoforge.generate.bandit import BanditState
 from demoforge.generate.plan import plan_actions
-from demoforge.generate.store import RunStore
+from demoforge.generate.store import RunStore, recorded_source
 from demoforge.geometry.warp import warp_trajectory_segments
 from demoforge.policy.agent import Agent
 from demoforge.policy.errors import PolicyError
@@ -113,7 +113,7 @@ def load_best_annotation(path: str | os.PathLike[str]) -> BestAnnotation:
     annotation = load_annotation(run / "annotations" / f"{arms[best]}.json")
     source = Path(annotation.provenance.source_file)
     if (run / "run.json").exists():
-        source = Path(str(_read_json(run / "run.json", "the run's settings")["source"]))
+        source = recorded_source(run, _read_json(run / "run.json", "the run's settings")) or source
     demo = read_demo(source, annotation.provenance.source_demo)
     validate_against(annotation, demo)
     seeds = tuple(r.scene_seed for r in RunStore(run).records())

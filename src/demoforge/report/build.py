@@ -13,6 +13,7 @@ from pathlib import Path
 from demoforge.core import Demo
 from demoforge.data.atomic import AtomicOutput, write_text_atomic
 from demoforge.errors import DemoforgeError
+from demoforge.generate.store import recorded_source
 from demoforge.report import plots
 from demoforge.report.html import Figure, Table, render_page
 from demoforge.report.run_data import (
@@ -62,8 +63,8 @@ def _chosen_demos(run: RunData, k: int) -> list[tuple[int, Demo]]:
 def _source_demo(run: RunData) -> tuple[Demo | None, str]:
     from demoforge.data.hdf5_layout import read_demo
 
-    source = run.config.get("source")
-    if not source:
+    source = recorded_source(run.root, run.config)
+    if source is None:
         return None, "run.json names no source dataset"
     try:
         return read_demo(source, run.source_demo_index), ""
