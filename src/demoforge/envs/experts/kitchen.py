@@ -10,8 +10,6 @@ bread drop read the pot's live pose, as a person looks where the pot actually la
 
 from __future__ import annotations
 
-from collections.abc import Callable
-
 import numpy as np
 from numpy.typing import NDArray
 
@@ -19,7 +17,9 @@ from demoforge.core import Observation, Pose, Scene
 from demoforge.core.demo import GRIPPER_CLOSED
 from demoforge.envs.experts.motion import HumanStyle, ScriptedExpert, Segment, Target
 from demoforge.envs.experts.poses import (
+    APPROACH_ABOVE,
     FINGER_BELOW_SITE,
+    HANDLE_CLOSE_STEPS,
     closed_to,
     grasp_from_above,
     grasp_rotation,
@@ -36,20 +36,11 @@ from demoforge.envs.robosuite_tasks.kitchen import (
     switch_point,
 )
 
-ABOVE = 0.08  # [m] approach height over a grasp or push point
 LIFT = 0.2  # [m] carrying height of the grip site above the table
 PUSH_DEPTH = 0.002  # [m] push the switch's end this far past its end stop
 SET_DOWN = 0.003  # [m] the pot's underside over its support at release
 GRASP_ABOVE_CENTRE = 0.004  # [m] grip site above the bread's centre
 RIM_CLEARANCE = 0.01  # [m] fingertips over the pot's rim when the bread is let go
-CLOSE_STEPS = 12  # control steps the gripper needs to close on a handle
-LINE_UP_STEPS = 10  # control steps to settle over a grasp point (after a large turn, too)
-
-
-def _grasp(at: Pose | Callable[[float], Target], *, then: list[Segment]) -> list[Segment]:
-    return grasp_from_above(
-        at, then=then, above=ABOVE, line_up_steps=LINE_UP_STEPS, close_steps=CLOSE_STEPS
-    )
 
 
 def _push_switch(stove: Pose, side: float) -> list[Segment]:
@@ -63,12 +54,12 @@ def _push_switch(stove: Pose, side: float) -> list[Segment]:
 
     touch, pushed = at(start_angle, 0.002), at(-start_angle, -PUSH_DEPTH)
     return [
-        Segment(pose_target(raised(touch, ABOVE))),
-        Segment(None, gripper=GRIPPER_CLOSED, hold_steps=CLOSE_STEPS),
+        Segment(pose_target(raised(touch, APPROACH_ABOVE))),
+        Segment(None, gripper=GRIPPER_CLOSED, hold_steps=HANDLE_CLOSE_STEPS),
         closed_to(touch),
         closed_to(pushed),
         Segment(None, gripper=GRIPPER_CLOSED),
-        closed_to(raised(touch, ABOVE)),
+        closed_to(raised(touch, APPROACH_ABOVE)),
     ]
 
 
@@ -115,7 +106,7 @@ def kitchen_plan(scene: Scene) -> list[Segment]:
 
     return [
         *_push_switch(stove, +1.0),
-        *_grasp(
+        *grasp_from_above(
             pot_grasp,
             then=[
                 closed_to(at_lift(pot_grasp)),
@@ -125,8 +116,8 @@ def kitchen_plan(scene: Scene) -> list[Segment]:
                 Segment(None, gripper=GRIPPER_CLOSED),
             ],
         ),
-        Segment(pose_target(raised(placed, ABOVE))),
-        *_grasp(
+        Segment(pose_target(raised(placed, APPROACH_ABOVE))),
+        *grasp_from_above(
             bread_grasp,
             then=[
                 closed_to(at_lift(bread_grasp)),
@@ -136,7 +127,7 @@ def kitchen_plan(scene: Scene) -> list[Segment]:
             ],
         ),
         Segment(over_pot),
-        *_grasp(
+        *grasp_from_above(
             lambda dz: _live_pot_target(grip, dz),
             then=[
                 closed_to(at_lift(placed)),
@@ -146,7 +137,7 @@ def kitchen_plan(scene: Scene) -> list[Segment]:
                 Segment(None, gripper=GRIPPER_CLOSED),
             ],
         ),
-        Segment(pose_target(raised(served, ABOVE))),
+        Segment(pose_target(raised(served, APPROACH_ABOVE))),
         *_push_switch(stove, -1.0),
     ]
 

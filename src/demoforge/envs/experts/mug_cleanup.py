@@ -13,6 +13,7 @@ from demoforge.core import Observation, Pose, Scene
 from demoforge.core.demo import GRIPPER_CLOSED
 from demoforge.envs.experts.motion import HumanStyle, ScriptedExpert, Segment
 from demoforge.envs.experts.poses import (
+    APPROACH_ABOVE,
     closed_to,
     grasp_from_above,
     grasp_rotation,
@@ -28,19 +29,10 @@ from demoforge.envs.robosuite_tasks.mug_cleanup import (
     open_drawer_floor,
 )
 
-ABOVE = 0.08  # [m] approach height over a grasp point
 LIFT = 0.2  # [m] carrying height of the grip site above the table
 DROP = 0.006  # [m] the mug's base over the drawer floor at release
 PULL_SHORT = 0.004  # [m] stop the pull this short of the drawer's end stop
 PUSH_PAST = 0.008  # [m] push this far past the closed position (the end stop holds it)
-CLOSE_STEPS = 12  # control steps the gripper needs to close on a handle
-LINE_UP_STEPS = 10  # control steps to settle over a grasp point (after a large turn, too)
-
-
-def _grasp(at: Pose, *, then: list[Segment]) -> list[Segment]:
-    return grasp_from_above(
-        at, then=then, above=ABOVE, line_up_steps=LINE_UP_STEPS, close_steps=CLOSE_STEPS
-    )
 
 
 def mug_cleanup_plan(scene: Scene) -> list[Segment]:
@@ -62,9 +54,11 @@ def mug_cleanup_plan(scene: Scene) -> list[Segment]:
     over_drawer = Pose(np.array([release[0], release[1], table + LIFT]), mug_rotation)
     opened = at_handle(TRAVEL - PULL_SHORT)
     return [
-        *_grasp(at_handle(0.0), then=[closed_to(opened), Segment(None, gripper=GRIPPER_CLOSED)]),
-        Segment(pose_target(raised(opened, ABOVE))),
-        *_grasp(
+        *grasp_from_above(
+            at_handle(0.0), then=[closed_to(opened), Segment(None, gripper=GRIPPER_CLOSED)]
+        ),
+        Segment(pose_target(raised(opened, APPROACH_ABOVE))),
+        *grasp_from_above(
             Pose(grip, mug_rotation),
             then=[
                 closed_to(lifted),
@@ -75,10 +69,10 @@ def mug_cleanup_plan(scene: Scene) -> list[Segment]:
             ],
         ),
         Segment(pose_target(over_drawer)),
-        *_grasp(
+        *grasp_from_above(
             opened, then=[closed_to(at_handle(-PUSH_PAST)), Segment(None, gripper=GRIPPER_CLOSED)]
         ),
-        Segment(pose_target(raised(at_handle(0.0), ABOVE))),
+        Segment(pose_target(raised(at_handle(0.0), APPROACH_ABOVE))),
     ]
 
 

@@ -57,13 +57,18 @@ def closed_to(pose: Pose) -> Segment:
     return Segment(pose_target(pose), gripper=GRIPPER_CLOSED)
 
 
+APPROACH_ABOVE = 0.08  # [m] approach height over a grasp or push point
+HANDLE_CLOSE_STEPS = 12  # control steps the gripper needs to close on a handle
+LINE_UP_STEPS = 10  # control steps to settle over a grasp point (after a large turn, too)
+
+
 def grasp_from_above(
     at: Pose | Callable[[float], Target],
     *,
     then: list[Segment],
-    above: float,
-    line_up_steps: int,
-    close_steps: int,
+    above: float = APPROACH_ABOVE,
+    line_up_steps: int = LINE_UP_STEPS,
+    close_steps: int = HANDLE_CLOSE_STEPS,
 ) -> list[Segment]:
     """Come down onto ``at`` from ``above`` [m] over it, close, play ``then`` (closed), open.
 
