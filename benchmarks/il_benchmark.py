@@ -21,7 +21,9 @@ where it stopped, on this machine or after a fresh clone: rerun the same command
 policy is trained in ``--work`` (scratch) and evaluated right away, so no checkpoint has to
 outlive its session. The full study is about 8 hours on one CPU thread (24 trainings of 8000
 steps, ~16 min each; 75 evaluations of 50 episodes, ~1-2 min each), so plan it over several
-sessions; `--nice` runs it at the lowest CPU priority beside other work.
+sessions; `--nice` runs it at the lowest CPU priority beside other work. Start it once per
+free core to share it: each policy's cell is locked while a process makes it (a lock the
+kernel drops when that process exits) and the others skip to the next one.
 The table goes to ``--out``; ``--quick`` writes elsewhere by default and labels its table
 as a smoke run: it is not the study.
 """
@@ -29,11 +31,14 @@ as a smoke run: it is not the study.
 from __future__ import annotations
 
 import argparse
+import fcntl
 import json
 import os
 import platform
 import tempfile
 import time
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -180,12 +185,34 @@ def ensure_eval(name: str, config: EvaluateConfig, study: Study) -> dict[str, An
     )
 
 
+@contextmanager
+def _claim(name: str, study: Study) -> Iterator[bool]:
+    """Hold one policy's cell for this process; False while another process holds it.
+
+    An advisory lock on a file in ``--work``: the kernel drops it when its holder exits,
+    however it exits, so a crashed process never leaves a cell claimed.
+    """
+    path = study.work / "claims" / f"{name}.lock"
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with path.open("w") as handle:
+        try:
+            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            yield False
+            return
+        try:
+            yield True
+        finally:
+            fcntl.flock(handle, fcntl.LOCK_UN)
+
+
 def run_study(study: Study, trained_on: str | None = None) -> dict[str, Any]:
     """Every cell: per task and size, IL and ensemble per training seed; FF per task.
 
-    Each policy is evaluated on every task it serves as soon as it is trained. With
-    ``trained_on`` only the policies trained on that task (and their evaluations) are made,
-    so two processes can share the study, one core each.
+    Each policy is evaluated on every task it serves as soon as it is trained. Any number of
+    processes can share the study: each policy's cell is claimed while it is made, and a
+    process skips the cells others hold. With ``trained_on`` only the policies trained on
+    that task (and their evaluations) are made.
     """
     runs = {
         task: ensure_run(task, study)
@@ -202,6 +229,7 @@ def run_study(study: Study, trained_on: str | None = None) -> dict[str, Any]:
         )  # fmt: skip
         cells[task] = {"ff": ff, "sizes": {s: {"il": [], "ensemble": []} for s in study.sizes}}
     policies = {}
+    skipped = []
     for trained_on, run in runs.items():
         for size in study.sizes:
             for seed in study.train_seeds:
@@ -211,17 +239,23 @@ def run_study(study: Study, trained_on: str | None = None) -> dict[str, Any]:
                     if TRAINED_ON[task] == trained_on
                     for agent in (AgentKind.IL, AgentKind.ENSEMBLE)
                 ]
-                pending = any(_cached(_eval_path(name, study)) is None for *_, name in evals)
-                record = ensure_policy(trained_on, run, size, seed, study, checkpoint=pending)
-                policies[f"{trained_on}-{size}-{seed}"] = record
-                for task, agent, name in evals:
-                    config = EvaluateConfig(
-                        task=task, agent=agent, episodes=study.episodes, seeds=(seed,),
-                        policy=Path(record["policy"]), annotations=run,
-                    )  # fmt: skip
-                    rates = ensure_eval(name, config, study)["success_rates"]
-                    cells[task]["sizes"][size][agent.value] += rates
-    return {"cells": cells, "policies": policies}
+                cell = f"{trained_on}-{size}-seed{seed}"
+                with _claim(cell, study) as held:
+                    if not held:
+                        _log(f"skipping {cell}: another process is making it")
+                        skipped.append(cell)
+                        continue
+                    pending = any(_cached(_eval_path(name, study)) is None for *_, name in evals)
+                    record = ensure_policy(trained_on, run, size, seed, study, checkpoint=pending)
+                    policies[cell] = record
+                    for task, agent, name in evals:
+                        config = EvaluateConfig(
+                            task=task, agent=agent, episodes=study.episodes, seeds=(seed,),
+                            policy=Path(record["policy"]), annotations=run,
+                        )  # fmt: skip
+                        rates = ensure_eval(name, config, study)["success_rates"]
+                        cells[task]["sizes"][size][agent.value] += rates
+    return {"cells": cells, "policies": policies, "skipped": skipped}
 
 
 def _pct(rates: list[float]) -> str:
@@ -295,8 +329,8 @@ def main() -> None:
     parser.add_argument(
         "--trained-on",
         choices=sorted(set(TRAINED_ON.values())),
-        help="only the policies trained on this task and their cells (no table): a second "
-        "process can take the other task; rerun without it to write the table",
+        help="only the policies trained on this task and their cells (no table); rerun "
+        "without it to write the table",
     )
     args = parser.parse_args()
     if args.nice:
@@ -330,6 +364,11 @@ def main() -> None:
         raise SystemExit("a --quick table is not the study: write it outside benchmarks/results")
     start = time.perf_counter()
     results = run_study(study, args.trained_on)
+    if results["skipped"]:
+        raise SystemExit(
+            f"{len(results['skipped'])} cells are being made by other processes "
+            f"({', '.join(results['skipped'])}): rerun when they are done for the table"
+        )
     if args.trained_on:
         _log(f"the cells of the {args.trained_on} policies are done; rerun without --trained-on")
         return
