@@ -267,6 +267,16 @@ def _paper(task: str, size: int, key: str) -> str:
     return f"{value[0]:.1f} ± {value[1]:.1f}" if value else "-"
 
 
+def _by_cell(policies: dict[str, Any]) -> dict[tuple[str, int], list[dict[str, Any]]]:
+    """The policy records grouped by (trained-on task, demos), from their ``task-size-seedN``
+    names."""
+    groups: dict[tuple[str, int], list[dict[str, Any]]] = {}
+    for name, record in policies.items():
+        task, size, _ = name.rsplit("-", 2)
+        groups.setdefault((task, int(size)), []).append(record)
+    return groups
+
+
 def markdown(study: Study, results: dict[str, Any], command: str, wall_s: float) -> str:
     """The report: one table per task, ours beside the paper's."""
     lines = [
@@ -302,17 +312,24 @@ def markdown(study: Study, results: dict[str, Any], command: str, wall_s: float)
                 f"{_paper(task, int(size), 'ensemble')} |"
             )
         lines.append("")
-    timings = results["policies"].values()
     lines += [
         "## Training cost",
         "",
-        "| policies | mean seconds | mean samples/s | epochs |",
-        "|---:|---:|---:|---:|",
-        f"| {len(timings)} | {np.mean([t['seconds'] for t in timings]):.0f} | "
-        f"{np.mean([t['samples_per_s'] for t in timings]):.0f} | "
-        f"{sorted({t['epochs'] for t in timings})} |",
+        "Every policy gets the same optimiser steps whatever its data size. Wall time depends "
+        "on what else the machine ran: mostly two trainings at once, one per core; the "
+        "slowest ran at nice 19 beside other work.",
         "",
+        "| policy | trained | frames | epochs | mean minutes | max minutes | mean samples/s |",
+        "|---|---:|---:|---:|---:|---:|---:|",
     ]
+    for (task, size), records in _by_cell(results["policies"]).items():
+        minutes = [r["seconds"] / 60 for r in records]
+        lines.append(
+            f"| {task}, {size} demos | {len(records)} | {records[0]['frames']} | "
+            f"{records[0]['epochs']} | {np.mean(minutes):.1f} | {max(minutes):.1f} | "
+            f"{np.mean([r['samples_per_s'] for r in records]):.0f} |"
+        )
+    lines.append("")
     return "\n".join(lines)
 
 
