@@ -135,7 +135,7 @@ def generate(task: str, seeds: range) -> tuple[int, list[tuple[str, ...]]]:
             result = GeometricRetargeter().retarget(annotation, demo, first)
             validate_key_poses(result.key_poses, annotation, env.spec.workspace)
             plan = plan_actions(demo, annotation, result.key_poses)
-            rollout = execute_actions(env, env.scene, plan.actions)
+            rollout = execute_actions(env, env.scene, plan.actions, until_success=True)
             successes += bool(rollout.success)
             kinds.append(tuple(k.value for k in plan.warp_kinds))
     finally:
@@ -143,10 +143,37 @@ def generate(task: str, seeds: range) -> tuple[int, list[tuple[str, ...]]]:
     return successes, kinds
 
 
-@pytest.mark.parametrize(("task", "minimum"), [("stack", 3), ("pick-place", 0)])
+@pytest.mark.parametrize(("task", "minimum"), [("stack", 3), ("pick-place", 4)])
 def test_end_to_end_generation(task, minimum):
     seeds = range(100, 105)
     successes, kinds = generate(task, seeds)
     print(f"{task}: {successes}/{len(seeds)} generated demos succeeded")
     assert successes >= minimum
     assert all(len(k) == len(kinds[0]) for k in kinds)
+
+
+def test_a_generated_rollout_ends_when_the_task_is_solved():
+    """The table-goal source warped to a goal in the air: the carried block passes through
+    the goal, then the source's release drops it. Generation ends the episode at the solved
+    step, as an evaluation episode does, so the scene is not lost to the fall."""
+    env = make_env("pick-place")
+    try:
+        demo = record_expert_demo(env, 0)
+        annotation = HeuristicAnnotator(now=clock).annotate(
+            demo, SourceRef("pick-place.hdf5"), np.random.default_rng(0)
+        )
+        first = env.reset(101)
+        assert first.object_poses["goal_region"].position[2] > 0.1  # a goal in the air
+        key_poses = GeometricRetargeter().retarget(annotation, demo, first).key_poses
+        actions = plan_actions(demo, annotation, key_poses).actions
+        whole = execute_actions(env, env.scene, actions)
+        solved = execute_actions(env, env.scene, actions, until_success=True)
+        one_step_short = execute_actions(env, env.scene, solved.actions[:-1])
+    finally:
+        env.close()
+    assert not whole.success  # released in the air, the block fell
+    assert solved.success
+    assert len(solved.actions) < len(whole.actions)
+    np.testing.assert_array_equal(solved.actions, whole.actions[: len(solved.actions)])
+    assert not one_step_short.success  # it ends at the first solved step, not later
+    assert solved.gripper_widths[-1] > 0.03  # still holding the block at the goal

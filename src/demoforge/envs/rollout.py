@@ -93,11 +93,16 @@ def execute_actions(
     images: bool = False,
     source: str = "replay",
     first: Observation | None = None,
+    until_success: bool = False,
 ) -> Demo:
     """Execute a fixed action sequence from ``scene``; the Demo records what happened.
 
     ``first``: the observation that ``env.reset_to(scene)`` (or ``env.reset``) just returned,
     when the caller has already reset the env to plan from it; it saves a second reset.
+    ``until_success``: end the episode at the first step after which the task is solved, as
+    an evaluation episode (and panda-gym) ends it. A block carried through a pick-place goal
+    in the air has solved the task there; the rest of the plan (releasing it, so that it
+    falls) is not part of the demo. Only for envs whose success check is a cheap read.
     """
     if first is None:
         first = env.reset_to(scene)
@@ -106,4 +111,6 @@ def execute_actions(
     recorder = EpisodeRecorder(env, first, images=images)
     for action in actions:
         recorder.step(action)
+        if until_success and env.is_success():
+            break
     return recorder.finish(source)

@@ -261,6 +261,8 @@ class AttemptRunner:
             first=first,
             images=self.settings.images,
             source=f"generated:{annotation.annotation_id if annotation else MIMICGEN}",
+            # on a robot, success is the operator's verdict at the end, not a per-step read
+            until_success=self.hardware is None,
         )
 
     def _failed(
