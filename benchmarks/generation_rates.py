@@ -9,8 +9,10 @@ Writes a markdown report (default ``benchmarks/results/generation.md``).
 
 For every task one source demo is recorded with the scripted expert (as ``demoforge
 record`` does) in the scene of seed 0; for ``pick-place`` a second source is recorded in
-the first scene (seed >= 1) whose goal floats above the table, because a table-goal demo
-opens the gripper at the goal and so drops the block at air goals. Each source is then
+the first scene (seed >= 1) whose goal floats above the table, to show what the source's
+kind of goal does to generation (a table-goal demo releases the block at table height; an
+episode ends at the first solved step, so a block carried through an air goal counts
+before that release). Each source is then
 given to ``generate`` once per annotator (heuristic + bandit, and the two baselines
 ``mimicgen`` and ``oneactplay``), with the same run seed, one worker, until
 ``--num-demos`` successes. Every number in the report is read from the runs' ``stats.json``
@@ -442,13 +444,12 @@ def _pick_place(rows: list[Row]) -> list[str]:
         )
     share = f"{pct(min(air_share))}–{pct(max(air_share))}" if air_share else "n/a"
     return [
-        "- **pick-place depends on where the source's goal was.** A demo recorded with the goal "
-        "on the table opens the gripper at the goal, i.e. at table height; warped to a goal in "
-        "the air, that release drops the block, and it falls short. An air-goal source lifts "
-        "the block and releases it in the air, which also works for table goals. Success by "
-        f"goal kind: {'; '.join(parts)}. Air goals were {share} of the attempted scenes, so the "
-        "table-goal source caps every annotator far below the paper; the air-goal rows are "
-        "the fair comparison."
+        "- **pick-place by where the source's goal was.** A table-goal source releases the "
+        "block at table height; warped to a goal in the air, the carried block passes through "
+        "the goal before that release, and a rollout ends at the first solved step (as an "
+        "evaluation episode does), so the release does not undo it. An air-goal source "
+        "releases the block in the air. Success by goal kind: "
+        f"{'; '.join(parts)}. Air goals were {share} of the attempted scenes."
     ]
 
 
