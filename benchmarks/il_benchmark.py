@@ -26,6 +26,12 @@ free core to share it: each policy's cell is locked while a process makes it (a 
 kernel drops when that process exits) and the others skip to the next one.
 The table goes to ``--out``; ``--quick`` writes elsewhere by default and labels its table
 as a smoke run: it is not the study.
+
+The committed ``stack`` run was generated before a rollout ended at its first solved step
+(commit 66be45e): its demos go on to the plan's end, the arm's retreat after the stack came
+to rest included. The study keeps a committed run as it is. The ``pick-place`` run was made
+again after that change: from the table-goal source, the old rule had kept none of the
+scenes with a goal in the air (0 of 300 attempts; 70% of the task's scenes).
 """
 
 from __future__ import annotations
