@@ -62,6 +62,27 @@ def test_generate_saves_exactly_n_demos_that_replay(
     assert any(p.suffix == ".json" for p in result.store.annotations_dir.iterdir())
 
 
+def test_pick_place_from_a_table_goal_keeps_goals_in_the_air(
+    source_file: SourceFile, tmp_path: Path
+) -> None:
+    """Seed 0's goal is on the table; most scenes' goals float. Each rollout ends at its solved
+    step, so the air-goal scenes are kept, and every kept demo ends solved and replays."""
+    source = source_file("pick-place", 0)
+    run = tmp_path / "run"
+    result = generate(_config(source, run, task="pick-place", num_demos=8))
+    assert result.complete
+    stats = json.loads(result.store.stats_path.read_text())
+    assert stats["successes"] / stats["attempts"] >= 0.75
+    demos = list(iter_demos(result.store.dataset_path))
+    assert any(d.scene.object_poses["goal_region"].position[2] > 0.05 for d in demos)
+    env = make_env("pick-place")
+    try:
+        for demo in demos:
+            assert replay_demo(env, demo).success
+    finally:
+        env.close()
+
+
 def test_same_seed_same_run(source_file: SourceFile, tmp_path: Path) -> None:
     first = generate(_config(source_file("stack", 0), tmp_path / "a", num_demos=3))
     second = generate(_config(source_file("stack", 0), tmp_path / "b", num_demos=3))
