@@ -82,8 +82,10 @@ def test_feedforward_plan_reproduces_the_generated_demo(stack_run: Path) -> None
         plan = plan_feedforward(best.annotation, best.source, first, env.spec.workspace)
     finally:
         env.close()
-    assert np.allclose(plan.goals, demo.actions, atol=1e-9)
-    assert plan.eef.shape == (len(demo), 7)
+    # the demo is the plan up to the step its rollout solved the task
+    assert len(plan.goals) >= len(demo)
+    assert np.allclose(plan.goals[: len(demo)], demo.actions, atol=1e-9)
+    assert plan.eef.shape == (len(plan.goals), 7)
     assert np.allclose(plan.eef[0, :3], first.eef_pose.position, atol=1e-6)
     assert demo.scene.seed in best.scene_seeds
 
