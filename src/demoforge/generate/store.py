@@ -172,9 +172,10 @@ class RunStore:
 def recorded_source(root: Path, config: Mapping[str, Any]) -> Path | None:
     """The source dataset the run in ``root`` was generated from (``None``: none recorded).
 
-    ``run.json`` keeps the paths as given to ``generate``, so a relative one is relative to
-    where that ran. Read from another folder (or a clone, or after moving the run and its
-    source together), the source is looked for at the same place relative to the run.
+    ``generate`` records the resolved path; a relative one (such as the committed IL study
+    runs carry) is relative to where ``generate`` ran. Read from another folder (or a clone,
+    or after moving the run and its source together), the source is looked for at the same
+    place relative to the run.
     """
     if not config.get("source"):
         return None
