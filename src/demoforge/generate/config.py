@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 from enum import StrEnum
 from pathlib import Path
 from typing import Any
@@ -115,20 +116,32 @@ class GenerateConfig(BaseModel):
         return self.max_attempts if self.max_attempts is not None else max(100, 20 * self.num_demos)
 
     def identity(self) -> dict[str, Any]:
-        """The settings a resumed run must share with the run it continues."""
+        """The settings a resumed run must share with the run it continues.
+
+        Files are named relative to the run folder (``out``), so a run and its source that
+        move, or are cloned, together still agree, and ``run.json`` names no machine's paths.
+        """
         return {
             "task": self.task,
-            "source": str(self.source.resolve()),
+            "source": path_from_run(self.source, self.out),
             "annotator": self.annotator.value,
             "seed": self.seed,
             "images": self.images,
             "retarget": self.retarget.value,
-            "robot": str(self.robot.resolve()) if self.robot is not None else None,
+            "robot": path_from_run(self.robot, self.out) if self.robot is not None else None,
         }
 
     def to_record(self) -> dict[str, Any]:
         """JSON-ready form for ``run.json``."""
         return {**self.model_dump(mode="json"), **self.identity()}
+
+
+def path_from_run(path: Path, run: Path) -> str:
+    """``path`` as ``run.json`` records it: relative to the run folder ``run``."""
+    try:
+        return os.path.relpath(path.resolve(), run.resolve())
+    except ValueError:  # on another drive (Windows): no relative path exists
+        return str(path.resolve())
 
 
 RESUME_KEYS = ("task", "source", "annotator", "seed", "images", "retarget", "robot")

@@ -172,15 +172,9 @@ class RunStore:
 def recorded_source(root: Path, config: Mapping[str, Any]) -> Path | None:
     """The source dataset the run in ``root`` was generated from (``None``: none recorded).
 
-    ``generate`` records the resolved path; a relative one (such as the committed IL study
-    runs carry) is relative to where ``generate`` ran. Read from another folder (or a clone,
-    or after moving the run and its source together), the source is looked for at the same
-    place relative to the run.
+    ``run.json`` names it relative to the run folder (see ``GenerateConfig.identity``), so
+    it is found from any working folder, and after the run and its source moved together.
     """
     if not config.get("source"):
         return None
-    source = Path(str(config["source"]))
-    if source.is_absolute() or source.exists() or not config.get("out"):
-        return source
-    beside = root / os.path.relpath(source, str(config["out"]))
-    return beside if beside.exists() else source
+    return root / str(config["source"])
