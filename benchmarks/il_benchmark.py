@@ -27,6 +27,12 @@ kernel drops when that process exits) and the others skip to the next one.
 The table goes to ``--out``; ``--quick`` writes elsewhere by default and labels its table
 as a smoke run: it is not the study.
 
+    python benchmarks/il_benchmark.py --steps 24000 --tasks stack --sizes 200 --seeds 0,1
+
+is an ablation on the same runs: policies trained for ``--steps`` optimiser steps instead of
+``demoforge train``'s default, their records named with the step count, and beside each cell
+the default-step policies of the same seeds (table: ``benchmarks/results/il-steps24000.md``).
+
 The committed ``stack`` run was generated before a rollout ended at its first solved step
 (commit 66be45e): its demos go on to the plan's end, the arm's retreat after the stack came
 to rest included. The study keeps a committed run as it is. The ``pick-place`` run was made
@@ -41,6 +47,8 @@ import fcntl
 import json
 import os
 import platform
+import shlex
+import sys
 import tempfile
 import time
 from collections.abc import Iterator
@@ -55,7 +63,7 @@ from demoforge.data.sources import record_expert_demos, write_source_dataset
 from demoforge.generate.config import GenerateConfig
 from demoforge.generate.loop import generate
 from demoforge.policy.evaluate import AgentKind, EvaluateConfig, evaluate
-from demoforge.policy.training import TrainConfig, train_policy
+from demoforge.policy.training import DEFAULT_STEPS, TrainConfig, train_policy
 
 # Paper Tables II (OneACTPlay tasks: ACT baseline, ours IL, ours ensembled) and III
 # (stack walking: IL, ensembled), success [%] as (mean, std); 400 demos omitted.
@@ -85,6 +93,8 @@ PAPER_FF = {
     "stack-walking": "14",
 }
 TRAINED_ON = {"stack": "stack", "pick-place": "pick-place", "stack-walking": "stack"}
+# Per cell: this study's agents, and (in a --steps ablation) the same seeds' default policies.
+AGENT_COLUMNS = ("il", "ensemble", "il at default steps", "ensemble at default steps")
 
 
 @dataclass(frozen=True)
@@ -96,9 +106,15 @@ class Study:
     train_seeds: tuple[int, ...]
     episodes: int
     epochs: int | None
+    steps: int | None  # None: demoforge train's default
     results: Path  # kept: datasets and records
     work: Path  # scratch: checkpoints
     quick: bool
+
+
+def _tagged(name: str, study: Study) -> str:
+    """A record's name; an ablation's records carry their step count."""
+    return name if study.steps is None else f"{name}-steps{study.steps}"
 
 
 def _log(message: str) -> None:
@@ -143,13 +159,15 @@ def ensure_policy(
     With ``checkpoint`` the policy itself is needed, so a record whose checkpoint is gone
     (a fresh clone, a cleaned scratch folder) is trained again.
     """
-    out = study.work / task / f"policy-{size}-seed{seed}"
-    path = study.results / "policies" / f"{task}-{size}-seed{seed}.json"
+    out = study.work / task / _tagged(f"policy-{size}-seed{seed}", study)
+    path = study.results / "policies" / f"{_tagged(f'{task}-{size}-seed{seed}', study)}.json"
     record = _cached(path)
     if record is not None and not (checkpoint and not out.exists()):
         return record
-    _log(f"training {task}: {size} demos, seed {seed}")
+    _log(f"training {task}: {size} demos, seed {seed}, {study.steps or DEFAULT_STEPS} steps")
     fields: dict[str, Any] = {"epochs": study.epochs} if study.epochs is not None else {}
+    if study.steps is not None:
+        fields["steps"] = study.steps
     config = TrainConfig(
         data=run / "demos.hdf5", out=out, num_demos=size, seed=seed, force=True, **fields
     )
@@ -233,8 +251,12 @@ def run_study(study: Study, trained_on: str | None = None) -> dict[str, Any]:
                            seeds=study.train_seeds, annotations=runs[TRAINED_ON[task]]),
             study,
         )  # fmt: skip
-        cells[task] = {"ff": ff, "sizes": {s: {"il": [], "ensemble": []} for s in study.sizes}}
-    policies = {}
+        cells[task] = {
+            "ff": ff,
+            "sizes": {s: {k: [] for k in AGENT_COLUMNS} for s in study.sizes},
+        }
+    policies: dict[str, list[dict[str, Any]]] = {}
+    eval_seconds = sum(cell["ff"]["seconds"] for cell in cells.values())
     skipped = []
     for trained_on, run in runs.items():
         for size in study.sizes:
@@ -245,23 +267,36 @@ def run_study(study: Study, trained_on: str | None = None) -> dict[str, Any]:
                     if TRAINED_ON[task] == trained_on
                     for agent in (AgentKind.IL, AgentKind.ENSEMBLE)
                 ]
-                cell = f"{trained_on}-{size}-seed{seed}"
+                cell = _tagged(f"{trained_on}-{size}-seed{seed}", study)
                 with _claim(cell, study) as held:
                     if not held:
                         _log(f"skipping {cell}: another process is making it")
                         skipped.append(cell)
                         continue
-                    pending = any(_cached(_eval_path(name, study)) is None for *_, name in evals)
+                    pending = any(
+                        _cached(_eval_path(_tagged(name, study), study)) is None
+                        for *_, name in evals
+                    )
                     record = ensure_policy(trained_on, run, size, seed, study, checkpoint=pending)
-                    policies[cell] = record
+                    policies.setdefault(f"{trained_on}, {size} demos", []).append(record)
                     for task, agent, name in evals:
                         config = EvaluateConfig(
                             task=task, agent=agent, episodes=study.episodes, seeds=(seed,),
                             policy=Path(record["policy"]), annotations=run,
                         )  # fmt: skip
-                        rates = ensure_eval(name, config, study)["success_rates"]
-                        cells[task]["sizes"][size][agent.value] += rates
-    return {"cells": cells, "policies": policies, "skipped": skipped}
+                        row = cells[task]["sizes"][size]
+                        made = ensure_eval(_tagged(name, study), config, study)
+                        row[agent.value] += made["success_rates"]
+                        eval_seconds += made["seconds"]
+                        default = _cached(_eval_path(name, study))
+                        if study.steps is not None and default is not None:
+                            row[f"{agent.value} at default steps"] += default["success_rates"]
+    return {
+        "cells": cells,
+        "policies": policies,
+        "eval_seconds": eval_seconds,
+        "skipped": skipped,
+    }
 
 
 def _pct(rates: list[float]) -> str:
@@ -273,25 +308,27 @@ def _paper(task: str, size: int, key: str) -> str:
     return f"{value[0]:.1f} ± {value[1]:.1f}" if value else "-"
 
 
-def _by_cell(policies: dict[str, Any]) -> dict[tuple[str, int], list[dict[str, Any]]]:
-    """The policy records grouped by (trained-on task, demos), from their ``task-size-seedN``
-    names."""
-    groups: dict[tuple[str, int], list[dict[str, Any]]] = {}
-    for name, record in policies.items():
-        task, size, _ = name.rsplit("-", 2)
-        groups.setdefault((task, int(size)), []).append(record)
-    return groups
-
-
 def markdown(study: Study, results: dict[str, Any], command: str, wall_s: float) -> str:
     """The report: one table per task, ours beside the paper's."""
+    steps = study.steps or DEFAULT_STEPS
+    ablation = study.steps is not None
+    title = (
+        "# QUICK SMOKE RUN of the IL benchmark: NOT the study (tiny data, few episodes)"
+        if study.quick
+        else f"# IL ablation: {steps} optimiser steps per policy (default {DEFAULT_STEPS})"
+        if ablation
+        else "# Imitation learning on generated data (paper Tables II-III)"
+    )
+    training_s = sum(r["seconds"] for records in results["policies"].values() for r in records)
     lines = [
-        "# Imitation learning on generated data (paper Tables II-III)" if not study.quick
-        else "# QUICK SMOKE RUN of the IL benchmark: NOT the study (tiny data, few episodes)",
+        title,
         "",
         f"Command: `{command}`  ",
         f"Machine: {os.cpu_count()} logical CPUs, {platform.processor() or platform.machine()}; "
-        f"Python {platform.python_version()}; wall time {wall_s / 60:.1f} min.  ",
+        f"Python {platform.python_version()}. Compute recorded: trainings "
+        f"{training_s / 3600:.1f} h, evaluations {results['eval_seconds'] / 3600:.1f} h (one "
+        f"CPU thread each; this invocation's wall time {wall_s / 60:.1f} min, the rest read "
+        "from the records).  ",
         f"Per cell: {len(study.train_seeds)} training seeds (trials) x {study.episodes} "
         "evaluation episodes; success [%] as mean ± std over the trials. IL: the ACT policy "
         "with adaptive temporal ensembling; ensemble: the feed-forward plan corrected by the "
@@ -308,35 +345,61 @@ def markdown(study: Study, results: dict[str, Any], command: str, wall_s: float)
             "",
             f"Feed-forward agent alone: {_pct(ff)} % (paper: {PAPER_FF[task]}).",
             "",
-            "| demos | IL | ensemble | paper ACT | paper IL | paper ensemble |",
-            "|---:|---:|---:|---:|---:|---:|",
+            "| demos | IL | ensemble | "
+            + (f"IL, {DEFAULT_STEPS} steps | ensemble, {DEFAULT_STEPS} steps | " if ablation
+               else "")
+            + "paper ACT | paper IL | paper ensemble |",
+            "|---:|---:|---:|" + ("---:|---:|" if ablation else "") + "---:|---:|---:|",
         ]  # fmt: skip
         for size, row in cell["sizes"].items():
+            agents = AGENT_COLUMNS if ablation else AGENT_COLUMNS[:2]
+            ours = " | ".join(_pct(row[k]) if row[k] else "-" for k in agents)
             lines.append(
-                f"| {size} | {_pct(row['il'])} | {_pct(row['ensemble'])} | "
-                f"{_paper(task, int(size), 'act')} | {_paper(task, int(size), 'il')} | "
-                f"{_paper(task, int(size), 'ensemble')} |"
+                f"| {size} | {ours} | {_paper(task, int(size), 'act')} | "
+                f"{_paper(task, int(size), 'il')} | {_paper(task, int(size), 'ensemble')} |"
             )
         lines.append("")
     lines += [
         "## Training cost",
         "",
-        "Every policy gets the same optimiser steps whatever its data size. Wall time depends "
+        f"Every policy gets the same {steps} optimiser steps whatever its data size. Wall "
+        "time depends "
         "on what else the machine ran: mostly two trainings at once, one per core; the "
         "slowest ran at nice 19 beside other work.",
         "",
         "| policy | trained | frames | epochs | mean minutes | max minutes | mean samples/s |",
         "|---|---:|---:|---:|---:|---:|---:|",
     ]
-    for (task, size), records in _by_cell(results["policies"]).items():
+    for cell_name, records in results["policies"].items():
         minutes = [r["seconds"] / 60 for r in records]
         lines.append(
-            f"| {task}, {size} demos | {len(records)} | {records[0]['frames']} | "
+            f"| {cell_name} | {len(records)} | {records[0]['frames']} | "
             f"{records[0]['epochs']} | {np.mean(minutes):.1f} | {max(minutes):.1f} | "
             f"{np.mean([r['samples_per_s'] for r in records]):.0f} |"
         )
     lines.append("")
     return "\n".join(lines)
+
+
+def _names(text: str) -> tuple[str, ...]:
+    return tuple(t.strip() for t in text.split(",") if t.strip())
+
+
+def _numbers(text: str) -> tuple[int, ...]:
+    try:
+        numbers = tuple(int(t) for t in _names(text))
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"{text!r} is not a comma-separated list of integers"
+        ) from None
+    if not numbers or min(numbers) < 0:
+        raise argparse.ArgumentTypeError(f"{text!r}: give one or more non-negative integers")
+    return numbers
+
+
+def _study_arguments() -> list[str]:
+    """This invocation's arguments, less those that only say how it ran (``--nice``)."""
+    return [a for a in sys.argv[1:] if a != "--nice"]
 
 
 def main() -> None:
@@ -355,17 +418,29 @@ def main() -> None:
         help="only the policies trained on this task and their cells (no table); rerun "
         "without it to write the table",
     )
+    parser.add_argument(
+        "--steps", type=int, help=f"ablation: optimiser steps per policy (default {DEFAULT_STEPS})"
+    )
+    parser.add_argument("--tasks", type=_names, help="comma-separated (default: all three)")
+    parser.add_argument("--sizes", type=_numbers, help="demos per policy, comma-separated")
+    parser.add_argument("--seeds", type=_numbers, help="training seeds, comma-separated")
     args = parser.parse_args()
     if args.nice:
         os.nice(19)
+    if args.steps is not None and (args.steps < 1 or args.quick):
+        raise SystemExit("--steps is an ablation of the study: a positive count, without --quick")
     scratch = Path(tempfile.gettempdir()) / "demoforge-il-quick"
+    tasks = args.tasks or ("stack", "pick-place", "stack-walking")
+    if unknown := set(tasks) - set(TRAINED_ON):
+        raise SystemExit(f"unknown --tasks {sorted(unknown)}; the study has {sorted(TRAINED_ON)}")
     if args.quick:
         study = Study(
-            ("stack", "pick-place", "stack-walking"),
-            (3, 6),
-            (0,),
+            tasks,
+            args.sizes or (3, 6),
+            args.seeds or (0,),
             args.episodes or 2,
             2,
+            None,
             args.results or scratch / "results",
             args.work or scratch / "work",
             True,
@@ -373,16 +448,18 @@ def main() -> None:
         out = args.out or scratch / "il_quick.md"
     else:
         study = Study(
-            ("stack", "pick-place", "stack-walking"),
-            (25, 50, 100, 200),
-            (0, 1, 2),
+            tasks,
+            args.sizes or (25, 50, 100, 200),
+            args.seeds or (0, 1, 2),
             args.episodes or 50,
             None,
+            args.steps,
             args.results or Path("benchmarks/results/il-study"),
             args.work or Path("runs/il-benchmark"),
             False,
         )
-        out = args.out or Path("benchmarks/results/il.md")  # fmt: skip
+        table = "il.md" if args.steps is None else f"il-steps{args.steps}.md"
+        out = args.out or Path("benchmarks/results") / table
     if study.quick and out.resolve().is_relative_to(Path("benchmarks/results").resolve()):
         raise SystemExit("a --quick table is not the study: write it outside benchmarks/results")
     start = time.perf_counter()
@@ -395,9 +472,9 @@ def main() -> None:
     if args.trained_on:
         _log(f"the cells of the {args.trained_on} policies are done; rerun without --trained-on")
         return
-    command = "python benchmarks/il_benchmark.py" + (" --quick" if study.quick else "")
+    command = shlex.join(["python", "benchmarks/il_benchmark.py", *_study_arguments()])
     text = markdown(study, results, command, time.perf_counter() - start)
-    _save(study.results / "results.json", results)
+    _save(study.results / f"{out.stem}.json", results)
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(text + "\n")
     print(text)
