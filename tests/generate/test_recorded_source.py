@@ -70,7 +70,7 @@ def test_no_recorded_source_is_none(tmp_path: Path) -> None:
     assert recorded_source(tmp_path / "r", absolute) == tmp_path / "nowhere.hdf5"
 
 
-def test_a_moved_project_resumes_from_another_folder_and_refuses_another_source(
+def test_a_run_resumes_from_another_folder_after_a_move_and_refuses_another_source(
     source_file: Callable[[str, int], Path],
     project: Path,
     monkeypatch: pytest.MonkeyPatch,
@@ -78,10 +78,17 @@ def test_a_moved_project_resumes_from_another_folder_and_refuses_another_source(
     shutil.copy(source_file("stack", 0), project / "data" / "src.hdf5")
     monkeypatch.chdir(project)
     generate(_config(Path("data/src.hdf5"), Path("runs/r")))
+    record = project / "runs" / "r" / "run.json"
+    assert json.loads(record.read_text())["source"] == "../../data/src.hdf5"
+    # runs made before the relative convention named their source absolutely
+    legacy = {**json.loads(record.read_text()), "source": str(project / "data" / "src.hdf5")}
+    record.write_text(json.dumps(legacy))
+    assert generate(_config(Path("data/src.hdf5"), Path("runs/r"), 2), resume=True).complete
+    record.write_text(json.dumps({**legacy, "source": "../../data/src.hdf5"}))
     moved = project.rename(project.parent / "moved")
     monkeypatch.chdir(moved / "data")
-    resumed = generate(_config(Path("src.hdf5"), Path("../runs/r"), 2), resume=True)
+    resumed = generate(_config(Path("src.hdf5"), Path("../runs/r"), 3), resume=True)
     assert resumed.complete
     shutil.copy(moved / "data" / "src.hdf5", moved / "data" / "other.hdf5")
     with pytest.raises(RunStoreError, match="source: run has '../../data/src.hdf5'"):
-        generate(_config(Path("other.hdf5"), Path("../runs/r"), 3), resume=True)
+        generate(_config(Path("other.hdf5"), Path("../runs/r"), 4), resume=True)

@@ -145,3 +145,4 @@ def path_from_run(path: Path, run: Path) -> str:
 
 
 RESUME_KEYS = ("task", "source", "annotator", "seed", "images", "retarget", "robot")
+RESUME_PATHS = ("source", "robot")  # named relative to the run folder

@@ -24,7 +24,13 @@ from demoforge.core.annotation import Annotation, AnnotationError, validate_agai
 from demoforge.data.sources import env_kwargs_for
 from demoforge.generate import bandit
 from demoforge.generate.backends import Backend, InlineBackend, ProcessBackend, RayBackend
-from demoforge.generate.config import RESUME_KEYS, AnnotatorKind, BackendKind, GenerateConfig
+from demoforge.generate.config import (
+    RESUME_KEYS,
+    RESUME_PATHS,
+    AnnotatorKind,
+    BackendKind,
+    GenerateConfig,
+)
 from demoforge.generate.sources import load_checked_sources
 from demoforge.generate.stats import run_stats
 from demoforge.generate.store import AttemptRecord, RunStore, RunStoreError
@@ -102,7 +108,7 @@ class Generator:
         # demos recorded on a robot have no simulator to replay in
         self.sources = load_checked_sources(config.source, config.task, replay=config.robot is None)
         if resume:
-            self.store.open_existing(config.identity(), keys=RESUME_KEYS)
+            self.store.open_existing(config.identity(), keys=RESUME_KEYS, paths=RESUME_PATHS)
         else:
             self.store.create(config.to_record())
         records = self.store.records()

@@ -85,15 +85,28 @@ class RunStore:
             raise RunStoreError(f"cannot create the run folder {self.root}: {exc}") from exc
         write_text_atomic(self.config_path, json.dumps(dict(config), indent=2, sort_keys=True))
 
-    def open_existing(self, config: Mapping[str, Any], *, keys: tuple[str, ...]) -> None:
-        """Resume: the stored config must agree with ``config`` on ``keys``."""
+    def open_existing(
+        self, config: Mapping[str, Any], *, keys: tuple[str, ...], paths: tuple[str, ...] = ()
+    ) -> None:
+        """Resume: the stored config must agree with ``config`` on ``keys``.
+
+        ``paths`` (among ``keys``) name files relative to the run folder (or absolutely, as
+        runs before that convention did): they agree when they name the same file.
+        """
         if not self.config_path.exists():
             raise RunStoreError(f"{self.root} holds no run to resume (no run.json)")
         try:
             stored = json.loads(self.config_path.read_text())
         except (OSError, ValueError) as exc:
             raise RunStoreError(f"{self.config_path} is unreadable: {exc}") from exc
-        differ = [k for k in keys if stored.get(k) != config.get(k)]
+
+        def same(key: str) -> bool:
+            ours, theirs = stored.get(key), config.get(key)
+            if key in paths and ours is not None and theirs is not None:
+                return (self.root / ours).resolve() == (self.root / theirs).resolve()
+            return bool(ours == theirs)
+
+        differ = [k for k in keys if not same(k)]
         if differ:
             pairs = ", ".join(
                 f"{k}: run has {stored.get(k)!r}, asked {config.get(k)!r}" for k in differ
