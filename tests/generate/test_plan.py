@@ -9,6 +9,7 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from demoforge.annotate import HeuristicAnnotator, SourceRef
+from demoforge.annotate.expert_specs import oneactplay_annotation
 from demoforge.core.annotation import Annotation, AnnotationError
 from demoforge.core.demo import Demo, Scene
 from demoforge.core.pose import Pose
@@ -177,3 +178,23 @@ def test_a_generated_rollout_ends_when_the_task_is_solved():
     np.testing.assert_array_equal(solved.actions, whole.actions[: len(solved.actions)])
     assert not one_step_short.success  # it ends at the first solved step, not later
     assert solved.gripper_widths[-1] > 0.03  # still holding the block at the goal
+
+
+def test_one_act_play_anchors_the_pick_place_release_to_the_goal():
+    """A hand labeller marks the grasp and the release. Without a release anchor the warp
+    reaches an air goal only at the demo's last step, after the block was let go (these
+    three scenes all failed so)."""
+    env = make_env("pick-place")
+    try:
+        demo = record_expert_demo(env, 0)  # goal on the table
+        annotation = oneactplay_annotation(demo, SourceRef("pick-place.hdf5"))
+        release = next(k for k in annotation.key_poses if k.timestep > 0 and k.gripper < 0)
+        assert release.rule.object == "goal_region" and release.timestep < len(demo) - 1
+        for seed in (101, 102, 104):
+            first = env.reset(seed)
+            assert first.object_poses["goal_region"].position[2] > 0.1  # a goal in the air
+            key_poses = GeometricRetargeter().retarget(annotation, demo, first).key_poses
+            actions = plan_actions(demo, annotation, key_poses).actions
+            assert execute_actions(env, env.scene, actions, until_success=True).success, seed
+    finally:
+        env.close()

@@ -152,7 +152,12 @@ EXPERT_SPECS: dict[str, ExpertSpec] = {
     "pick-place": ExpertSpec(
         "pick-place",
         (Mark(Event.CLOSE, "green_block", 1, MIMICGEN_OFFSET), Mark(Event.END, "goal_region")),
-        (Mark(Event.CLOSE, "green_block"), Mark(Event.END, "goal_region")),
+        # anchors at the grasp and at the release, as the stack specs have
+        (
+            Mark(Event.CLOSE, "green_block"),
+            Mark(Event.OPEN, "goal_region"),
+            Mark(Event.END, "goal_region"),
+        ),
     ),
     **{task: _stack_spec(task) for task in ("stack", "stack-flipped", "stack-walking")},
     **{task: _coffee_spec(task) for task in ("coffee", "coffee-d1")},
