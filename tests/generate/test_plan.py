@@ -196,5 +196,9 @@ def test_one_act_play_anchors_the_pick_place_release_to_the_goal():
             key_poses = GeometricRetargeter().retarget(annotation, demo, first).key_poses
             actions = plan_actions(demo, annotation, key_poses).actions
             assert execute_actions(env, env.scene, actions, until_success=True).success, seed
+        held = record_expert_demo(env, 1)  # goal in the air: the expert never lets go
+        anchored = oneactplay_annotation(held, SourceRef("pick-place-1.hdf5")).key_poses
+        assert [k.rule.object for k in anchored] == [None, "green_block", "goal_region"]
+        assert anchored[-1].timestep == len(held) - 1
     finally:
         env.close()

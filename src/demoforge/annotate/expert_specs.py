@@ -45,13 +45,15 @@ class Mark:
 
     ``offset_range`` (steps, inclusive) is MimicGen's ``subtask_term_offset_range``: a
     subtask ends that many steps after its event, so that e.g. a grasp subtask ends once the
-    object is lifted, not while it still sits on the table.
+    object is lifted, not while it still sits on the table. An ``optional`` mark is left out
+    of a demo that lacks its event.
     """
 
     event: Event
     object: str
     occurrence: int = 1
     offset_range: tuple[int, int] = (0, 0)
+    optional: bool = False
 
 
 @dataclass(frozen=True)
@@ -152,10 +154,11 @@ EXPERT_SPECS: dict[str, ExpertSpec] = {
     "pick-place": ExpertSpec(
         "pick-place",
         (Mark(Event.CLOSE, "green_block", 1, MIMICGEN_OFFSET), Mark(Event.END, "goal_region")),
-        # anchors at the grasp and at the release, as the stack specs have
+        # anchors at the grasp and at the release, as the stack specs have; a demo that holds
+        # the block at a goal in the air never lets go
         (
             Mark(Event.CLOSE, "green_block"),
-            Mark(Event.OPEN, "goal_region"),
+            Mark(Event.OPEN, "goal_region", optional=True),
             Mark(Event.END, "goal_region"),
         ),
     ),
@@ -204,7 +207,12 @@ def oneactplay_annotation(demo: Demo, source: SourceRef) -> Annotation:
         )
     ]
     for mark in spec.anchors:
-        t = resolve(mark, demo)
+        try:
+            t = resolve(mark, demo)
+        except AnnotationError:
+            if mark.optional:
+                continue
+            raise
         if t <= keys[-1].timestep:
             continue  # e.g. a release on the last step: one key pose per timestep
         rule = AdaptationRule(
