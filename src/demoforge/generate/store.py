@@ -85,15 +85,28 @@ class RunStore:
             raise RunStoreError(f"cannot create the run folder {self.root}: {exc}") from exc
         write_text_atomic(self.config_path, json.dumps(dict(config), indent=2, sort_keys=True))
 
-    def open_existing(self, config: Mapping[str, Any], *, keys: tuple[str, ...]) -> None:
-        """Resume: the stored config must agree with ``config`` on ``keys``."""
+    def open_existing(
+        self, config: Mapping[str, Any], *, keys: tuple[str, ...], paths: tuple[str, ...] = ()
+    ) -> None:
+        """Resume: the stored config must agree with ``config`` on ``keys``.
+
+        ``paths`` (among ``keys``) name files relative to the run folder (or absolutely, as
+        runs before that convention did): they agree when they name the same file.
+        """
         if not self.config_path.exists():
             raise RunStoreError(f"{self.root} holds no run to resume (no run.json)")
         try:
             stored = json.loads(self.config_path.read_text())
         except (OSError, ValueError) as exc:
             raise RunStoreError(f"{self.config_path} is unreadable: {exc}") from exc
-        differ = [k for k in keys if stored.get(k) != config.get(k)]
+
+        def same(key: str) -> bool:
+            ours, theirs = stored.get(key), config.get(key)
+            if key in paths and ours is not None and theirs is not None:
+                return (self.root / ours).resolve() == (self.root / theirs).resolve()
+            return bool(ours == theirs)
+
+        differ = [k for k in keys if not same(k)]
         if differ:
             pairs = ", ".join(
                 f"{k}: run has {stored.get(k)!r}, asked {config.get(k)!r}" for k in differ
@@ -172,15 +185,9 @@ class RunStore:
 def recorded_source(root: Path, config: Mapping[str, Any]) -> Path | None:
     """The source dataset the run in ``root`` was generated from (``None``: none recorded).
 
-    ``generate`` records the resolved path; a relative one (such as the committed IL study
-    runs carry) is relative to where ``generate`` ran. Read from another folder (or a clone,
-    or after moving the run and its source together), the source is looked for at the same
-    place relative to the run.
+    ``run.json`` names it relative to the run folder (see ``GenerateConfig.identity``), so
+    it is found from any working folder, and after the run and its source moved together.
     """
     if not config.get("source"):
         return None
-    source = Path(str(config["source"]))
-    if source.is_absolute() or source.exists() or not config.get("out"):
-        return source
-    beside = root / os.path.relpath(source, str(config["out"]))
-    return beside if beside.exists() else source
+    return root / str(config["source"])
