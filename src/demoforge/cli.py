@@ -930,8 +930,12 @@ def evaluate(
     out.print(table)
     out.print(
         f"{agent} on {task}: success {100 * report.mean:.1f} ± {100 * report.std:.1f} % "
-        f"over {len(report.seeds)} seeds x {report.episodes_per_seed} episodes"
+        f"over {_count(len(report.seeds), 'seed')} x {_count(report.episodes_per_seed, 'episode')}"
     )
+
+
+def _count(n: int, noun: str) -> str:
+    return f"{n} {noun}" + ("" if n == 1 else "s")
 
 
 def _config(config_class: Any, /, **fields: Any) -> Any:
