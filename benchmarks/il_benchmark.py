@@ -288,8 +288,9 @@ def run_study(study: Study, trained_on: str | None = None) -> dict[str, Any]:
                         made = ensure_eval(_tagged(name, study), config, study)
                         row[agent.value] += made["success_rates"]
                         eval_seconds += made["seconds"]
-                        default = _cached(_eval_path(name, study))
-                        if study.steps is not None and default is not None:
+                        if study.steps is not None and (
+                            default := _cached(_eval_path(name, study))
+                        ):
                             row[f"{agent.value} at default steps"] += default["success_rates"]
     return {
         "cells": cells,
