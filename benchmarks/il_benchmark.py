@@ -4,8 +4,8 @@
     python benchmarks/il_benchmark.py --quick               # a smoke run, to the temp folder
 
 The study of the paper's Tables II-III on our block tasks: for ``stack`` and ``pick-place``,
-one scripted source demo (seed 0) is turned into 200 demos by ``demoforge generate``
-(heuristic annotator + bandit); ACT policies are trained on the first 25/50/100/200 of them
+one scripted source demo (seed 0) is turned into 400 demos by ``demoforge generate``
+(heuristic annotator + bandit); policies are trained on the first 25/50/100/200/400 of them
 with 3 training seeds each (default settings of ``demoforge train``); every policy is
 evaluated for 50 episodes as the IL agent and as the ensemble (FF plan from the run's best
 annotation, corrected by the policy). Each training seed is one trial, evaluated on its own
@@ -14,30 +14,26 @@ the paper. The feed-forward agent alone is evaluated on the same trials' scenes.
 stack-trained policies and the stack run's annotation are also evaluated on
 ``stack-walking``. The paper's numbers stand beside ours.
 
-Every step writes its result into ``--results`` (small files, committed: the source demo,
-the generated datasets and annotations, one JSON record per trained policy and per
-evaluation) and is skipped when that result is there, so an interrupted study continues
-where it stopped, on this machine or after a fresh clone: rerun the same command. Each
-policy is trained in ``--work`` (scratch) and evaluated right away, so no checkpoint has to
-outlive its session. The full study is about 8 hours on one CPU thread (24 trainings of 8000
-steps, ~16 min each; 75 evaluations of 50 episodes, ~1-2 min each), so plan it over several
-sessions; `--nice` runs it at the lowest CPU priority beside other work. Start it once per
-free core to share it: each policy's cell is locked while a process makes it (a lock the
-kernel drops when that process exits) and the others skip to the next one.
-The table goes to ``--out``; ``--quick`` writes elsewhere by default and labels its table
-as a smoke run: it is not the study.
+Every step writes its result into ``--results`` and is skipped when that result is there,
+so an interrupted study continues where it stopped, on this machine or after a fresh clone:
+rerun the same command. ``--results`` keeps what is small (committed): the source demo, the
+generation runs' records (run.json, stats.json, journal, annotations), one JSON record per
+trained policy and per evaluation. The generated datasets and the checkpoints live in
+``--work`` (scratch): generation is seeded, so a missing run is made again by the same
+command, and each policy is evaluated right after it is trained. `--nice` runs at the lowest
+CPU priority beside other work. Start it once per free core to share it: each policy's cell
+is locked while a process makes it (a lock the kernel drops when that process exits) and the
+others skip to the next one. The table goes to ``--out``; ``--quick`` writes elsewhere by
+default and labels its table as a smoke run: it is not the study.
 
     python benchmarks/il_benchmark.py --steps 24000 --tasks stack --sizes 200 --seeds 0,1
 
 is an ablation on the same runs: policies trained for ``--steps`` optimiser steps instead of
 ``demoforge train``'s default, their records named with the step count, and beside each cell
-the default-step policies of the same seeds (table: ``benchmarks/results/il-steps24000.md``).
+the default policies of the same seeds (table: ``benchmarks/results/il-steps24000.md``).
 
-The committed ``stack`` run was generated before a rollout ended at its first solved step
-(commit 66be45e): its demos go on to the plan's end, the arm's retreat after the stack came
-to rest included. The study keeps a committed run as it is. The ``pick-place`` run was made
-again after that change: from the table-goal source, the old rule had kept none of the
-scenes with a goal in the air (0 of 300 attempts; 70% of the task's scenes).
+The study before the chunked-MLP recipe (ACT, 8000 steps, 25-200 demos) is kept, records and
+table, in ``benchmarks/results/il-study-2026-12-17/``.
 """
 
 from __future__ import annotations
@@ -48,6 +44,7 @@ import json
 import os
 import platform
 import shlex
+import shutil
 import sys
 import tempfile
 import time
@@ -63,28 +60,32 @@ from demoforge.data.sources import record_expert_demos, write_source_dataset
 from demoforge.generate.config import GenerateConfig
 from demoforge.generate.loop import generate
 from demoforge.policy.evaluate import AgentKind, EvaluateConfig, evaluate
-from demoforge.policy.training import DEFAULT_STEPS, TrainConfig, train_policy
+from demoforge.policy.families import DEFAULT_FAMILY
+from demoforge.policy.training import TrainConfig, train_policy
 
 # Paper Tables II (OneACTPlay tasks: ACT baseline, ours IL, ours ensembled) and III
-# (stack walking: IL, ensembled), success [%] as (mean, std); 400 demos omitted.
+# (stack walking: IL, ensembled), success [%] as (mean, std).
 PAPER: dict[str, dict[int, dict[str, tuple[float, float]]]] = {
     "stack": {
         25: {"act": (0.0, 0.0), "il": (0.8, 1.0), "ensemble": (9.2, 4.7)},
         50: {"act": (2.4, 2.0), "il": (4.8, 4.1), "ensemble": (29.6, 7.8)},
         100: {"act": (25.2, 4.1), "il": (34.8, 8.1), "ensemble": (80.8, 4.7)},
         200: {"act": (52.4, 14.1), "il": (61.2, 6.4), "ensemble": (88.0, 4.9)},
+        400: {"act": (79.6, 5.0), "il": (92.0, 4.0), "ensemble": (98.4, 1.5)},
     },
     "pick-place": {
         25: {"act": (17.2, 7.1), "il": (30.4, 6.0), "ensemble": (48.8, 5.6)},
         50: {"act": (48.8, 10.5), "il": (56.0, 5.8), "ensemble": (74.4, 10.4)},
         100: {"act": (64.8, 4.7), "il": (79.6, 6.7), "ensemble": (93.2, 3.0)},
         200: {"act": (77.2, 3.2), "il": (92.0, 6.7), "ensemble": (98.0, 1.3)},
+        400: {"act": (87.2, 4.1), "il": (98.4, 0.8), "ensemble": (98.8, 1.0)},
     },
     "stack-walking": {
         25: {"il": (0.8, 1.0), "ensemble": (3.2, 2.7)},
         50: {"il": (5.2, 1.6), "ensemble": (11.6, 4.8)},
         100: {"il": (32.0, 7.8), "ensemble": (34.4, 8.9)},
         200: {"il": (43.6, 10.1), "ensemble": (46.4, 13.0)},
+        400: {"il": (76.8, 5.3), "ensemble": (59.6, 10.8)},
     },
 }
 PAPER_FF = {
@@ -133,21 +134,34 @@ def _save(path: Path, value: dict[str, Any]) -> dict[str, Any]:
     return value
 
 
+RUN_RECORDS = ("run.json", "stats.json", "journal.jsonl", "annotations")
+"""What a generation run keeps in ``--results``: everything but its datasets."""
+
+
 def ensure_run(task: str, study: Study) -> Path:
-    """A generation run of ``max(sizes)`` demos of ``task`` (resumed if it was cut short)."""
+    """A generation run of ``max(sizes)`` demos of ``task`` in ``--work`` (resumed if cut short).
+
+    Its records (:data:`RUN_RECORDS`) are copied to ``--results/TASK/run``.
+    """
     root = study.results / task
     source = root / "source.hdf5"
     if not source.exists():
         root.mkdir(parents=True, exist_ok=True)
         write_source_dataset(source, task, record_expert_demos(task, 1, 0), 0)
-    run = root / "run"
-    if (run / "demos.hdf5").exists():
-        return run
-    _log(f"generating {max(study.sizes)} {task} demos")
-    config = GenerateConfig(task=task, source=source, out=run, num_demos=max(study.sizes))
-    result = generate(config, resume=(run / "run.json").exists())
-    if not result.complete:
-        raise SystemExit(f"generation of {task} did not complete: {result.message}")
+    run = study.work / task / "run"
+    if not (run / "demos.hdf5").exists():
+        _log(f"generating {max(study.sizes)} {task} demos")
+        config = GenerateConfig(task=task, source=source, out=run, num_demos=max(study.sizes))
+        result = generate(config, resume=(run / "run.json").exists())
+        if not result.complete:
+            raise SystemExit(f"generation of {task} did not complete: {result.message}")
+    kept = root / "run"
+    for name in RUN_RECORDS:
+        if (run / name).is_dir():
+            shutil.copytree(run / name, kept / name, dirs_exist_ok=True)
+        elif (run / name).exists():
+            kept.mkdir(parents=True, exist_ok=True)
+            shutil.copy2(run / name, kept / name)
     return run
 
 
@@ -164,7 +178,8 @@ def ensure_policy(
     record = _cached(path)
     if record is not None and not (checkpoint and not out.exists()):
         return record
-    _log(f"training {task}: {size} demos, seed {seed}, {study.steps or DEFAULT_STEPS} steps")
+    _log(f"training {task}: {size} demos, seed {seed}" + (f", {study.steps} steps"
+                                                          if study.steps else ""))  # fmt: skip
     fields: dict[str, Any] = {"epochs": study.epochs} if study.epochs is not None else {}
     if study.steps is not None:
         fields["steps"] = study.steps
@@ -311,12 +326,11 @@ def _paper(task: str, size: int, key: str) -> str:
 
 def markdown(study: Study, results: dict[str, Any], command: str, wall_s: float) -> str:
     """The report: one table per task, ours beside the paper's."""
-    steps = study.steps or DEFAULT_STEPS
     ablation = study.steps is not None
     title = (
         "# QUICK SMOKE RUN of the IL benchmark: NOT the study (tiny data, few episodes)"
         if study.quick
-        else f"# IL ablation: {steps} optimiser steps per policy (default {DEFAULT_STEPS})"
+        else f"# IL ablation: {study.steps} optimiser steps per policy (default: by data size)"
         if ablation
         else "# Imitation learning on generated data (paper Tables II-III)"
     )
@@ -331,10 +345,11 @@ def markdown(study: Study, results: dict[str, Any], command: str, wall_s: float)
         f"CPU thread each; this invocation's wall time {wall_s / 60:.1f} min, the rest read "
         "from the records).  ",
         f"Per cell: {len(study.train_seeds)} training seeds (trials) x {study.episodes} "
-        "evaluation episodes; success [%] as mean ± std over the trials. IL: the ACT policy "
-        "with adaptive temporal ensembling; ensemble: the feed-forward plan corrected by the "
-        "policy (§III-E); FF: the run's best annotation retargeted and run open loop. Paper: "
-        "ACT baseline (trained on One ACT Play data), ours IL, ours ensembled.",
+        f"evaluation episodes; success [%] as mean ± std over the trials. IL: the "
+        f"`demoforge train` default policy ({DEFAULT_FAMILY}) with adaptive temporal "
+        "ensembling; ensemble: the feed-forward plan corrected by the policy (§III-E); "
+        "FF: the run's best annotation retargeted and run open loop. Paper: ACT baseline "
+        "(trained on One ACT Play data), ours IL, ours ensembled.",
         "",
     ]  # fmt: skip
     for task in study.tasks:
@@ -347,7 +362,7 @@ def markdown(study: Study, results: dict[str, Any], command: str, wall_s: float)
             f"Feed-forward agent alone: {_pct(ff)} % (paper: {PAPER_FF[task]}).",
             "",
             "| demos | IL | ensemble | "
-            + (f"IL, {DEFAULT_STEPS} steps | ensemble, {DEFAULT_STEPS} steps | " if ablation
+            + ("IL, default steps | ensemble, default steps | " if ablation
                else "")
             + "paper ACT | paper IL | paper ensemble |",
             "|---:|---:|---:|" + ("---:|---:|" if ablation else "") + "---:|---:|---:|",
@@ -363,10 +378,8 @@ def markdown(study: Study, results: dict[str, Any], command: str, wall_s: float)
     lines += [
         "## Training cost",
         "",
-        f"Every policy gets the same {steps} optimiser steps whatever its data size. Wall "
-        "time depends "
-        "on what else the machine ran: mostly two trainings at once, one per core; the "
-        "slowest ran at nice 19 beside other work.",
+        "The step budget grows with the data (`demoforge train`'s default). Wall time "
+        "depends on what else the machine ran: mostly two jobs at once, one per core.",
         "",
         "| policy | trained | frames | epochs | mean minutes | max minutes | mean samples/s |",
         "|---|---:|---:|---:|---:|---:|---:|",
@@ -420,7 +433,7 @@ def main() -> None:
         "without it to write the table",
     )
     parser.add_argument(
-        "--steps", type=int, help=f"ablation: optimiser steps per policy (default {DEFAULT_STEPS})"
+        "--steps", type=int, help="ablation: optimiser steps per policy (default: by data size)"
     )
     parser.add_argument("--tasks", type=_names, help="comma-separated (default: all three)")
     parser.add_argument("--sizes", type=_numbers, help="demos per policy, comma-separated")
@@ -450,7 +463,7 @@ def main() -> None:
     else:
         study = Study(
             tasks,
-            args.sizes or (25, 50, 100, 200),
+            args.sizes or (25, 50, 100, 200, 400),
             args.seeds or (0, 1, 2),
             args.episodes or 50,
             None,

@@ -755,6 +755,14 @@ def train(
         Path,
         typer.Option("--out", "-o", help="Policy folder: policy.pt, loss.json/.csv/.png."),
     ],
+    policy_name: Annotated[
+        str,
+        typer.Option(
+            "--policy",
+            help="Policy family: mlp (chunked residual MLP, the default) or act (ACT, a "
+            "transformer CVAE).",
+        ),
+    ] = "mlp",
     num_demos: Annotated[
         int | None,
         typer.Option("--num-demos", "-n", min=1, help="Train on the first K demos (default all)."),
@@ -762,20 +770,34 @@ def train(
     epochs: Annotated[
         int | None,
         typer.Option(
-            "--epochs", min=1, help="Passes over the data (default: as many as 8000 steps take)."
+            "--epochs",
+            min=1,
+            help="Passes over the data (default: 300, and at least 6000 optimiser steps).",
         ),
+    ] = None,
+    steps: Annotated[
+        int | None,
+        typer.Option("--steps", min=1, help="Optimiser steps instead of --epochs."),
     ] = None,
     seed: Annotated[
         int, typer.Option("--seed", min=0, help="Seed of initial weights, batches, dropout.")
     ] = 0,
-    batch_size: Annotated[int, typer.Option("--batch-size", min=1, help="Minibatch size.")] = 64,
+    batch_size: Annotated[int, typer.Option("--batch-size", min=1, help="Minibatch size.")] = 256,
     lr: Annotated[float, typer.Option("--lr", min=0.0, help="Peak learning rate (AdamW).")] = 1e-3,
     chunk_size: Annotated[
-        int, typer.Option("--chunk-size", min=1, help="Actions predicted per query (K).")
-    ] = 20,
+        int | None,
+        typer.Option(
+            "--chunk-size", min=1, help="Actions predicted per query, K (default: mlp 10, act 20)."
+        ),
+    ] = None,
     kl_weight: Annotated[
-        float, typer.Option("--kl-weight", min=0.0, help="Weight of the CVAE's KL term.")
-    ] = 10.0,
+        float | None,
+        typer.Option("--kl-weight", min=0.0, help="Weight of ACT's KL term (act only; 10)."),
+    ] = None,
+    obs_noise: Annotated[
+        float,
+        typer.Option("--obs-noise", min=0.0, help="Std of noise on the normalised states."),
+    ] = 0.0,
     images: Annotated[
         bool,
         typer.Option("--images/--no-images", help="Also read the overview camera (conv encoder)."),
@@ -785,18 +807,26 @@ def train(
     ] = 1,
     force: Annotated[bool, typer.Option("--force", help="Replace an existing policy.")] = False,
 ) -> None:
-    """Train an ACT policy (CVAE, action chunks) on generated demos."""
-    from demoforge.policy.config import ACTConfig
+    """Train a policy (default: a chunked MLP; --policy act for ACT) on generated demos."""
     from demoforge.policy.deps import require_torch
+    from demoforge.policy.families import policy_family
 
+    family = policy_family(policy_name)  # an unknown name is one line listing the families
     require_torch()  # a missing IL extra is one line naming it, not an ImportError
     from demoforge.policy.training import TrainConfig, train_policy
 
+    settings: dict[str, Any] = {"use_images": images}
+    if chunk_size is not None:
+        settings["chunk_size"] = chunk_size
+    if kl_weight is not None:
+        if family.name != "act":
+            raise DemoforgeError(f"--kl-weight is a setting of --policy act, not {family.name}")
+        settings["kl_weight"] = kl_weight
     try:
-        policy = ACTConfig(chunk_size=chunk_size, kl_weight=kl_weight, use_images=images)
+        policy = family.config(**settings)
     except ValueError as exc:
         raise DemoforgeError(f"invalid settings: {exc}") from None
-    fields: dict[str, Any] = {"epochs": epochs} if epochs is not None else {}
+    lengths = {k: v for k, v in (("epochs", epochs), ("steps", steps)) if v is not None}
     config = _config(
         TrainConfig,
         data=data,
@@ -805,29 +835,31 @@ def train(
         seed=seed,
         batch_size=batch_size,
         lr=lr,
+        obs_noise=obs_noise,
         threads=threads,
         policy=policy,
         force=force,
-        **fields,
+        **lengths,
     )
     with _progress() as progress:
         bar = progress.add_task("training", total=config.epochs)  # None: unknown until loaded
 
         def show(row: Any, epochs: int) -> None:
+            kl = f", KL {row.kl:.3g}" if family.name == "act" else ""
             progress.update(
                 bar,
                 total=epochs,
                 completed=row.epoch,
-                description=f"training: epoch {row.epoch}/{epochs}, loss {row.loss:.4g} "
-                f"(L1 {row.l1:.3g}, KL {row.kl:.3g})",
+                description=f"training: epoch {row.epoch}/{epochs}, loss {row.loss:.4g}"
+                f" (L1 {row.l1:.3g}{kl})",
             )
 
         result = train_policy(config, on_epoch=show)
     out.print(
-        f"trained on {result.n_demos} demos ({result.n_frames} steps) for {result.epochs} epochs "
-        f"in {result.seconds:.0f} s ({result.samples_per_s:.0f} samples/s); final loss "
-        f"{result.curve[-1].loss:.4g}; checkpoint {result.checkpoint}, loss curve "
-        f"{result.out / 'loss.png'}"
+        f"trained on {_count(result.n_demos, 'demo')} ({result.n_frames} steps) for "
+        f"{_count(result.epochs, 'epoch')} in {result.seconds:.0f} s ({result.samples_per_s:.0f} "
+        f"samples/s); policy {family.name}, final loss {result.curve[-1].loss:.4g}; checkpoint "
+        f"{result.checkpoint}, loss curve {result.out / 'loss.png'}"
     )
 
 

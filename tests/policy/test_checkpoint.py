@@ -10,12 +10,12 @@ import pytest
 torch = pytest.importorskip("torch")
 
 from demoforge.errors import DemoforgeError  # noqa: E402
+from demoforge.policy.act.config import ACTConfig  # noqa: E402
+from demoforge.policy.act.model import ACTModel  # noqa: E402
 from demoforge.policy.checkpoint import load_checkpoint, save_checkpoint  # noqa: E402
-from demoforge.policy.config import ACTConfig  # noqa: E402
 from demoforge.policy.dataset import build_chunk_data, chunk_indices, fit_statistics  # noqa: E402
 from demoforge.policy.errors import CheckpointError, PolicyError  # noqa: E402
 from demoforge.policy.features import ObsLayout  # noqa: E402
-from demoforge.policy.model import ACTModel  # noqa: E402
 from demoforge.policy.trained import TrainedPolicy  # noqa: E402
 
 from .conftest import synthetic_demo  # noqa: E402

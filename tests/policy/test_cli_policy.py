@@ -35,6 +35,7 @@ def cli_policy(stack_run: Path, tmp_path_factory: pytest.TempPathFactory) -> Pat
     )  # fmt: skip
     assert result.returncode == 0, result.stderr
     assert "trained on 2 demos" in result.stdout and "samples/s" in result.stdout
+    assert "policy mlp" in result.stdout and "for 1 epoch in" in result.stdout
     return out
 
 
@@ -91,6 +92,16 @@ def test_bad_settings_are_one_line(cli_policy: Path, stack_run: Path) -> None:
         run_cli("train", "--data", stack_run / "demos.hdf5", "--out", cli_policy),
         "already holds a policy; pass --force",
     )
+    assert_one_error_line(
+        run_cli("train", "--data", stack_run / "demos.hdf5", "--out", cli_policy.parent / "x",
+            "--policy", "atc"),
+        "unknown policy 'atc'; did you mean 'act'? (policies: mlp, act)",
+    )  # fmt: skip
+    assert_one_error_line(
+        run_cli("train", "--data", stack_run / "demos.hdf5", "--out", cli_policy.parent / "x",
+            "--kl-weight", "1"),
+        "--kl-weight is a setting of --policy act, not mlp",
+    )  # fmt: skip
 
 
 def test_missing_torch_names_the_extra(tmp_path: Path) -> None:

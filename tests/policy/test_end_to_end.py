@@ -12,8 +12,8 @@ torch = pytest.importorskip("torch")
 
 from demoforge.data.hdf5_layout import iter_demos  # noqa: E402
 from demoforge.envs import make_env  # noqa: E402
+from demoforge.policy.act.config import ACTConfig  # noqa: E402
 from demoforge.policy.checkpoint import load_checkpoint  # noqa: E402
-from demoforge.policy.config import ACTConfig  # noqa: E402
 from demoforge.policy.errors import PolicyError  # noqa: E402
 from demoforge.policy.evaluate import (  # noqa: E402
     AgentKind,
@@ -22,7 +22,12 @@ from demoforge.policy.evaluate import (  # noqa: E402
     evaluation_scene_seeds,
 )
 from demoforge.policy.feedforward import load_best_annotation, plan_feedforward  # noqa: E402
-from demoforge.policy.training import TrainConfig, train_policy  # noqa: E402
+from demoforge.policy.training import (  # noqa: E402
+    DEFAULT_EPOCHS,
+    MIN_STEPS,
+    TrainConfig,
+    train_policy,
+)
 
 SMALL = ACTConfig(
     chunk_size=10, d_model=32, n_heads=2, dim_feedforward=64, n_encoder_layers=1,
@@ -140,7 +145,14 @@ def test_ff_on_a_folder_that_is_no_run(tmp_path: Path) -> None:
         load_best_annotation(tmp_path)
 
 
-def test_default_epochs_come_from_the_step_budget(stack_run: Path, tmp_path: Path) -> None:
-    # 4 demos of 182 steps in batches of 64: 12 steps per epoch; 13 steps need 2 epochs
-    config = TrainConfig(data=stack_run / "demos.hdf5", out=tmp_path / "p", steps=13, policy=SMALL)
-    assert train_policy(config).epochs == 2
+def test_epochs_come_from_the_step_budget(stack_run: Path, tmp_path: Path) -> None:
+    # 4 demos in batches of 64: a few steps per epoch; 13 steps need whole epochs
+    data = stack_run / "demos.hdf5"
+    one = train_policy(TrainConfig(data=data, out=tmp_path / "a", epochs=1, batch_size=64))
+    per_epoch = one.n_frames // 64 + (one.n_frames % 64 > 0)
+    config = TrainConfig(data=data, out=tmp_path / "p", steps=13, batch_size=64, policy=SMALL)
+    assert train_policy(config).epochs == -(-13 // per_epoch)
+    assert TrainConfig(data=data, out=tmp_path).epochs_for(100) == DEFAULT_EPOCHS
+    assert TrainConfig(data=data, out=tmp_path).epochs_for(1) == MIN_STEPS
+    with pytest.raises(ValueError, match="give epochs or steps, not both"):
+        TrainConfig(data=data, out=tmp_path, epochs=2, steps=3)

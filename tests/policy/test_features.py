@@ -8,7 +8,8 @@ from scipy.spatial.transform import Rotation
 
 from demoforge.core import Observation, Pose
 from demoforge.errors import UnknownTaskError
-from demoforge.policy.config import ACTConfig, RotationRepr
+from demoforge.policy.act.config import ACTConfig
+from demoforge.policy.config import RotationRepr
 from demoforge.policy.errors import PolicyError
 from demoforge.policy.features import (
     ActionCodec,

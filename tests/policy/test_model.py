@@ -6,8 +6,8 @@ import pytest
 
 torch = pytest.importorskip("torch")
 
-from demoforge.policy.config import ACTConfig  # noqa: E402
-from demoforge.policy.model import ACTModel, cvae_loss  # noqa: E402
+from demoforge.policy.act.config import ACTConfig  # noqa: E402
+from demoforge.policy.act.model import ACTModel, cvae_loss  # noqa: E402
 
 TINY = ACTConfig(
     chunk_size=5, d_model=32, n_heads=2, dim_feedforward=64, n_encoder_layers=1,

@@ -1,16 +1,21 @@
 """Imitation learning on generated data, the feed-forward agent and the ensemble (§III-E).
 
-Modules that need torch (the ``il`` extra) are imported only when used:
-:mod:`~demoforge.policy.model` (the ACT network), :mod:`~demoforge.policy.training`
-(``train_policy``), :mod:`~demoforge.policy.checkpoint` (``save_checkpoint``,
-``load_checkpoint``), :mod:`~demoforge.policy.il_agent` (``ILAgent``). Everything else
-(configs, features, normalisation, temporal ensembling, similarity, the feed-forward and
-ensemble agents, evaluation) is numpy only.
+Policy families (:mod:`~demoforge.policy.families`) live one per folder: ``act/`` (ACT, a
+transformer CVAE) and ``mlp/`` (a chunked residual MLP, the default). Modules that need
+torch (the ``il`` extra) are imported only when used: each family's ``model`` (its
+network), :mod:`~demoforge.policy.training` (``train_policy``),
+:mod:`~demoforge.policy.checkpoint` (``save_checkpoint``, ``load_checkpoint``),
+:mod:`~demoforge.policy.il_agent` (``ILAgent``). Everything else (configs, features,
+normalisation, temporal ensembling, similarity, the feed-forward and ensemble agents,
+evaluation) is numpy only.
 """
 
+from demoforge.policy.act.config import ACTConfig
 from demoforge.policy.agent import Agent
-from demoforge.policy.config import ACTConfig, RotationRepr
+from demoforge.policy.config import ActionFrame, PolicyConfig, RotationRepr
 from demoforge.policy.errors import CheckpointError, PolicyError
+from demoforge.policy.families import FAMILIES, PolicyFamily, policy_family
+from demoforge.policy.mlp.config import MLPConfig
 from demoforge.policy.similarity import Reattachment, choose_reattach, similarities, similarity
 from demoforge.policy.temporal import (
     AdaptiveEnsembler,
@@ -22,7 +27,13 @@ from demoforge.policy.temporal import (
 )
 
 __all__ = [
+    "FAMILIES",
     "ACTConfig",
+    "ActionFrame",
+    "MLPConfig",
+    "PolicyConfig",
+    "PolicyFamily",
+    "policy_family",
     "AdaptiveEnsembler",
     "Agent",
     "CheckpointError",

@@ -1,4 +1,4 @@
-"""Policy checkpoints: one torch file with the weights, config, statistics, task and RNG state.
+"""Policy checkpoints: one torch file with the family, weights, config, statistics, task, RNG.
 
 Written atomically (a reader never sees half a checkpoint). Read with ``weights_only=True``:
 the file holds tensors and plain data only, so loading runs no code from it. Every failure
@@ -15,16 +15,15 @@ from typing import Any
 import torch
 
 from demoforge.data.atomic import write_file_atomic
-from demoforge.policy.config import ACTConfig
 from demoforge.policy.dataset import DatasetStats
-from demoforge.policy.errors import CheckpointError
+from demoforge.policy.errors import CheckpointError, PolicyError
+from demoforge.policy.families import build_network, config_from_dict, family_of
 from demoforge.policy.features import ActionCodec, ObsLayout
-from demoforge.policy.model import ACTModel
 from demoforge.policy.normalize import DeltaScale, Normalizer
 from demoforge.policy.trained import TrainedPolicy
 
-FORMAT = "demoforge-act"
-VERSION = 1
+FORMAT = "demoforge-policy"
+VERSION = 2  # 2: a policy family, a target frame and object offsets
 CHECKPOINT_NAME = "policy.pt"
 
 
@@ -40,6 +39,7 @@ def _stats_record(stats: DatasetStats) -> dict[str, Any]:
         "codec": stats.codec.to_dict(),
         "state_norm": stats.state_norm.to_dict(),
         "action_norm": stats.action_norm.to_dict(),
+        "target_norm": stats.target_norm.to_dict(),
         "delta_scale": stats.delta_scale.to_dict(),
         "n_demos": stats.n_demos,
         "n_frames": stats.n_frames,
@@ -53,6 +53,7 @@ def _stats_from(record: Mapping[str, Any]) -> DatasetStats:
         codec=ActionCodec.from_dict(record["codec"]),
         state_norm=Normalizer.from_dict(record["state_norm"]),
         action_norm=Normalizer.from_dict(record["action_norm"]),
+        target_norm=Normalizer.from_dict(record["target_norm"]),
         delta_scale=DeltaScale.from_dict(record["delta_scale"]),
         n_demos=int(record["n_demos"]),
         n_frames=int(record["n_frames"]),
@@ -67,6 +68,7 @@ def save_checkpoint(path: str | os.PathLike[str], policy: TrainedPolicy) -> Path
         "format": FORMAT,
         "version": VERSION,
         "task": policy.task,
+        "family": family_of(policy.config).name,
         "config": policy.config.to_dict(),
         "stats": _stats_record(policy.stats),
         "obs_dim": policy.layout.state_dim,
@@ -107,11 +109,11 @@ def load_checkpoint(path: str | os.PathLike[str], task: str | None = None) -> Tr
     file = checkpoint_path(path)
     payload = _read(file)
     try:
-        config = ACTConfig.from_dict(payload["config"])
+        config = config_from_dict(str(payload["family"]), payload["config"])
         stats = _stats_from(payload["stats"])
-        model = ACTModel(config, stats.layout.state_dim, stats.codec.dim, torch.Generator())
+        model = build_network(config, stats.layout.state_dim, stats.codec.dim, torch.Generator())
         model.load_state_dict(payload["state_dict"])
-    except (KeyError, TypeError, ValueError, RuntimeError) as exc:
+    except (KeyError, TypeError, ValueError, RuntimeError, PolicyError) as exc:
         reason = str(exc).strip().splitlines()[0]
         raise CheckpointError(f"policy checkpoint {file} is damaged: {reason}") from None
     if int(payload.get("obs_dim", -1)) != stats.layout.state_dim:

@@ -1,6 +1,8 @@
-"""The size and objective of the ACT policy: one frozen dataclass, validated at construction.
+"""What every policy family shares: what it sees and predicts, validated at construction.
 
 Pure Python (no torch), so configs can be built, checked and stored without the IL extra.
+A family (:mod:`demoforge.policy.families`) subclasses :class:`PolicyConfig` with the size
+of its network; the fields here decide the data the network is trained on.
 """
 
 from __future__ import annotations
@@ -9,7 +11,7 @@ import math
 from collections.abc import Mapping
 from dataclasses import asdict, dataclass, fields
 from enum import StrEnum
-from typing import Any
+from typing import Any, ClassVar, Self
 
 
 class RotationRepr(StrEnum):
@@ -29,100 +31,93 @@ class RotationRepr(StrEnum):
         return 6 if self is RotationRepr.ROT6D else 4
 
 
-_POSITIVE_INTS = (
-    "chunk_size",
-    "d_model",
-    "n_heads",
-    "dim_feedforward",
-    "n_encoder_layers",
-    "n_decoder_layers",
-    "n_vae_layers",
-    "latent_dim",
-    "image_size",
-    "image_channels",
-)
+class ActionFrame(StrEnum):
+    """The frame of the predicted goal positions.
+
+    ``absolute``: world frame, as the dataset stores them; ``relative``: minus the
+    end-effector position at the step the chunk is predicted from (orientation and gripper
+    stay absolute). Near an object the motion is millimetres while the workspace is
+    decimetres: a relative target keeps that motion resolvable after normalisation.
+    """
+
+    ABSOLUTE = "absolute"
+    RELATIVE = "relative"
 
 
 @dataclass(frozen=True)
-class ACTConfig:
-    """An action-chunking transformer trained as a CVAE (Zhao et al. 2023, ACT).
+class PolicyConfig:
+    """The data a policy family learns from (a family's config adds its network's size).
 
     Attributes:
         chunk_size: ``K``, actions predicted per query.
-        d_model: width of every token [features].
-        n_heads: attention heads (must divide ``d_model``).
-        dim_feedforward: hidden width of each transformer layer's MLP.
-        n_encoder_layers: layers of the decoder side's encoder over (latent, state, image).
-        n_decoder_layers: layers of the decoder that turns ``K`` queries into actions.
-        n_vae_layers: layers of the CVAE encoder over (CLS, state, action chunk).
-        latent_dim: size of the style latent ``z``.
-        dropout: dropout in every transformer layer, in [0, 1).
-        kl_weight: weight of the KL term in ``L1 + kl_weight · KL`` (ACT: 10).
         rotation: orientation representation of predicted actions.
+        action_frame: frame of the predicted goal positions.
+        object_offsets: also observe every object's position minus the end effector's [m].
+        dropout: dropout of the network's hidden layers, in [0, 1).
         use_images: add a small conv encoder over ``camera``'s image.
         camera: the camera the image encoder reads.
         image_size: images are resized to ``image_size`` x ``image_size`` [px] (multiple of 16).
         image_channels: channels of the conv encoder's last layer.
     """
 
+    family: ClassVar[str] = ""
+    positive_ints: ClassVar[tuple[str, ...]] = ("chunk_size", "image_size", "image_channels")
+
     chunk_size: int = 20
-    d_model: int = 128
-    n_heads: int = 4
-    dim_feedforward: int = 256
-    n_encoder_layers: int = 2
-    n_decoder_layers: int = 2
-    n_vae_layers: int = 1
-    latent_dim: int = 32
-    dropout: float = 0.1
-    kl_weight: float = 10.0
     rotation: RotationRepr = RotationRepr.ROT6D
+    action_frame: ActionFrame = ActionFrame.ABSOLUTE
+    object_offsets: bool = False
+    dropout: float = 0.1
     use_images: bool = False
     camera: str = "overview"
     image_size: int = 64
     image_channels: int = 32
 
     def __post_init__(self) -> None:
-        for name in _POSITIVE_INTS:
-            value = getattr(self, name)
+        name = type(self).__name__
+        for field_name in self.positive_ints:
+            value = getattr(self, field_name)
             if isinstance(value, bool) or not isinstance(value, int) or value < 1:
-                raise ValueError(f"ACTConfig.{name} must be a positive integer, got {value!r}")
-        if self.d_model % self.n_heads:
-            raise ValueError(
-                f"ACTConfig.d_model ({self.d_model}) must be divisible by "
-                f"ACTConfig.n_heads ({self.n_heads})"
-            )
+                raise ValueError(f"{name}.{field_name} must be a positive integer, got {value!r}")
         if not (isinstance(self.dropout, int | float) and 0.0 <= self.dropout < 1.0):
-            raise ValueError(f"ACTConfig.dropout must be in [0, 1), got {self.dropout!r}")
-        kl = self.kl_weight
-        if not (isinstance(kl, int | float) and math.isfinite(kl) and kl >= 0.0):
-            raise ValueError(f"ACTConfig.kl_weight must be finite and >= 0, got {kl!r}")
-        try:
-            object.__setattr__(self, "rotation", RotationRepr(self.rotation))
-        except ValueError:
-            choices = ", ".join(r.value for r in RotationRepr)
-            raise ValueError(
-                f"ACTConfig.rotation must be one of {choices}, got {self.rotation!r}"
-            ) from None
+            raise ValueError(f"{name}.dropout must be in [0, 1), got {self.dropout!r}")
+        for field_name, kind in (("rotation", RotationRepr), ("action_frame", ActionFrame)):
+            value = getattr(self, field_name)
+            try:
+                object.__setattr__(self, field_name, kind(value))
+            except ValueError:
+                choices = ", ".join(k.value for k in kind)
+                raise ValueError(
+                    f"{name}.{field_name} must be one of {choices}, got {value!r}"
+                ) from None
         if self.image_size % 16:
-            raise ValueError(
-                f"ACTConfig.image_size must be a multiple of 16, got {self.image_size!r}"
-            )
+            raise ValueError(f"{name}.image_size must be a multiple of 16, got {self.image_size!r}")
         if not isinstance(self.camera, str) or not self.camera:
-            raise ValueError(f"ACTConfig.camera must be a non-empty name, got {self.camera!r}")
+            raise ValueError(f"{name}.camera must be a non-empty name, got {self.camera!r}")
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready form (stored in checkpoints)."""
         values = asdict(self)
         values["rotation"] = self.rotation.value
+        values["action_frame"] = self.action_frame.value
         return values
 
     @classmethod
-    def from_dict(cls, values: Mapping[str, Any]) -> ACTConfig:
+    def from_dict(cls, values: Mapping[str, Any]) -> Self:
         """Inverse of :meth:`to_dict`; an unknown key is an error naming the known ones."""
         known = {f.name for f in fields(cls)}
         unknown = sorted(set(values) - known)
         if unknown:
             raise ValueError(
-                f"unknown ACTConfig fields {unknown}; known fields: {', '.join(sorted(known))}"
+                f"unknown {cls.__name__} fields {unknown}; known fields: {', '.join(sorted(known))}"
             )
         return cls(**dict(values))
+
+
+def check_finite_nonnegative(config: PolicyConfig, field_name: str) -> None:
+    """Raise ``ValueError`` unless ``config.<field_name>`` is a finite number >= 0."""
+    value = getattr(config, field_name)
+    if not (isinstance(value, int | float) and math.isfinite(value) and value >= 0.0):
+        raise ValueError(
+            f"{type(config).__name__}.{field_name} must be finite and >= 0, got {value!r}"
+        )

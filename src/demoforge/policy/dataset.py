@@ -1,12 +1,15 @@
 """Training data for ACT: demos -> statistics and normalised (state, action chunk) samples.
 
 Every step ``t`` of every demo is a sample: its state, and the chunk of the ``K`` actions
-``t .. t+K-1``. A chunk that runs past the demo's end repeats the last action and marks the
-extra steps as padding, which the loss ignores (ACT's ``is_pad``).
+``t .. t+K-1`` in the config's action frame (relative to the end effector at ``t``, or
+absolute). A chunk that runs past the demo's end repeats the last action and marks the
+extra steps as padding, which the loss ignores (ACT's ``is_pad``). Every sample is built
+once, as tensors, before training: a minibatch is one indexing of them.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import os
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -14,10 +17,11 @@ from typing import NamedTuple
 
 import numpy as np
 import torch
+from numpy.typing import NDArray
 
 from demoforge.core import Demo
 from demoforge.data.hdf5_layout import dataset_summary, iter_demos
-from demoforge.policy.config import ACTConfig
+from demoforge.policy.config import PolicyConfig
 from demoforge.policy.errors import PolicyError
 from demoforge.policy.features import ActionCodec, ObsLayout, delta_actions
 from demoforge.policy.image_encoder import prepare_images
@@ -43,28 +47,84 @@ def load_training_demos(path: str | os.PathLike[str], num_demos: int | None) -> 
     return demos
 
 
+IDLE_MOTION = 5e-4
+"""[m] Below this, per control step, the end effector, the fingers and every object count as
+still (the arm settles to well under it when it waits)."""
+
+
+def active_steps(demo: Demo, tolerance: float = IDLE_MOTION) -> NDArray[np.intp]:
+    """The steps of ``demo`` that are not idle, in order.
+
+    A step is idle when nothing moves by ``tolerance`` until the next step (end effector,
+    finger opening, every object) and its gripper command is the previous step's: a wait.
+    From one unchanging state a demo waits for a while and then moves on, which a policy of
+    the state alone cannot imitate: it learns to wait there forever (OpenVLA drops such
+    no-op steps for the same reason). The first and last steps are always kept.
+    """
+    eef = np.asarray(demo.eef_poses)[:, :3]
+    moved = np.linalg.norm(np.diff(eef, axis=0), axis=1) >= tolerance
+    moved |= np.abs(np.diff(np.asarray(demo.gripper_widths))) >= tolerance
+    for poses in demo.object_poses.values():
+        moved |= np.linalg.norm(np.diff(np.asarray(poses)[:, :3], axis=0), axis=1) >= tolerance
+    command = np.sign(np.asarray(demo.actions)[:, 7])
+    new_command = np.r_[True, command[1:] != command[:-1]]
+    keep = np.r_[moved, True] | new_command
+    return np.flatnonzero(keep)
+
+
+def without_idle_steps(demo: Demo, tolerance: float = IDLE_MOTION) -> Demo:
+    """``demo`` with its idle steps (:func:`active_steps`) removed."""
+    keep = active_steps(demo, tolerance)
+    if len(keep) == len(demo):
+        return demo
+    return dataclasses.replace(
+        demo,
+        eef_poses=demo.eef_poses[keep],
+        gripper_widths=demo.gripper_widths[keep],
+        actions=demo.actions[keep],
+        object_poses={name: poses[keep] for name, poses in demo.object_poses.items()},
+        images={camera: frames[keep] for camera, frames in demo.images.items()},
+    )
+
+
 @dataclass(frozen=True, eq=False)
 class DatasetStats:
-    """What training learns about its data, all of it stored in the checkpoint."""
+    """What training learns about its data, all of it stored in the checkpoint.
+
+    ``action_norm`` normalises encoded absolute actions (the units temporal ensembling and
+    the ensemble work in); ``target_norm`` normalises the network's targets, in the codec's
+    frame.
+    """
 
     layout: ObsLayout
     codec: ActionCodec
     state_norm: Normalizer
     action_norm: Normalizer
+    target_norm: Normalizer
     delta_scale: DeltaScale
     n_demos: int
     n_frames: int
     scene_seeds: tuple[int, ...]
 
 
-def fit_statistics(demos: Sequence[Demo], layout: ObsLayout, config: ACTConfig) -> DatasetStats:
-    """Per-dimension statistics of states, encoded actions and delta actions."""
-    codec = ActionCodec.fitted(config.rotation, demos[0].actions)
+def _demo_targets(demo: Demo, codec: ActionCodec, chunk_size: int) -> NDArray[np.float64]:
+    """Chunks ``(T, K, A)`` of ``demo`` in the codec's frame, padded with the last action."""
+    encoded = codec.encode(demo.actions)
+    index, _ = chunk_indices([len(demo)], chunk_size)
+    return codec.to_frame(encoded[index], np.asarray(demo.eef_poses)[:, None, :3])
+
+
+def fit_statistics(demos: Sequence[Demo], layout: ObsLayout, config: PolicyConfig) -> DatasetStats:
+    """Per-dimension statistics of states, encoded actions, targets and delta actions."""
+    codec = ActionCodec.fitted(config.rotation, demos[0].actions, config.action_frame)
+    encoded = [codec.encode(d.actions) for d in demos]
+    targets = [_demo_targets(d, codec, config.chunk_size).reshape(-1, codec.dim) for d in demos]
     return DatasetStats(
         layout=layout,
         codec=codec,
         state_norm=Normalizer.fit([layout.demo_states(d) for d in demos]),
-        action_norm=Normalizer.fit([codec.encode(d.actions) for d in demos]),
+        action_norm=Normalizer.fit(encoded),
+        target_norm=Normalizer.fit(targets),
         delta_scale=DeltaScale.fit([delta_actions(d.actions, d.eef_poses) for d in demos]),
         n_demos=len(demos),
         n_frames=sum(len(d) for d in demos),
@@ -83,11 +143,10 @@ class Batch(NamedTuple):
 
 @dataclass(frozen=True, eq=False)
 class ChunkData:
-    """All samples as tensors: chunks are gathered from ``actions`` through ``index``."""
+    """All samples as tensors."""
 
     states: torch.Tensor  # (N, D) float32, normalised
-    actions: torch.Tensor  # (N, A) float32, normalised
-    index: torch.Tensor  # (N, K) int64 rows of ``actions``
+    chunks: torch.Tensor  # (N, K, A) float32, normalised targets
     pad: torch.Tensor  # (N, K) bool
     images: torch.Tensor | None  # (N, 3, S, S) uint8
 
@@ -97,7 +156,7 @@ class ChunkData:
     def batch(self, rows: torch.Tensor) -> Batch:
         """The samples ``rows``."""
         images = self.images[rows] if self.images is not None else None
-        return Batch(self.states[rows], self.actions[self.index[rows]], self.pad[rows], images)
+        return Batch(self.states[rows], self.chunks[rows], self.pad[rows], images)
 
 
 def chunk_indices(lengths: Sequence[int], chunk_size: int) -> tuple[np.ndarray, np.ndarray]:
@@ -112,15 +171,18 @@ def chunk_indices(lengths: Sequence[int], chunk_size: int) -> tuple[np.ndarray, 
     return np.concatenate(index), np.concatenate(pad)
 
 
-def build_chunk_data(demos: Sequence[Demo], stats: DatasetStats, config: ACTConfig) -> ChunkData:
+def build_chunk_data(demos: Sequence[Demo], stats: DatasetStats, config: PolicyConfig) -> ChunkData:
     """Normalised samples of ``demos`` (images only when ``config.use_images``)."""
     states = np.concatenate(
         [stats.state_norm.normalize(stats.layout.demo_states(d)) for d in demos]
     )
-    actions = np.concatenate(
-        [stats.action_norm.normalize(stats.codec.encode(d.actions)) for d in demos]
+    chunks = np.concatenate(
+        [
+            stats.target_norm.normalize(_demo_targets(d, stats.codec, config.chunk_size))
+            for d in demos
+        ]
     )
-    index, pad = chunk_indices([len(d) for d in demos], config.chunk_size)
+    _, pad = chunk_indices([len(d) for d in demos], config.chunk_size)
     images = None
     if config.use_images:
         missing = [i for i, d in enumerate(demos) if config.camera not in d.images]
@@ -134,8 +196,7 @@ def build_chunk_data(demos: Sequence[Demo], stats: DatasetStats, config: ACTConf
         )
     return ChunkData(
         torch.from_numpy(states).float(),
-        torch.from_numpy(actions).float(),
-        torch.from_numpy(index),
+        torch.from_numpy(chunks).float(),
         torch.from_numpy(pad),
         images,
     )

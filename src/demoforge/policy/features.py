@@ -2,11 +2,14 @@
 
 State (``D`` values, world frame): end-effector position [m] (3), its orientation as the
 continuous 6D representation (6), gripper width [m] (1), then for every object of the task,
-in the task's fixed order, position [m] (3) and 6D orientation (6). The goal of our tasks is
-an object (``goal_region``), so it is part of the state like any other.
+in the task's fixed order, position [m] (3) and 6D orientation (6); with ``object_offsets``,
+then every object's position minus the end effector's [m] (3 each). The goal of our tasks
+is an object (``goal_region``), so it is part of the state like any other.
 
 Actions (``A`` values): goal position [m] (3), goal orientation (:class:`RotationRepr`),
 gripper command (1; -1 open). They are decoded back to the dataset's 8-value absolute goals.
+In the :attr:`ActionFrame.RELATIVE` frame the network's targets hold the goal position minus
+the end-effector position at the step the chunk is predicted from.
 
 Delta actions (7 values), used to compare two policies' actions: goal position minus the
 end-effector position [m] (3), the rotation vector of ``R_goal · R_eef⁻¹`` [rad] (3), the
@@ -25,7 +28,7 @@ from scipy.spatial.transform import Rotation
 
 from demoforge.core import Demo, Observation, Pose
 from demoforge.envs.registry import task_spec
-from demoforge.policy.config import RotationRepr
+from demoforge.policy.config import ActionFrame, RotationRepr
 from demoforge.policy.errors import PolicyError
 
 POSE_FEATURES = 9  # position (3) + 6D orientation (6)
@@ -85,33 +88,50 @@ class ObsLayout:
     task: str
     object_names: tuple[str, ...]
     camera: str | None = None
+    object_offsets: bool = False
 
     @classmethod
-    def for_task(cls, task: str, camera: str | None = None) -> ObsLayout:
+    def for_task(
+        cls, task: str, camera: str | None = None, object_offsets: bool = False
+    ) -> ObsLayout:
         """The layout of ``task``: its objects in the registry's order."""
-        return cls(task, tuple(task_spec(task).object_names), camera)
+        return cls(task, tuple(task_spec(task).object_names), camera, object_offsets)
 
     @property
     def state_dim(self) -> int:
         """``D``: values per state vector."""
-        return POSE_FEATURES + 1 + POSE_FEATURES * len(self.object_names)
+        per_object = POSE_FEATURES + (3 if self.object_offsets else 0)
+        return POSE_FEATURES + 1 + per_object * len(self.object_names)
 
     def describe(self) -> str:
         """``'37 values (eef, gripper, blue_block, ...)'``, for messages."""
-        return f"{self.state_dim} values (eef, gripper, {', '.join(self.object_names)})"
+        offsets = ", object offsets" if self.object_offsets else ""
+        return f"{self.state_dim} values (eef, gripper, {', '.join(self.object_names)}{offsets})"
 
     def observation_state(self, obs: Observation) -> NDArray[np.float64]:
         """The state vector ``(D,)`` of one observation."""
         self._check_objects(obs.object_poses, "the observation")
-        parts = [pose_features(obs.eef_pose.as_pos_quat()), np.array([obs.gripper_width])]
-        parts += [pose_features(obs.object_poses[n].as_pos_quat()) for n in self.object_names]
-        return np.concatenate(parts)
+        eef = obs.eef_pose.as_pos_quat()[None]
+        objects = {n: obs.object_poses[n].as_pos_quat()[None] for n in self.object_names}
+        return self._states(eef, np.array([[obs.gripper_width]]), objects)[0]
 
     def demo_states(self, demo: Demo) -> NDArray[np.float64]:
         """The state vectors ``(T, D)`` of every step of ``demo``."""
         self._check_objects(demo.object_poses, f"a demo of {demo.task!r}")
-        parts = [pose_features(demo.eef_poses), demo.gripper_widths[:, None]]
-        parts += [pose_features(demo.object_poses[n]) for n in self.object_names]
+        objects = {n: np.asarray(demo.object_poses[n]) for n in self.object_names}
+        return self._states(np.asarray(demo.eef_poses), demo.gripper_widths[:, None], objects)
+
+    def _states(
+        self,
+        eef: NDArray[np.float64],
+        gripper: NDArray[np.float64],
+        objects: Mapping[str, NDArray[np.float64]],
+    ) -> NDArray[np.float64]:
+        """States ``(T, D)`` from EE poses ``(T, 7)``, widths ``(T, 1)``, object poses."""
+        parts = [pose_features(eef), gripper]
+        parts += [pose_features(objects[n]) for n in self.object_names]
+        if self.object_offsets:
+            parts += [objects[n][:, :3] - eef[:, :3] for n in self.object_names]
         return np.concatenate(parts, axis=1)
 
     def _check_objects(self, poses: Mapping[str, Any], where: str) -> None:
@@ -128,13 +148,19 @@ class ObsLayout:
             "task": self.task,
             "object_names": list(self.object_names),
             "camera": self.camera,
+            "object_offsets": self.object_offsets,
             "state_dim": self.state_dim,
         }
 
     @classmethod
     def from_dict(cls, values: Mapping[str, Any]) -> ObsLayout:
         """Inverse of :meth:`to_dict`."""
-        return cls(str(values["task"]), tuple(values["object_names"]), values.get("camera"))
+        return cls(
+            str(values["task"]),
+            tuple(values["object_names"]),
+            values.get("camera"),
+            bool(values["object_offsets"]),
+        )
 
 
 @dataclass(frozen=True)
@@ -143,18 +169,43 @@ class ActionCodec:
 
     With :attr:`RotationRepr.QUAT`, quaternions are put on the hemisphere of
     ``quat_reference`` (a quaternion and its negative are one rotation; regressing both would
-    average to nonsense), so the reference travels with the checkpoint.
+    average to nonsense), so the reference travels with the checkpoint. ``frame`` is the
+    frame of the network's targets (:meth:`to_frame`, :meth:`from_frame`).
     """
 
     rotation: RotationRepr = RotationRepr.ROT6D
     quat_reference: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 1.0)
+    frame: ActionFrame = ActionFrame.ABSOLUTE
 
     @classmethod
-    def fitted(cls, rotation: RotationRepr, actions: NDArray[np.float64]) -> ActionCodec:
+    def fitted(
+        cls,
+        rotation: RotationRepr,
+        actions: NDArray[np.float64],
+        frame: ActionFrame = ActionFrame.ABSOLUTE,
+    ) -> ActionCodec:
         """A codec whose quaternion reference is the first action's orientation."""
         q = np.asarray(actions, dtype=np.float64)[0, 3:7]
         q = q / max(float(np.linalg.norm(q)), _EPS)
-        return cls(rotation, (float(q[0]), float(q[1]), float(q[2]), float(q[3])))
+        return cls(rotation, (float(q[0]), float(q[1]), float(q[2]), float(q[3])), frame)
+
+    def to_frame(self, encoded: ArrayLike, eef_position: ArrayLike) -> NDArray[np.float64]:
+        """Encoded absolute actions ``(..., A)`` -> targets in :attr:`frame`.
+
+        ``eef_position`` ``(..., 3)`` (broadcast over the action axes) is the end effector's
+        position at the step the actions are predicted from.
+        """
+        v = np.array(encoded, dtype=np.float64, copy=True)
+        if self.frame is ActionFrame.RELATIVE:
+            v[..., :3] -= np.asarray(eef_position, dtype=np.float64)
+        return v
+
+    def from_frame(self, targets: ArrayLike, eef_position: ArrayLike) -> NDArray[np.float64]:
+        """Inverse of :meth:`to_frame`: targets in :attr:`frame` -> encoded absolute actions."""
+        v = np.array(targets, dtype=np.float64, copy=True)
+        if self.frame is ActionFrame.RELATIVE:
+            v[..., :3] += np.asarray(eef_position, dtype=np.float64)
+        return v
 
     @property
     def dim(self) -> int:
@@ -187,13 +238,18 @@ class ActionCodec:
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready form (stored in checkpoints)."""
-        return {"rotation": self.rotation.value, "quat_reference": list(self.quat_reference)}
+        return {
+            "rotation": self.rotation.value,
+            "quat_reference": list(self.quat_reference),
+            "frame": self.frame.value,
+        }
 
     @classmethod
     def from_dict(cls, values: Mapping[str, Any]) -> ActionCodec:
         """Inverse of :meth:`to_dict`."""
         ref = [float(x) for x in values["quat_reference"]]
-        return cls(RotationRepr(values["rotation"]), (ref[0], ref[1], ref[2], ref[3]))
+        frame = ActionFrame(values["frame"])
+        return cls(RotationRepr(values["rotation"]), (ref[0], ref[1], ref[2], ref[3]), frame)
 
 
 def delta_actions(goals: ArrayLike, eef_poses: ArrayLike) -> NDArray[np.float64]:

@@ -11,24 +11,24 @@ from numpy.typing import NDArray
 
 from demoforge.core import Observation
 from demoforge.envs.registry import task_spec
-from demoforge.policy.config import ACTConfig
+from demoforge.policy.config import PolicyConfig
 from demoforge.policy.dataset import DatasetStats
 from demoforge.policy.errors import CheckpointError, PolicyError
 from demoforge.policy.features import ObsLayout
 from demoforge.policy.image_encoder import prepare_images
-from demoforge.policy.model import ACTModel
+from demoforge.policy.network import PolicyNetwork
 
 
 @dataclass(frozen=True, eq=False)
 class TrainedPolicy:
-    """An :class:`ACTModel` (in eval mode) with its config, data statistics and task.
+    """A :class:`PolicyNetwork` (in eval mode) with its config, data statistics and task.
 
     ``training`` holds what training recorded (epochs, seed, demo count, scene seeds of the
     training demos, RNG states).
     """
 
-    model: ACTModel
-    config: ACTConfig
+    model: PolicyNetwork
+    config: PolicyConfig
     stats: DatasetStats
     task: str
     training: dict[str, Any] = field(default_factory=dict)
@@ -50,7 +50,11 @@ class TrainedPolicy:
 
     @torch.no_grad()
     def predict(self, obs: Observation) -> NDArray[np.float64]:
-        """The normalised action chunk ``(K, A)`` for ``obs`` (latent at the prior's mean)."""
+        """The chunk ``(K, A)`` for ``obs``, as encoded absolute actions in ``action_norm`` units.
+
+        Whatever the network's frame, the chunk comes back absolute, so chunks predicted at
+        different steps can be ensembled.
+        """
         state = self.stats.state_norm.normalize(self.layout.observation_state(obs))
         images = None
         if self.config.use_images:
@@ -62,7 +66,9 @@ class TrainedPolicy:
                 )
             images = prepare_images(np.asarray(frame)[None], self.config.image_size)
         x = torch.from_numpy(state).float()[None]
-        return self.model(x, images=images).actions[0].double().numpy()
+        targets = self.stats.target_norm.denormalize(self.model.predict(x, images)[0].numpy())
+        encoded = self.stats.codec.from_frame(targets, obs.eef_pose.position)
+        return self.stats.action_norm.normalize(encoded)
 
     def decode(self, normalised: NDArray[np.float64]) -> NDArray[np.float64]:
         """Normalised action vectors ``(..., A)`` -> absolute goals ``(..., 8)``."""

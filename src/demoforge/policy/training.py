@@ -1,9 +1,10 @@
-"""Train an ACT policy on a generated dataset: ``demoforge train`` (an entry point).
+"""Train a policy on a generated dataset: ``demoforge train`` (an entry point).
 
 :func:`train_policy` is an entry point: it seeds torch's global RNG (dropout draws from it)
-from ``config.seed``; every other random choice (initial weights, batch order, the CVAE's
-latent noise) comes from one ``torch.Generator`` seeded the same way. The checkpoint keeps
-both RNG states.
+from ``config.seed``; every other random choice (initial weights, batch order, observation
+noise, the CVAE's latent noise) comes from one ``torch.Generator`` seeded the same way. The
+checkpoint keeps both RNG states. The family (:mod:`demoforge.policy.families`) is the
+config's; its network provides the loss.
 
 Output folder ``OUT/``: ``policy.pt`` (the checkpoint), ``loss.json`` and ``loss.csv`` (the
 loss curve per epoch) and ``loss.png`` (its plot).
@@ -16,42 +17,55 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 import torch
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, InstanceOf, model_validator
 
 from demoforge.data.hdf5_layout import dataset_summary
 from demoforge.policy.checkpoint import CHECKPOINT_NAME, save_checkpoint
-from demoforge.policy.config import ACTConfig
+from demoforge.policy.config import PolicyConfig
 from demoforge.policy.curves import EpochStats, write_curve
 from demoforge.policy.dataset import (
     ChunkData,
     build_chunk_data,
     fit_statistics,
     load_training_demos,
+    without_idle_steps,
 )
 from demoforge.policy.deps import require_pyplot
 from demoforge.policy.errors import PolicyError
+from demoforge.policy.families import DEFAULT_FAMILY, build_network, policy_family
 from demoforge.policy.features import ObsLayout
-from demoforge.policy.model import ACTModel, cvae_loss
+from demoforge.policy.network import PolicyNetwork
 from demoforge.policy.trained import TrainedPolicy
 
-DEFAULT_STEPS = 8000
-"""Optimiser steps of a training run whose epochs are not given: every dataset size gets the
-same compute (100 stack demos: 29 epochs, about 17 min on one CPU thread)."""
+DEFAULT_EPOCHS = 300
+"""Passes over the data of a run given neither ``epochs`` nor ``steps``: the step budget
+grows with the data (benchmarks/results/il-ablation.md)."""
+MIN_STEPS = 6000
+"""The fewest optimiser steps of a default run, so that a small dataset is fitted too."""
 WARMUP_FRACTION = 0.02  # of all optimiser steps: linear warm-up, then cosine decay
 FINAL_LR_FRACTION = 0.1
+
+
+def _default_policy() -> PolicyConfig:
+    return policy_family(DEFAULT_FAMILY).config()
 
 
 class TrainConfig(BaseModel):
     """Everything that decides what a training run does.
 
     ``num_demos``: the first that many successful demos of ``data`` (all by default);
-    ``epochs``: passes over the data; by default as many as ``steps`` optimiser steps take;
-    ``threads``: torch's CPU threads (``None``: torch's default). One by default: these
-    small matrices gain little from a second thread, and on a shared CPU a second thread
-    makes every step wait for a core (measured 13x slower on a busy 2-core machine).
+    ``keep_idle``: train on the demos' idle steps too (they are dropped by default:
+    :func:`~demoforge.policy.dataset.active_steps`);
+    ``epochs``: passes over the data; ``steps``: optimiser steps (rounded up to whole
+    epochs). Given neither, a run takes :data:`DEFAULT_EPOCHS` epochs and at least
+    :data:`MIN_STEPS` steps. ``obs_noise``: std of the Gaussian noise added to the
+    normalised training states; ``lr_schedule``: ``cosine`` (linear warm-up, then cosine
+    decay to a tenth) or ``constant``; ``threads``: torch's CPU threads (``None``: torch's
+    default). One by default: on a shared CPU a second thread makes every step wait for a
+    core (measured 13x slower on a busy 2-core machine).
     """
 
     model_config = ConfigDict(frozen=True, extra="forbid", arbitrary_types_allowed=True)
@@ -60,15 +74,32 @@ class TrainConfig(BaseModel):
     out: Path
     num_demos: int | None = Field(default=None, ge=1)
     epochs: int | None = Field(default=None, ge=1)
-    steps: int = Field(default=DEFAULT_STEPS, ge=1)
+    steps: int | None = Field(default=None, ge=1)
     seed: int = Field(default=0, ge=0)
-    batch_size: int = Field(default=64, ge=1)
+    batch_size: int = Field(default=256, ge=1)
     lr: float = Field(default=1e-3, gt=0.0)
+    lr_schedule: Literal["cosine", "constant"] = "cosine"
     weight_decay: float = Field(default=1e-4, ge=0.0)
     grad_clip: float = Field(default=10.0, gt=0.0)
+    obs_noise: float = Field(default=0.0, ge=0.0, allow_inf_nan=False)
+    keep_idle: bool = False
     threads: int | None = Field(default=1, ge=1)
-    policy: ACTConfig = Field(default_factory=ACTConfig)
+    policy: InstanceOf[PolicyConfig] = Field(default_factory=_default_policy)
     force: bool = False
+
+    @model_validator(mode="after")
+    def _one_length(self) -> TrainConfig:
+        if self.epochs is not None and self.steps is not None:
+            raise ValueError("give epochs or steps, not both")
+        return self
+
+    def epochs_for(self, steps_per_epoch: int) -> int:
+        """Passes over data of ``steps_per_epoch`` minibatches this run takes."""
+        if self.epochs is not None:
+            return self.epochs
+        if self.steps is not None:
+            return math.ceil(self.steps / steps_per_epoch)
+        return max(DEFAULT_EPOCHS, math.ceil(MIN_STEPS / steps_per_epoch))
 
 
 @dataclass(frozen=True)
@@ -89,7 +120,9 @@ EpochHook = Callable[[EpochStats, int], None]
 """Called after every epoch with its statistics and the number of epochs of the run."""
 
 
-def _learning_rate(step: int, total: int, base: float) -> float:
+def _learning_rate(step: int, total: int, base: float, schedule: str) -> float:
+    if schedule == "constant":
+        return base
     warmup = max(1, int(WARMUP_FRACTION * total))
     if step < warmup:
         return base * (step + 1) / warmup
@@ -110,7 +143,7 @@ def _prepare_out(config: TrainConfig) -> None:
 
 
 def _epoch(
-    model: ACTModel,
+    model: PolicyNetwork,
     data: ChunkData,
     optimizer: torch.optim.Optimizer,
     schedule: tuple[int, int],
@@ -124,10 +157,12 @@ def _epoch(
     sums, seen = [0.0, 0.0, 0.0], 0
     for start in range(0, len(data), config.batch_size):
         batch = data.batch(order[start : start + config.batch_size])
+        if config.obs_noise > 0.0:
+            noise = torch.randn(batch.states.shape, generator=generator) * config.obs_noise
+            batch = batch._replace(states=batch.states + noise)
         for group in optimizer.param_groups:
-            group["lr"] = _learning_rate(step, total, config.lr)
-        output = model(batch.states, batch.chunks, batch.pad, batch.images, generator)
-        terms = cvae_loss(output, batch.chunks, batch.pad, config.policy.kl_weight)
+            group["lr"] = _learning_rate(step, total, config.lr, config.lr_schedule)
+        terms = model.loss(batch, generator)
         optimizer.zero_grad(set_to_none=True)
         terms.total.backward()
         torch.nn.utils.clip_grad_norm_(model.parameters(), config.grad_clip)
@@ -150,17 +185,21 @@ def train_policy(config: TrainConfig, on_epoch: EpochHook | None = None) -> Trai
     torch.manual_seed(config.seed)  # the entry point seeds the global RNG (dropout)
     generator = torch.Generator().manual_seed(config.seed)
     demos = load_training_demos(config.data, config.num_demos)
+    if not config.keep_idle:
+        demos = [without_idle_steps(d) for d in demos]
     layout = ObsLayout.for_task(
-        summary.env_name, config.policy.camera if config.policy.use_images else None
+        summary.env_name,
+        config.policy.camera if config.policy.use_images else None,
+        config.policy.object_offsets,
     )
     stats = fit_statistics(demos, layout, config.policy)
     data = build_chunk_data(demos, stats, config.policy)
-    model = ACTModel(config.policy, layout.state_dim, stats.codec.dim, generator)
+    model = build_network(config.policy, layout.state_dim, stats.codec.dim, generator)
     optimizer = torch.optim.AdamW(
         model.parameters(), lr=config.lr, weight_decay=config.weight_decay
     )
     steps_per_epoch = math.ceil(len(data) / config.batch_size)
-    epochs = config.epochs or math.ceil(config.steps / steps_per_epoch)
+    epochs = config.epochs_for(steps_per_epoch)
     total = steps_per_epoch * epochs
     curve: list[EpochStats] = []
     start = time.perf_counter()
@@ -178,6 +217,7 @@ def train_policy(config: TrainConfig, on_epoch: EpochHook | None = None) -> Trai
     training: dict[str, Any] = {
         "data": str(config.data),
         "epochs": epochs,
+        "steps": total,
         "seed": config.seed,
         "batch_size": config.batch_size,
         "lr": config.lr,

@@ -11,14 +11,15 @@ Every tensor is in normalised units. All initial weights come from a ``torch.Gen
 
 from __future__ import annotations
 
-import math
 from typing import NamedTuple
 
 import torch
 from torch import nn
 
-from demoforge.policy.config import ACTConfig
+from demoforge.policy.act.config import ACTConfig
+from demoforge.policy.dataset import Batch
 from demoforge.policy.image_encoder import ConvImageEncoder
+from demoforge.policy.network import LossTerms, PolicyNetwork, masked_l1, reset_common_
 
 
 class ACTOutput(NamedTuple):
@@ -27,14 +28,6 @@ class ACTOutput(NamedTuple):
     actions: torch.Tensor
     mu: torch.Tensor | None
     logvar: torch.Tensor | None
-
-
-class LossTerms(NamedTuple):
-    """``total = l1 + kl_weight · kl`` (scalars)."""
-
-    total: torch.Tensor
-    l1: torch.Tensor
-    kl: torch.Tensor
 
 
 def _encoder(config: ACTConfig, layers: int) -> nn.TransformerEncoder:
@@ -51,15 +44,10 @@ def _encoder(config: ACTConfig, layers: int) -> nn.TransformerEncoder:
     )
 
 
-def _xavier_(weight: torch.Tensor, generator: torch.Generator) -> None:
-    receptive = weight[0][0].numel() if weight.dim() > 2 else 1
-    fan_in, fan_out = weight.shape[1] * receptive, weight.shape[0] * receptive
-    bound = math.sqrt(6.0 / (fan_in + fan_out))
-    weight.uniform_(-bound, bound, generator=generator)
-
-
-class ACTModel(nn.Module):
+class ACTModel(PolicyNetwork):
     """ACT for states ``(B, D)``, optional images ``(B, 3, S, S)``, chunks ``(B, K, A)``."""
+
+    config: ACTConfig
 
     def __init__(
         self, config: ACTConfig, state_dim: int, action_dim: int, generator: torch.Generator
@@ -97,18 +85,7 @@ class ACTModel(nn.Module):
     @torch.no_grad()
     def reset_parameters(self, generator: torch.Generator) -> None:
         """Xavier-uniform matrices, zero biases, unit LayerNorms, N(0, 0.02²) embeddings."""
-        for module in self.modules():
-            if isinstance(module, nn.LayerNorm):
-                module.weight.fill_(1.0)
-                module.bias.zero_()
-            elif isinstance(module, nn.Linear | nn.Conv2d):
-                _xavier_(module.weight, generator)
-                if module.bias is not None:
-                    module.bias.zero_()
-            elif isinstance(module, nn.MultiheadAttention) and module.in_proj_weight is not None:
-                _xavier_(module.in_proj_weight, generator)
-                if module.in_proj_bias is not None:
-                    module.in_proj_bias.zero_()
+        reset_common_(self, generator)
         for embedding in (self.vae_cls, self.vae_pos, self.memory_pos, self.queries):
             embedding.normal_(0.0, 0.02, generator=generator)
 
@@ -163,6 +140,15 @@ class ACTModel(nn.Module):
         z = mu + torch.exp(0.5 * logvar) * noise
         return ACTOutput(self.decode(state, z, images), mu, logvar)
 
+    def loss(self, batch: Batch, generator: torch.Generator) -> LossTerms:
+        """The CVAE loss of ``batch``, ``z`` sampled from the posterior."""
+        output = self(batch.states, batch.chunks, batch.pad, batch.images, generator)
+        return cvae_loss(output, batch.chunks, batch.pad, self.config.kl_weight)
+
+    def predict(self, states: torch.Tensor, images: torch.Tensor | None = None) -> torch.Tensor:
+        """The chunks with the latent at the prior's mean."""
+        return self(states, images=images).actions
+
 
 def cvae_loss(
     output: ACTOutput, target: torch.Tensor, pad: torch.Tensor, kl_weight: float
@@ -170,8 +156,7 @@ def cvae_loss(
     """Masked L1 over the real (non-padded) actions plus ``kl_weight`` times the KL term."""
     if output.mu is None or output.logvar is None:
         raise ValueError("the CVAE loss needs the posterior: call the model with actions")
-    real = (~pad).unsqueeze(-1).to(target.dtype)
-    l1 = ((output.actions - target).abs() * real).sum() / (real.sum() * target.shape[-1])
+    l1 = masked_l1(output.actions, target, pad)
     mu, logvar = output.mu, output.logvar
     kl = (-0.5 * (1.0 + logvar - mu.pow(2) - logvar.exp())).sum(dim=-1).mean()
     return LossTerms(l1 + kl_weight * kl, l1, kl)

@@ -1,0 +1,87 @@
+"""The registry of policy families: one name, one config class, one network (lazily loaded).
+
+A new family is one folder (``config.py`` with a :class:`~demoforge.policy.config.PolicyConfig`
+subclass, ``model.py`` with a :class:`~demoforge.policy.network.PolicyNetwork` subclass)
+and one entry here. Everything else (``train --policy``, checkpoints, evaluation) asks this
+registry; configs are pure Python, networks import torch only when built.
+"""
+
+from __future__ import annotations
+
+import difflib
+import importlib
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
+
+from demoforge.policy.act.config import ACTConfig
+from demoforge.policy.config import PolicyConfig
+from demoforge.policy.errors import PolicyError
+from demoforge.policy.mlp.config import MLPConfig
+
+if TYPE_CHECKING:
+    import torch
+
+    from demoforge.policy.network import PolicyNetwork
+
+
+@dataclass(frozen=True)
+class PolicyFamily:
+    """A registered family: its config class and the ``module:Class`` of its network."""
+
+    name: str
+    config: type[PolicyConfig]
+    network: str
+    summary: str
+
+
+FAMILIES: dict[str, PolicyFamily] = {
+    family.name: family
+    for family in (
+        PolicyFamily(
+            "mlp",
+            MLPConfig,
+            "demoforge.policy.mlp.model:ChunkMLP",
+            "residual MLP over the state, action chunks, L1 (the default)",
+        ),
+        PolicyFamily(
+            "act",
+            ACTConfig,
+            "demoforge.policy.act.model:ACTModel",
+            "action-chunking transformer trained as a CVAE (Zhao et al. 2023)",
+        ),
+    )
+}
+DEFAULT_FAMILY = "mlp"
+
+
+def policy_family(name: str) -> PolicyFamily:
+    """The family called ``name``; an unknown name is a :class:`PolicyError` listing them."""
+    try:
+        return FAMILIES[name]
+    except KeyError:
+        close = difflib.get_close_matches(name, list(FAMILIES), n=1)
+        hint = f"; did you mean {close[0]!r}?" if close else ""
+        raise PolicyError(
+            f"unknown policy {name!r}{hint} (policies: {', '.join(FAMILIES)})"
+        ) from None
+
+
+def family_of(config: PolicyConfig) -> PolicyFamily:
+    """The registered family of ``config``."""
+    return policy_family(type(config).family)
+
+
+def config_from_dict(name: str, values: Mapping[str, Any]) -> PolicyConfig:
+    """The config of family ``name`` from its :meth:`~PolicyConfig.to_dict` form."""
+    return policy_family(name).config.from_dict(values)
+
+
+def build_network(
+    config: PolicyConfig, state_dim: int, action_dim: int, generator: torch.Generator
+) -> PolicyNetwork:
+    """A fresh network of ``config``'s family, its initial weights drawn from ``generator``."""
+    module_name, class_name = family_of(config).network.split(":")
+    network_class = getattr(importlib.import_module(module_name), class_name)
+    network: PolicyNetwork = network_class(config, state_dim, action_dim, generator)
+    return network

@@ -1,0 +1,1 @@
+"""A chunked MLP: a deterministic residual MLP from the state to an action chunk."""
