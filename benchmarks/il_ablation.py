@@ -79,6 +79,11 @@ VARIANTS: dict[str, Variant] = {
     "no-offsets": Variant(
         "observation", "no object offsets in the state", policy={"object_offsets": False}
     ),
+    "offsets-only": Variant(
+        "observation",
+        "object offsets but no object world positions",
+        policy={"object_world_positions": False},
+    ),  # fmt: skip
     "epochs-100": Variant("training length", "100 epochs (default 300)", train={"epochs": 100}),
     "epochs-1000": Variant("training length", "1000 epochs", train={"epochs": 1000}),
     "chunk-1": Variant("chunk", "chunk of 1 (no chunking)", policy={"chunk_size": 1}),

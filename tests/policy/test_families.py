@@ -122,6 +122,13 @@ def test_object_offsets_are_object_minus_eef_positions() -> None:
     assert np.allclose(with_offsets[:, plain.shape[1] : plain.shape[1] + 3], blue)
     obs_state = ObsLayout.for_task("stack", None, True).observation_state(demo.observation(2))
     assert np.allclose(obs_state, with_offsets[2])
+    offsets_only = ObsLayout.for_task("stack", None, True, object_world_positions=False)
+    assert offsets_only.state_dim == with_offsets.shape[1] - 9
+    states = offsets_only.demo_states(demo)
+    assert np.array_equal(states[:, :10], plain[:, :10])  # eef, gripper
+    assert np.array_equal(states[:, 10:16], plain[:, 13:19])  # blue's orientation, no position
+    assert np.allclose(states[:, -9:-6], blue)
+    assert "no object world positions, object offsets" in offsets_only.describe()
 
 
 def test_idle_steps_are_waits_in_one_unchanging_state() -> None:

@@ -53,6 +53,8 @@ class PolicyConfig:
         rotation: orientation representation of predicted actions.
         action_frame: frame of the predicted goal positions.
         object_offsets: also observe every object's position minus the end effector's [m].
+        object_world_positions: observe every object's world position [m] (without it,
+            only its offset from the end effector and its orientation).
         dropout: dropout of the network's hidden layers, in [0, 1).
         use_images: add a small conv encoder over ``camera``'s image.
         camera: the camera the image encoder reads.
@@ -67,6 +69,7 @@ class PolicyConfig:
     rotation: RotationRepr = RotationRepr.ROT6D
     action_frame: ActionFrame = ActionFrame.ABSOLUTE
     object_offsets: bool = False
+    object_world_positions: bool = True
     dropout: float = 0.1
     use_images: bool = False
     camera: str = "overview"

@@ -2,8 +2,9 @@
 
 State (``D`` values, world frame): end-effector position [m] (3), its orientation as the
 continuous 6D representation (6), gripper width [m] (1), then for every object of the task,
-in the task's fixed order, position [m] (3) and 6D orientation (6); with ``object_offsets``,
-then every object's position minus the end effector's [m] (3 each). The goal of our tasks
+in the task's fixed order, position [m] (3, unless ``object_world_positions`` is off) and 6D
+orientation (6); with ``object_offsets``, then every object's position minus the end
+effector's [m] (3 each). The goal of our tasks
 is an object (``goal_region``), so it is part of the state like any other.
 
 Actions (``A`` values): goal position [m] (3), goal orientation (:class:`RotationRepr`),
@@ -89,24 +90,35 @@ class ObsLayout:
     object_names: tuple[str, ...]
     camera: str | None = None
     object_offsets: bool = False
+    object_world_positions: bool = True
 
     @classmethod
     def for_task(
-        cls, task: str, camera: str | None = None, object_offsets: bool = False
+        cls,
+        task: str,
+        camera: str | None = None,
+        object_offsets: bool = False,
+        object_world_positions: bool = True,
     ) -> ObsLayout:
         """The layout of ``task``: its objects in the registry's order."""
-        return cls(task, tuple(task_spec(task).object_names), camera, object_offsets)
+        names = tuple(task_spec(task).object_names)
+        return cls(task, names, camera, object_offsets, object_world_positions)
 
     @property
     def state_dim(self) -> int:
         """``D``: values per state vector."""
-        per_object = POSE_FEATURES + (3 if self.object_offsets else 0)
+        per_object = (
+            POSE_FEATURES - (0 if self.object_world_positions else 3)
+            + (3 if self.object_offsets else 0)
+        )  # fmt: skip
         return POSE_FEATURES + 1 + per_object * len(self.object_names)
 
     def describe(self) -> str:
         """``'37 values (eef, gripper, blue_block, ...)'``, for messages."""
+        world = "" if self.object_world_positions else ", no object world positions"
         offsets = ", object offsets" if self.object_offsets else ""
-        return f"{self.state_dim} values (eef, gripper, {', '.join(self.object_names)}{offsets})"
+        names = ", ".join(self.object_names)
+        return f"{self.state_dim} values (eef, gripper, {names}{world}{offsets})"
 
     def observation_state(self, obs: Observation) -> NDArray[np.float64]:
         """The state vector ``(D,)`` of one observation."""
@@ -129,7 +141,9 @@ class ObsLayout:
     ) -> NDArray[np.float64]:
         """States ``(T, D)`` from EE poses ``(T, 7)``, widths ``(T, 1)``, object poses."""
         parts = [pose_features(eef), gripper]
-        parts += [pose_features(objects[n]) for n in self.object_names]
+        for name in self.object_names:
+            features = pose_features(objects[name])
+            parts.append(features if self.object_world_positions else features[:, 3:])
         if self.object_offsets:
             parts += [objects[n][:, :3] - eef[:, :3] for n in self.object_names]
         return np.concatenate(parts, axis=1)
@@ -149,6 +163,7 @@ class ObsLayout:
             "object_names": list(self.object_names),
             "camera": self.camera,
             "object_offsets": self.object_offsets,
+            "object_world_positions": self.object_world_positions,
             "state_dim": self.state_dim,
         }
 
@@ -160,6 +175,7 @@ class ObsLayout:
             tuple(values["object_names"]),
             values.get("camera"),
             bool(values["object_offsets"]),
+            bool(values["object_world_positions"]),
         )
 
 

@@ -191,6 +191,7 @@ def train_policy(config: TrainConfig, on_epoch: EpochHook | None = None) -> Trai
         summary.env_name,
         config.policy.camera if config.policy.use_images else None,
         config.policy.object_offsets,
+        config.policy.object_world_positions,
     )
     stats = fit_statistics(demos, layout, config.policy)
     data = build_chunk_data(demos, stats, config.policy)
