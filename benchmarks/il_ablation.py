@@ -86,6 +86,16 @@ VARIANTS: dict[str, Variant] = {
     ),  # fmt: skip
     "epochs-100": Variant("training length", "100 epochs (default 300)", train={"epochs": 100}),
     "epochs-1000": Variant("training length", "1000 epochs", train={"epochs": 1000}),
+    "eef-shift-5mm": Variant(
+        "corrective augmentation",
+        "observed EE shifted by N(0, 5 mm), goals kept",
+        train={"eef_shift": 0.005},
+    ),  # fmt: skip
+    "eef-shift-10mm": Variant(
+        "corrective augmentation",
+        "observed EE shifted by N(0, 10 mm), goals kept",
+        train={"eef_shift": 0.01},
+    ),  # fmt: skip
     "chunk-1": Variant("chunk", "chunk of 1 (no chunking)", policy={"chunk_size": 1}),
     "chunk-20": Variant("chunk", "chunk of 20 (default 10)", policy={"chunk_size": 20}),
     "temporal-none": Variant(

@@ -165,3 +165,31 @@ def test_unknown_family_and_foreign_checkpoints_are_one_line_errors(tmp_path: Pa
     torch.save(payload, tmp_path / "unknown.pt")
     with pytest.raises(CheckpointError, match=r"unknown.pt is damaged: unknown policy 'diffusion'"):
         load_checkpoint(tmp_path / "unknown.pt")
+
+
+@pytest.mark.parametrize("frame", list(ActionFrame))
+def test_eef_shift_moves_the_observed_eef_and_keeps_the_goals(frame: ActionFrame) -> None:
+    from demoforge.policy.dataset import EEFShift
+
+    config = MLPConfig(chunk_size=3, hidden=8, n_blocks=1, action_frame=frame)
+    demos = [synthetic_demo(i, steps=6) for i in range(2)]
+    layout = ObsLayout.for_task("stack", None, True)
+    stats = fit_statistics(demos, layout, config)
+    data = build_chunk_data(demos, stats, config)
+    batch = data.batch(torch.arange(len(data)))
+    g = torch.Generator().manual_seed(0)
+    shifted = EEFShift.for_data(stats, 0.01).apply(batch, g)
+    delta = torch.randn((len(batch.states), 3), generator=torch.Generator().manual_seed(0)) * 0.01
+    before = stats.state_norm.denormalize(batch.states.double().numpy())
+    after = stats.state_norm.denormalize(shifted.states.double().numpy())
+    d = delta.double().numpy()
+    assert np.allclose(after[:, :3] - before[:, :3], d, atol=1e-5)  # the EE moves by delta
+    offsets = layout.offset_columns()
+    for axis in range(3):  # every object offset by -delta
+        change = after[:, offsets[axis]] - before[:, offsets[axis]]
+        assert np.allclose(change, -d[:, axis : axis + 1], atol=1e-5)
+    assert np.allclose(after[:, 3:10], before[:, 3:10], atol=1e-5)  # orientation, gripper stay
+    goals_before = stats.target_norm.denormalize(batch.chunks.double().numpy())[..., :3]
+    goals_after = stats.target_norm.denormalize(shifted.chunks.double().numpy())[..., :3]
+    expected = -d[:, None, :] if frame is ActionFrame.RELATIVE else 0.0
+    assert np.allclose(goals_after - goals_before, expected, atol=1e-5)  # same world goal

@@ -21,7 +21,7 @@ from numpy.typing import NDArray
 
 from demoforge.core import Demo
 from demoforge.data.hdf5_layout import dataset_summary, iter_demos
-from demoforge.policy.config import PolicyConfig
+from demoforge.policy.config import ActionFrame, PolicyConfig
 from demoforge.policy.errors import PolicyError
 from demoforge.policy.features import ActionCodec, ObsLayout, delta_actions
 from demoforge.policy.image_encoder import prepare_images
@@ -200,3 +200,46 @@ def build_chunk_data(demos: Sequence[Demo], stats: DatasetStats, config: PolicyC
         torch.from_numpy(pad),
         images,
     )
+
+
+@dataclass(frozen=True, eq=False)
+class EEFShift:
+    """Corrective augmentation: move the observed end effector, keep the demonstrated goals.
+
+    Each sample's end-effector position is shifted by ``delta ~ N(0, std² I)`` [m]: its
+    world position by ``+delta``, every object offset by ``-delta``, and a relative target
+    by ``-delta`` (an absolute target stays). The goal the sample is labelled with is then
+    the demonstrated one seen from a state the demos never visit, so the policy learns to
+    steer back onto the demonstrated path instead of drifting off it (as DART's noise
+    injection teaches, without collecting data again). Held objects are not moved with the
+    end effector: a shift of millimetres leaves them inside the fingers.
+    """
+
+    state_gain: torch.Tensor  # (3, D) normalised state change per metre of shift
+    target_gain: torch.Tensor  # (3, A) normalised target change per metre of shift
+    std: float
+
+    @classmethod
+    def for_data(cls, stats: DatasetStats, std: float) -> EEFShift:
+        """The shift for data normalised by ``stats``."""
+        state_gain = np.zeros((3, stats.layout.state_dim))
+        eef, offsets = stats.layout.eef_position_columns(), stats.layout.offset_columns()
+        for axis in range(3):
+            state_gain[axis, eef[axis]] = 1.0
+            state_gain[axis, offsets[axis]] = -1.0
+        target_gain = np.zeros((3, stats.codec.dim))
+        if stats.codec.frame is ActionFrame.RELATIVE:
+            target_gain[:, :3] = -np.eye(3)
+        return cls(
+            torch.from_numpy(state_gain / stats.state_norm.std).float(),
+            torch.from_numpy(target_gain / stats.target_norm.std).float(),
+            std,
+        )
+
+    def apply(self, batch: Batch, generator: torch.Generator) -> Batch:
+        """``batch`` with every sample shifted by its own draw."""
+        delta = torch.randn((len(batch.states), 3), generator=generator) * self.std
+        return batch._replace(
+            states=batch.states + delta @ self.state_gain,
+            chunks=batch.chunks + (delta @ self.target_gain)[:, None, :],
+        )

@@ -120,6 +120,18 @@ class ObsLayout:
         names = ", ".join(self.object_names)
         return f"{self.state_dim} values (eef, gripper, {names}{world}{offsets})"
 
+    def eef_position_columns(self) -> tuple[int, int, int]:
+        """The state's columns of the end-effector position (x, y, z)."""
+        return (0, 1, 2)
+
+    def offset_columns(self) -> tuple[list[int], list[int], list[int]]:
+        """Per axis (x, y, z), the state's columns of the object offsets (none without)."""
+        if not self.object_offsets:
+            return ([], [], [])
+        start = self.state_dim - 3 * len(self.object_names)
+        columns = [start + 3 * i for i in range(len(self.object_names))]
+        return (list(columns), [c + 1 for c in columns], [c + 2 for c in columns])
+
     def observation_state(self, obs: Observation) -> NDArray[np.float64]:
         """The state vector ``(D,)`` of one observation."""
         self._check_objects(obs.object_poses, "the observation")

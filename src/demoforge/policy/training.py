@@ -28,6 +28,7 @@ from demoforge.policy.config import PolicyConfig
 from demoforge.policy.curves import EpochStats, write_curve
 from demoforge.policy.dataset import (
     ChunkData,
+    EEFShift,
     build_chunk_data,
     fit_statistics,
     load_training_demos,
@@ -57,7 +58,9 @@ class TrainConfig(BaseModel):
     """Everything that decides what a training run does.
 
     ``num_demos``: the first that many successful demos of ``data`` (all by default);
-    ``keep_idle``: train on the demos' idle steps too (they are dropped by default:
+    ``eef_shift``: std [m] of the corrective augmentation
+    (:class:`~demoforge.policy.dataset.EEFShift`; 0: none); ``keep_idle``: train on the
+    demos' idle steps too (they are dropped by default:
     :func:`~demoforge.policy.dataset.active_steps`);
     ``epochs``: passes over the data; ``steps``: optimiser steps (rounded up to whole
     epochs). Given neither, a run takes :data:`DEFAULT_EPOCHS` epochs and at least
@@ -82,6 +85,7 @@ class TrainConfig(BaseModel):
     weight_decay: float = Field(default=1e-4, ge=0.0)
     grad_clip: float = Field(default=10.0, gt=0.0)
     obs_noise: float = Field(default=0.0, ge=0.0, allow_inf_nan=False)
+    eef_shift: float = Field(default=0.0, ge=0.0, allow_inf_nan=False)
     keep_idle: bool = False
     threads: int | None = Field(default=1, ge=1)
     policy: InstanceOf[PolicyConfig] = Field(default_factory=_default_policy)
@@ -149,6 +153,7 @@ def _epoch(
     schedule: tuple[int, int],
     config: TrainConfig,
     generator: torch.Generator,
+    shift: EEFShift | None,
 ) -> tuple[float, float, float]:
     """One pass over ``data`` in a random order; the mean (loss, l1, kl) over samples."""
     model.train()
@@ -157,6 +162,8 @@ def _epoch(
     sums, seen = [0.0, 0.0, 0.0], 0
     for start in range(0, len(data), config.batch_size):
         batch = data.batch(order[start : start + config.batch_size])
+        if shift is not None:
+            batch = shift.apply(batch, generator)
         if config.obs_noise > 0.0:
             noise = torch.randn(batch.states.shape, generator=generator) * config.obs_noise
             batch = batch._replace(states=batch.states + noise)
@@ -199,6 +206,7 @@ def train_policy(config: TrainConfig, on_epoch: EpochHook | None = None) -> Trai
     optimizer = torch.optim.AdamW(
         model.parameters(), lr=config.lr, weight_decay=config.weight_decay
     )
+    shift = EEFShift.for_data(stats, config.eef_shift) if config.eef_shift > 0 else None
     steps_per_epoch = math.ceil(len(data) / config.batch_size)
     epochs = config.epochs_for(steps_per_epoch)
     total = steps_per_epoch * epochs
@@ -207,7 +215,7 @@ def train_policy(config: TrainConfig, on_epoch: EpochHook | None = None) -> Trai
     for epoch in range(epochs):
         epoch_start = time.perf_counter()
         loss, l1, kl = _epoch(
-            model, data, optimizer, (epoch * steps_per_epoch, total), config, generator
+            model, data, optimizer, (epoch * steps_per_epoch, total), config, generator, shift
         )
         stats_row = EpochStats(epoch + 1, loss, l1, kl, time.perf_counter() - epoch_start)
         curve.append(stats_row)
