@@ -33,7 +33,7 @@ from demoforge.policy.ensemble import EnsembleConfig
 from demoforge.policy.evaluate import AgentKind, EvaluateConfig, evaluate
 from demoforge.policy.training import train_policy
 
-TAUS = (-0.3, 0.0, 0.2, 0.4)
+TAUS = (-0.3, 0.0, 0.3)
 WINDOWS = (5, 10, 20)
 TASKS = ("stack", "stack-walking")
 TRAIN_SEEDS = (0, 1)
@@ -98,7 +98,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
-    parser.add_argument("--episodes", type=int, default=30, help="episodes per policy and task")
+    parser.add_argument("--episodes", type=int, default=20, help="episodes per policy and task")
     parser.add_argument("--results", type=Path, default=Path("benchmarks/results/ensemble-tuning"))
     parser.add_argument("--study", type=Path, default=Path("benchmarks/results/il-study"))
     parser.add_argument("--work", type=Path, default=Path("runs/il-benchmark"))

@@ -4,12 +4,14 @@
     python benchmarks/il_ablation.py --seeds 0,1,2 --variants default,act-baseline
 
 On ``stack`` at 100 demos (the first 100 of the IL study's stack run, remade from its
-command by ``il_benchmark.ensure_run`` when missing), each variant changes one factor of
-``demoforge train``'s default recipe, is trained with a training seed, and is evaluated as
-the IL agent alone for 50 episodes. Evaluation trials use seeds ``100 + training seed``,
-apart from the study's reported seeds (0-2), so the recipe is not chosen on the scenes the
-study reports. ``act-baseline`` is the recipe before this ablation (ACT, absolute goals,
-8000 steps of 64, idle steps kept).
+command by ``il_benchmark.ensure_run`` when missing), each variant changes one or two
+factors of ``demoforge train``'s default recipe, is trained with a training seed, and is
+evaluated as the IL agent alone for 50 episodes. Evaluation trials use seeds ``100 +
+training seed``, apart from the study's reported seeds (0-2), so the recipe is not chosen on
+the scenes the study reports. ``act-baseline`` is the recipe before this ablation (ACT,
+absolute goals, 8000 steps of 64, idle steps kept). The screen ran in two rounds: the first
+from ``no-shift`` (the variants named ``...-no-shift``), which found the corrective EE shift;
+the second from the default, which has it.
 
 Each (variant, seed) writes one JSON record to ``--results`` and is skipped when it is
 there, so an interrupted ablation continues where it stopped; cells are locked while a
@@ -41,7 +43,10 @@ TASK, SIZE, EPISODES, EVAL_SEED_OFFSET = "stack", 100, 50, 100
 
 @dataclass(frozen=True)
 class Variant:
-    """One change to the default recipe: a factor, and what it sets."""
+    """A recipe: a factor, what it changes from ``demoforge train``'s default, and the fields.
+
+    ``evaluates``: a variant of evaluation only, run with that variant's policies.
+    """
 
     factor: str
     what: str
@@ -49,78 +54,83 @@ class Variant:
     policy: dict[str, Any] = field(default_factory=dict)  # the family's config fields
     train: dict[str, Any] = field(default_factory=dict)  # TrainConfig fields
     temporal: dict[str, Any] = field(default_factory=dict)  # TemporalConfig fields
+    evaluates: str | None = None
 
+
+NO_SHIFT = {"eef_shift": 0.0}
+"""The first round's base: the default before the corrective augmentation."""
+ACT_STEPS = {"steps": 8000, "batch_size": 64}
 
 VARIANTS: dict[str, Variant] = {
-    "default": Variant("recipe", "the default: mlp, relative goals, object offsets, no idle"),
+    "default": Variant(
+        "recipe", "`demoforge train`'s default: mlp, relative goals, object offsets, idle "
+        "steps dropped, EE shift of 10 mm",
+    ),
     "act-baseline": Variant(
-        "family",
-        "the recipe before: ACT, absolute goals, 8000 steps of 64, idle steps kept",
-        "act",
-        {},
-        {"steps": 8000, "batch_size": 64, "keep_idle": True},
+        "family", "the recipe before: ACT, absolute goals, 8000 steps of 64, idle steps kept, "
+        "no shift", "act", {}, {**ACT_STEPS, **NO_SHIFT, "keep_idle": True},
     ),
     "act-recipe": Variant(
-        "family",
-        "ACT with the default's data: relative goals, offsets, no idle, 8000 steps of 64",
-        "act",
-        {"action_frame": "relative", "object_offsets": True},
-        {"steps": 8000, "batch_size": 64},
+        "family", "ACT with relative goals, offsets, no idle steps, 8000 steps of 64, no shift",
+        "act", {"action_frame": "relative", "object_offsets": True}, {**ACT_STEPS, **NO_SHIFT},
     ),
     "act-kl1": Variant(
-        "KL",
-        "as act-recipe, KL weight 1 (ACT: 10)",
-        "act",
+        "KL", "as act-recipe, KL weight 1 (ACT: 10)", "act",
         {"action_frame": "relative", "object_offsets": True, "kl_weight": 1.0},
-        {"steps": 8000, "batch_size": 64},
+        {**ACT_STEPS, **NO_SHIFT},
+    ),
+    "no-shift": Variant("corrective augmentation", "no EE shift (round 1's base)", train=NO_SHIFT),
+    "eef-shift-5mm": Variant(
+        "corrective augmentation", "EE shift of 5 mm", train={"eef_shift": 0.005}
+    ),
+    "eef-shift-20mm": Variant(
+        "corrective augmentation", "EE shift of 20 mm", train={"eef_shift": 0.02}
+    ),
+    "keep-idle-no-shift": Variant(
+        "idle steps", "no shift, idle steps kept", train={**NO_SHIFT, "keep_idle": True}
     ),
     "keep-idle": Variant("idle steps", "idle steps kept", train={"keep_idle": True}),
+    "absolute-no-shift": Variant(
+        "action frame", "no shift, absolute goals", policy={"action_frame": "absolute"},
+        train=NO_SHIFT,
+    ),
     "absolute": Variant("action frame", "absolute goals", policy={"action_frame": "absolute"}),
+    "no-offsets-no-shift": Variant(
+        "observation", "no shift, no object offsets", policy={"object_offsets": False},
+        train=NO_SHIFT,
+    ),
     "no-offsets": Variant(
         "observation", "no object offsets in the state", policy={"object_offsets": False}
     ),
     "offsets-only": Variant(
-        "observation",
-        "object offsets but no object world positions",
+        "observation", "object offsets but no object world positions",
         policy={"object_world_positions": False},
-    ),  # fmt: skip
-    "epochs-100": Variant("training length", "100 epochs (default 300)", train={"epochs": 100}),
-    "epochs-1000": Variant("training length", "1000 epochs", train={"epochs": 1000}),
-    "eef-shift-5mm": Variant(
-        "corrective augmentation",
-        "observed EE shifted by N(0, 5 mm), goals kept",
-        train={"eef_shift": 0.005},
-    ),  # fmt: skip
-    "eef-shift-10mm": Variant(
-        "corrective augmentation",
-        "observed EE shifted by N(0, 10 mm), goals kept",
-        train={"eef_shift": 0.01},
-    ),  # fmt: skip
+    ),
+    "temporal-none-no-shift": Variant(
+        "temporal ensembling", "no shift; none: the newest chunk's first action",
+        temporal={"kind": "none"}, evaluates="no-shift",
+    ),
+    "temporal-exp-no-shift": Variant(
+        "temporal ensembling", "no shift; ACT's exponential (default: adaptive)",
+        temporal={"kind": "exponential"}, evaluates="no-shift",
+    ),
+    "obs-noise-no-shift": Variant(
+        "observation noise", "no shift; Gaussian noise of std 0.1 on the normalised states",
+        train={**NO_SHIFT, "obs_noise": 0.1},
+    ),
     "chunk-1": Variant("chunk", "chunk of 1 (no chunking)", policy={"chunk_size": 1}),
     "chunk-20": Variant("chunk", "chunk of 20 (default 10)", policy={"chunk_size": 20}),
-    "temporal-none": Variant(
-        "temporal ensembling", "none: the newest chunk's first action", temporal={"kind": "none"}
-    ),
-    "temporal-exp": Variant(
-        "temporal ensembling",
-        "ACT's exponential (default: adaptive)",
-        temporal={"kind": "exponential"},
-    ),  # fmt: skip
-    "obs-noise": Variant(
-        "observation noise",
-        "Gaussian noise of std 0.1 on the normalised states",
-        train={"obs_noise": 0.1},
-    ),  # fmt: skip
+    "epochs-100": Variant("training length", "100 epochs (default 300)", train={"epochs": 100}),
+    "epochs-1000": Variant("training length", "1000 epochs", train={"epochs": 1000}),
     "width-512": Variant("width", "hidden width 512 (default 256)", policy={"hidden": 512}),
     "depth-6": Variant("width", "6 residual blocks (default 3)", policy={"n_blocks": 6}),
     "batch-64": Variant("batch", "batch 64 (default 256)", train={"batch_size": 64}),
     "lr-constant": Variant(
-        "lr schedule",
-        "constant learning rate (default: cosine)",
+        "lr schedule", "constant learning rate (default: cosine)",
         train={"lr_schedule": "constant"},
-    ),  # fmt: skip
+    ),
     "dropout": Variant("regularisation", "dropout 0.1 (default 0)", policy={"dropout": 0.1}),
-}
+}  # fmt: skip
 
 
 def _train_config(variant: Variant, data: Path, out: Path, seed: int) -> TrainConfig:
@@ -136,16 +146,13 @@ def ensure_cell(name: str, seed: int, data: Path, results: Path, work: Path) -> 
     if (record := _cached(path)) is not None:
         return record
     variant = VARIANTS[name]
-    # a variant of evaluation only reuses the default's policy of the same seed
-    trained_as = name if (variant.policy or variant.train or variant.family != "mlp") else None
-    out = work / f"{trained_as or 'default'}-seed{seed}"
-    config = _train_config(VARIANTS[trained_as or "default"], data, out, seed)
-    if trained_as is None and (out / "policy.pt").exists():
-        training = _cached(results / f"default-seed{seed}.json") or {}
-        train_record = training.get("train", {})
+    trained_as = variant.evaluates or name
+    out = work / f"{trained_as}-seed{seed}"
+    if variant.evaluates is not None and (out / "policy.pt").exists():
+        train_record: dict[str, Any] = {}  # the evaluated variant's record has its training
     else:
-        _log(f"training {name}, seed {seed}")
-        result = train_policy(config)
+        _log(f"training {trained_as}, seed {seed}")
+        result = train_policy(_train_config(VARIANTS[trained_as], data, out, seed))
         train_record = {
             "seconds": result.seconds,
             "samples_per_s": result.samples_per_s,
@@ -226,8 +233,8 @@ def main() -> None:
     study = Study((TASK,), (SIZE,), (0,), EPISODES, None, None, args.study, args.work, False)
     run = ensure_run(TASK, study)
     work = args.work / "ablation"
-    # the default first: the evaluation-only variants reuse its policies
-    for name in sorted(names, key=lambda n: n != "default"):
+    # the trained variants first: the evaluation-only ones reuse their policies
+    for name in sorted(names, key=lambda n: VARIANTS[n].evaluates is not None):
         for seed in args.seeds:
             with _claim(f"ablation-{name}-seed{seed}", study) as held:
                 if held:

@@ -245,13 +245,13 @@ def _claim(name: str, study: Study) -> Iterator[bool]:
             fcntl.flock(handle, fcntl.LOCK_UN)
 
 
-def run_study(study: Study, trained_on: str | None = None) -> dict[str, Any]:
+def run_study(study: Study, trained_on: str | None = None, il_only: bool = False) -> dict[str, Any]:
     """Every cell: per task and size, IL and ensemble per training seed; FF per task.
 
     Each policy is evaluated on every task it serves as soon as it is trained. Any number of
     processes can share the study: each policy's cell is claimed while it is made, and a
     process skips the cells others hold. With ``trained_on`` only the policies trained on
-    that task (and their evaluations) are made.
+    that task (and their evaluations) are made; with ``il_only``, only the IL evaluations.
     """
     runs = {
         task: ensure_run(task, study)
@@ -280,7 +280,9 @@ def run_study(study: Study, trained_on: str | None = None) -> dict[str, Any]:
                     (task, agent, f"{task}-{agent.value}-{size}-seed{seed}")
                     for task in study.tasks
                     if TRAINED_ON[task] == trained_on
-                    for agent in (AgentKind.IL, AgentKind.ENSEMBLE)
+                    for agent in (
+                        (AgentKind.IL,) if il_only else (AgentKind.IL, AgentKind.ENSEMBLE)
+                    )
                 ]
                 cell = _tagged(f"{trained_on}-{size}-seed{seed}", study)
                 with _claim(cell, study) as held:
@@ -433,6 +435,12 @@ def main() -> None:
         "without it to write the table",
     )
     parser.add_argument(
+        "--il-only",
+        action="store_true",
+        help="train and evaluate IL alone, not the ensemble (no table); rerun without it to "
+        "write the table",
+    )
+    parser.add_argument(
         "--steps", type=int, help="ablation: optimiser steps per policy (default: by data size)"
     )
     parser.add_argument("--tasks", type=_names, help="comma-separated (default: all three)")
@@ -477,14 +485,14 @@ def main() -> None:
     if study.quick and out.resolve().is_relative_to(Path("benchmarks/results").resolve()):
         raise SystemExit("a --quick table is not the study: write it outside benchmarks/results")
     start = time.perf_counter()
-    results = run_study(study, args.trained_on)
+    results = run_study(study, args.trained_on, args.il_only)
     if results["skipped"]:
         raise SystemExit(
             f"{len(results['skipped'])} cells are being made by other processes "
             f"({', '.join(results['skipped'])}): rerun when they are done for the table"
         )
-    if args.trained_on:
-        _log(f"the cells of the {args.trained_on} policies are done; rerun without --trained-on")
+    if args.trained_on or args.il_only:
+        _log("the cells asked for are done; rerun without --trained-on/--il-only for the table")
         return
     command = shlex.join(["python", "benchmarks/il_benchmark.py", *_study_arguments()])
     text = markdown(study, results, command, time.perf_counter() - start)

@@ -798,6 +798,19 @@ def train(
         float,
         typer.Option("--obs-noise", min=0.0, help="Std of noise on the normalised states."),
     ] = 0.0,
+    eef_shift: Annotated[
+        float | None,
+        typer.Option(
+            "--eef-shift",
+            min=0.0,
+            help="Std [m] of the corrective shift of the observed end effector, goals kept "
+            "(default 0.01; 0 turns it off).",
+        ),
+    ] = None,
+    keep_idle: Annotated[
+        bool,
+        typer.Option("--keep-idle", help="Also train on idle steps (waits in one state)."),
+    ] = False,
     images: Annotated[
         bool,
         typer.Option("--images/--no-images", help="Also read the overview camera (conv encoder)."),
@@ -826,7 +839,8 @@ def train(
         policy = family.config(**settings)
     except ValueError as exc:
         raise DemoforgeError(f"invalid settings: {exc}") from None
-    lengths = {k: v for k, v in (("epochs", epochs), ("steps", steps)) if v is not None}
+    given = (("epochs", epochs), ("steps", steps), ("eef_shift", eef_shift))
+    optional = {k: v for k, v in given if v is not None}
     config = _config(
         TrainConfig,
         data=data,
@@ -836,10 +850,11 @@ def train(
         batch_size=batch_size,
         lr=lr,
         obs_noise=obs_noise,
+        keep_idle=keep_idle,
         threads=threads,
         policy=policy,
         force=force,
-        **lengths,
+        **optional,
     )
     with _progress() as progress:
         bar = progress.add_task("training", total=config.epochs)  # None: unknown until loaded

@@ -46,6 +46,9 @@ DEFAULT_EPOCHS = 300
 grows with the data (benchmarks/results/il-ablation.md)."""
 MIN_STEPS = 6000
 """The fewest optimiser steps of a default run, so that a small dataset is fitted too."""
+DEFAULT_EEF_SHIFT = 0.01
+"""[m] Std of the corrective EE shift (:class:`~demoforge.policy.dataset.EEFShift`): on stack
+at 100 demos it lifted IL alone from 44 to 80 % (benchmarks/results/il-ablation.md)."""
 WARMUP_FRACTION = 0.02  # of all optimiser steps: linear warm-up, then cosine decay
 FINAL_LR_FRACTION = 0.1
 
@@ -85,7 +88,7 @@ class TrainConfig(BaseModel):
     weight_decay: float = Field(default=1e-4, ge=0.0)
     grad_clip: float = Field(default=10.0, gt=0.0)
     obs_noise: float = Field(default=0.0, ge=0.0, allow_inf_nan=False)
-    eef_shift: float = Field(default=0.0, ge=0.0, allow_inf_nan=False)
+    eef_shift: float = Field(default=DEFAULT_EEF_SHIFT, ge=0.0, allow_inf_nan=False)
     keep_idle: bool = False
     threads: int | None = Field(default=1, ge=1)
     policy: InstanceOf[PolicyConfig] = Field(default_factory=_default_policy)
