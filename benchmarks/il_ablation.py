@@ -23,8 +23,6 @@ from __future__ import annotations
 
 import argparse
 import os
-import shlex
-import sys
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -186,13 +184,16 @@ def markdown(results: Path, command: str) -> str:
     lines = [
         "# IL ablation: stack, 100 demos",
         "",
-        f"Command: `{command}` (the table is written from every record in "
-        f"`{results.as_posix()}`).  ",
+        f"Commands: `{command}` (every variant, training seed 0), and `{command} --seeds "
+        "1,2 --variants NAME` for the settings kept; the table is written from every record "
+        f"in `{results.as_posix()}` (`--table`).  ",
         f"Per trial: a policy trained with one seed, evaluated as the IL agent alone for "
         f"{EPISODES} episodes on evaluation seed 100 + training seed (the study reports seeds "
-        "0-2). Each variant changes one factor of the default recipe. Success [%]: the "
-        "trials' mean ± std, and each trial's in brackets. Training time as measured, one "
-        "CPU thread, often beside another job on the second core.",
+        "0-2). Each variant changes one factor of the default recipe, or, named "
+        "`...-no-shift`, one factor of the first round's base (`no-shift`, the default "
+        "without the EE shift). Success [%]: the trials' mean ± std, and each trial's in "
+        "brackets. Training time as measured, one CPU thread, beside another job on the "
+        "second core; a variant of evaluation only has none of its own.",
         "",
         "| variant | factor | what changes | trials | IL success | train min | samples/s |",
         "|---|---|---|---:|---:|---:|---:|",
@@ -203,7 +204,7 @@ def markdown(results: Path, command: str) -> str:
             continue
         rates = [100 * r["success_rate"] for r in records]
         trials = ", ".join(f"{x:.0f}" for x in rates)
-        trained = [r["train"] for r in records if r["train"]]
+        trained = [r["train"] for r in records if r["train"] and variant.evaluates is None]
         minutes = f"{np.mean([t['seconds'] for t in trained]) / 60:.1f}" if trained else "-"
         speed = f"{np.mean([t['samples_per_s'] for t in trained]):.0f}" if trained else "-"
         lines.append(
@@ -224,9 +225,15 @@ def main() -> None:
     parser.add_argument("--work", type=Path, default=Path("runs/il-benchmark"))
     parser.add_argument("--out", type=Path, default=Path("benchmarks/results/il-ablation.md"))
     parser.add_argument("--nice", action="store_true", help="run at the lowest CPU priority")
+    parser.add_argument(
+        "--table", action="store_true", help="only write the table from the records there are"
+    )
     args = parser.parse_args()
     if args.nice:
         os.nice(19)
+    if args.table:
+        args.out.write_text(markdown(args.results, "python benchmarks/il_ablation.py"))
+        return
     names = args.variants or tuple(VARIANTS)
     if unknown := sorted(set(names) - set(VARIANTS)):
         raise SystemExit(f"unknown --variants {unknown}; known: {', '.join(VARIANTS)}")
@@ -241,8 +248,7 @@ def main() -> None:
                     ensure_cell(name, seed, run / "demos.hdf5", args.results, work)
                 else:
                     _log(f"skipping {name} seed {seed}: another process is making it")
-    command = shlex.join(["python", "benchmarks/il_ablation.py", *sys.argv[1:]])
-    text = markdown(args.results, command)
+    text = markdown(args.results, "python benchmarks/il_ablation.py")
     args.out.write_text(text)
     print(text)
 

@@ -346,7 +346,8 @@ def markdown(study: Study, results: dict[str, Any], command: str, wall_s: float)
         f"{training_s / 3600:.1f} h, evaluations {results['eval_seconds'] / 3600:.1f} h (one "
         f"CPU thread each; this invocation's wall time {wall_s / 60:.1f} min, the rest read "
         "from the records).  ",
-        f"Per cell: {len(study.train_seeds)} training seeds (trials) x {study.episodes} "
+        f"Per cell: {len(study.train_seeds)} training seed"
+        f"{'s' if len(study.train_seeds) != 1 else ''} (trials) x {study.episodes} "
         f"evaluation episodes; success [%] as mean ± std over the trials. IL: the "
         f"`demoforge train` default policy ({DEFAULT_FAMILY}) with adaptive temporal "
         "ensembling; ensemble: the feed-forward plan corrected by the policy (§III-E); "

@@ -1,0 +1,100 @@
+"""Training throughput of each policy family's default, measured in one run.
+
+    python benchmarks/train_speed.py        # -> benchmarks/results/train-speed.md
+
+Each family's default (``demoforge train --policy NAME``, and for ``act`` the recipe before
+the IL ablation: ACT, batches of 64, idle steps kept) trains on the first 100 demos of the
+IL study's stack run for ``--steps`` optimiser steps, on one thread and then on every core,
+one after the other in this process. Samples per second are the ratio that matters:
+run it on an idle machine (the table records the load average before each measurement).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import shlex
+import sys
+import tempfile
+import time
+from pathlib import Path
+from typing import Any
+
+from il_benchmark import Study, ensure_run
+
+from demoforge.policy.families import FAMILIES
+from demoforge.policy.training import TrainConfig, train_policy
+
+RECIPES: dict[str, dict[str, Any]] = {
+    "mlp (default)": {"policy": FAMILIES["mlp"].config()},
+    "act (before)": {
+        "policy": FAMILIES["act"].config(),
+        "batch_size": 64,
+        "keep_idle": True,
+        "eef_shift": 0.0,
+    },
+}
+
+
+def measure(data: Path, steps: int, threads: int) -> list[dict[str, Any]]:
+    """Samples per second of every recipe with ``threads`` torch threads."""
+    rows = []
+    for name, fields in RECIPES.items():
+        with tempfile.TemporaryDirectory() as scratch:
+            load = os.getloadavg()[0]
+            start = time.perf_counter()
+            result = train_policy(
+                TrainConfig(data=data, out=Path(scratch), num_demos=100, steps=steps,
+                            threads=threads, **fields)
+            )  # fmt: skip
+            rows.append(
+                {
+                    "recipe": name,
+                    "threads": threads,
+                    "samples_per_s": result.samples_per_s,
+                    "load": load,
+                    "wall_s": time.perf_counter() - start,
+                }
+            )
+    return rows
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    parser.add_argument("--steps", type=int, default=300, help="optimiser steps per recipe")
+    parser.add_argument("--study", type=Path, default=Path("benchmarks/results/il-study"))
+    parser.add_argument("--work", type=Path, default=Path("runs/il-benchmark"))
+    parser.add_argument("--out", type=Path, default=Path("benchmarks/results/train-speed.md"))
+    args = parser.parse_args()
+    study = Study(("stack",), (400,), (0,), 50, None, None, args.study, args.work, False)
+    data = ensure_run("stack", study) / "demos.hdf5"
+    rows = measure(data, args.steps, 1) + measure(data, args.steps, os.cpu_count() or 1)
+    base = next(r["samples_per_s"] for r in rows if r["recipe"] == "act (before)")
+    command = shlex.join(["python", "benchmarks/train_speed.py", *sys.argv[1:]])
+    lines = [
+        "# Training throughput",
+        "",
+        f"Command: `{command}`  ",
+        f"Machine: {os.cpu_count()} logical CPUs, {platform.processor() or platform.machine()}; "
+        f"Python {platform.python_version()}. Stack, 100 demos, {args.steps} optimiser steps "
+        "per row, in one process, one row after the other. Load: the 1-minute load average "
+        "before the row (other processes on the machine).",
+        "",
+        "| recipe | threads | samples/s | vs act, 1 thread | load |",
+        "|---|---:|---:|---:|---:|",
+    ]
+    for r in rows:
+        lines.append(
+            f"| {r['recipe']} | {r['threads']} | {r['samples_per_s']:.0f} | "
+            f"{r['samples_per_s'] / base:.1f}x | {r['load']:.2f} |"
+        )
+    text = "\n".join(lines) + "\n"
+    args.out.write_text(text)
+    print(text)
+
+
+if __name__ == "__main__":
+    main()
