@@ -27,7 +27,7 @@ from typing import Any
 
 import numpy as np
 from il_ablation import EPISODES, SIZE, TASK, VARIANTS, _train_config
-from il_benchmark import Study, _cached, _claim, _log, _save, ensure_run
+from il_benchmark import Study, _cached, _claim, _log, _save, add_run_arguments, study_run
 
 from demoforge.policy.ensemble import EnsembleConfig
 from demoforge.policy.evaluate import AgentKind, EvaluateConfig, evaluate
@@ -100,15 +100,14 @@ def main() -> None:
     )
     parser.add_argument("--episodes", type=int, default=20, help="episodes per policy and task")
     parser.add_argument("--results", type=Path, default=Path("benchmarks/results/ensemble-tuning"))
-    parser.add_argument("--study", type=Path, default=Path("benchmarks/results/il-study"))
-    parser.add_argument("--work", type=Path, default=Path("runs/il-benchmark"))
+    add_run_arguments(parser)
     parser.add_argument("--out", type=Path, default=Path("benchmarks/results/ensemble-tuning.md"))
     parser.add_argument("--nice", action="store_true", help="run at the lowest CPU priority")
     args = parser.parse_args()
     if args.nice:
         os.nice(19)
     study = Study((TASK,), (SIZE,), (0,), EPISODES, None, None, args.study, args.work, False)
-    run = ensure_run(TASK, study)
+    run = study_run(TASK, args.study, args.work)
     rows: dict[tuple[float, int], dict[str, list[float]]] = {}
     for seed in TRAIN_SEEDS:
         policy = args.work / "ablation" / f"default-seed{seed}"

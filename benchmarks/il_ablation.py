@@ -4,7 +4,7 @@
     python benchmarks/il_ablation.py --seeds 0,1,2 --variants default,act-baseline
 
 On ``stack`` at 100 demos (the first 100 of the IL study's stack run, remade from its
-command by ``il_benchmark.ensure_run`` when missing), each variant changes one or two
+command by ``il_benchmark.study_run`` when missing), each variant changes one or two
 factors of ``demoforge train``'s default recipe, is trained with a training seed, and is
 evaluated as the IL agent alone for 50 episodes. Evaluation trials use seeds ``100 +
 training seed``, apart from the study's reported seeds (0-2), so the recipe is not chosen on
@@ -29,7 +29,17 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from il_benchmark import Study, _cached, _claim, _log, _names, _numbers, _save, ensure_run
+from il_benchmark import (
+    Study,
+    _cached,
+    _claim,
+    _log,
+    _names,
+    _numbers,
+    _save,
+    add_run_arguments,
+    study_run,
+)
 
 from demoforge.policy.evaluate import AgentKind, EvaluateConfig, evaluate
 from demoforge.policy.families import policy_family
@@ -221,8 +231,7 @@ def main() -> None:
     parser.add_argument("--variants", type=_names, help="comma-separated (default: all)")
     parser.add_argument("--seeds", type=_numbers, default=(0,), help="training seeds")
     parser.add_argument("--results", type=Path, default=Path("benchmarks/results/il-ablation"))
-    parser.add_argument("--study", type=Path, default=Path("benchmarks/results/il-study"))
-    parser.add_argument("--work", type=Path, default=Path("runs/il-benchmark"))
+    add_run_arguments(parser)
     parser.add_argument("--out", type=Path, default=Path("benchmarks/results/il-ablation.md"))
     parser.add_argument("--nice", action="store_true", help="run at the lowest CPU priority")
     parser.add_argument(
@@ -238,7 +247,7 @@ def main() -> None:
     if unknown := sorted(set(names) - set(VARIANTS)):
         raise SystemExit(f"unknown --variants {unknown}; known: {', '.join(VARIANTS)}")
     study = Study((TASK,), (SIZE,), (0,), EPISODES, None, None, args.study, args.work, False)
-    run = ensure_run(TASK, study)
+    run = study_run(TASK, args.study, args.work)
     work = args.work / "ablation"
     # the trained variants first: the evaluation-only ones reuse their policies
     for name in sorted(names, key=lambda n: VARIANTS[n].evaluates is not None):

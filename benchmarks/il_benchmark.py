@@ -56,6 +56,7 @@ from typing import Any
 
 import numpy as np
 
+from demoforge.data.hdf5_layout import dataset_summary
 from demoforge.data.sources import record_expert_demos, write_source_dataset
 from demoforge.generate.config import GenerateConfig
 from demoforge.generate.loop import generate
@@ -136,12 +137,15 @@ def _save(path: Path, value: dict[str, Any]) -> dict[str, Any]:
 
 RUN_RECORDS = ("run.json", "stats.json", "journal.jsonl", "annotations")
 """What a generation run keeps in ``--results``: everything but its datasets."""
+STUDY_DEMOS = 400
+"""Demos of each study run (the largest cell); the other benchmarks share these runs."""
 
 
 def ensure_run(task: str, study: Study) -> Path:
-    """A generation run of ``max(sizes)`` demos of ``task`` in ``--work`` (resumed if cut short).
+    """A run of ``max(sizes)`` (at least :data:`STUDY_DEMOS`) demos of ``task`` in ``--work``.
 
-    Its records (:data:`RUN_RECORDS`) are copied to ``--results/TASK/run``.
+    A run cut short, or made for fewer demos, is resumed. Its records (:data:`RUN_RECORDS`)
+    are copied to ``--results/TASK/run``.
     """
     root = study.results / task
     source = root / "source.hdf5"
@@ -149,9 +153,11 @@ def ensure_run(task: str, study: Study) -> Path:
         root.mkdir(parents=True, exist_ok=True)
         write_source_dataset(source, task, record_expert_demos(task, 1, 0), 0)
     run = study.work / task / "run"
-    if not (run / "demos.hdf5").exists():
-        _log(f"generating {max(study.sizes)} {task} demos")
-        config = GenerateConfig(task=task, source=source, out=run, num_demos=max(study.sizes))
+    wanted = max(STUDY_DEMOS, *study.sizes)
+    demos = run / "demos.hdf5"
+    if not demos.exists() or len(dataset_summary(demos).demos) < wanted:
+        _log(f"generating {wanted} {task} demos")
+        config = GenerateConfig(task=task, source=source, out=run, num_demos=wanted)
         result = generate(config, resume=(run / "run.json").exists())
         if not result.complete:
             raise SystemExit(f"generation of {task} did not complete: {result.message}")
@@ -412,6 +418,24 @@ def _numbers(text: str) -> tuple[int, ...]:
     if not numbers or min(numbers) < 0:
         raise argparse.ArgumentTypeError(f"{text!r}: give one or more non-negative integers")
     return numbers
+
+
+def add_run_arguments(parser: argparse.ArgumentParser) -> None:
+    """``--study`` and ``--work``, for the benchmarks that share the study's runs."""
+    parser.add_argument(
+        "--study",
+        type=Path,
+        default=Path("benchmarks/results/il-study"),
+        help="the IL study's records (its source demos and run records)",
+    )
+    parser.add_argument("--work", type=Path, default=Path("runs/il-benchmark"),
+                        help="scratch: the study's generated runs and checkpoints")  # fmt: skip
+
+
+def study_run(task: str, results: Path, work: Path) -> Path:
+    """The IL study's run of ``task`` (made or resumed as :func:`ensure_run` does)."""
+    return ensure_run(task, Study((task,), (STUDY_DEMOS,), (0,), 1, None, None, results, work,
+                                  False))  # fmt: skip
 
 
 def _study_arguments() -> list[str]:

@@ -21,7 +21,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from il_benchmark import Study, ensure_run
+from il_benchmark import add_run_arguments, study_run
 
 from demoforge.policy.families import FAMILIES
 from demoforge.policy.training import TrainConfig, train_policy
@@ -65,12 +65,10 @@ def main() -> None:
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
     parser.add_argument("--steps", type=int, default=300, help="optimiser steps per recipe")
-    parser.add_argument("--study", type=Path, default=Path("benchmarks/results/il-study"))
-    parser.add_argument("--work", type=Path, default=Path("runs/il-benchmark"))
+    add_run_arguments(parser)
     parser.add_argument("--out", type=Path, default=Path("benchmarks/results/train-speed.md"))
     args = parser.parse_args()
-    study = Study(("stack",), (400,), (0,), 50, None, None, args.study, args.work, False)
-    data = ensure_run("stack", study) / "demos.hdf5"
+    data = study_run("stack", args.study, args.work) / "demos.hdf5"
     rows = measure(data, args.steps, 1) + measure(data, args.steps, os.cpu_count() or 1)
     base = next(r["samples_per_s"] for r in rows if r["recipe"] == "act (before)")
     command = shlex.join(["python", "benchmarks/train_speed.py", *sys.argv[1:]])
