@@ -109,6 +109,7 @@ def main() -> None:
     study = Study((TASK,), (SIZE,), (0,), EPISODES, None, None, args.study, args.work, False)
     run = study_run(TASK, args.study, args.work)
     rows: dict[tuple[float, int], dict[str, list[float]]] = {}
+    skipped: list[str] = []
     for seed in TRAIN_SEEDS:
         policy = args.work / "ablation" / f"default-seed{seed}"
         if not (policy / "policy.pt").exists():  # seeded: the ablation's policy again
@@ -119,6 +120,7 @@ def main() -> None:
             with _claim(name, study) as held:
                 if not held:
                     _log(f"skipping {name}: another process is making it")
+                    skipped.append(name)
                     continue
                 record = ensure_point(
                     tau, window, task, seed, policy, run, args.results, args.episodes
@@ -126,6 +128,8 @@ def main() -> None:
             rows.setdefault((tau, window), {t: [] for t in TASKS})[task].append(
                 record["success_rate"]
             )
+    if skipped:
+        raise SystemExit(f"{len(skipped)} points are being made by other processes: rerun later")
     command = shlex.join(["python", "benchmarks/ensemble_tuning.py", *sys.argv[1:]])
     text = markdown(rows, command, args.episodes)
     args.out.write_text(text)

@@ -265,20 +265,25 @@ def run_study(study: Study, trained_on: str | None = None, il_only: bool = False
         if trained_on in (None, task)
     }
     cells: dict[str, Any] = {}
+    skipped = []
+    eval_seconds = 0.0
     for task in (t for t in study.tasks if TRAINED_ON[t] in runs):
-        ff = ensure_eval(
-            f"{task}-ff",
-            EvaluateConfig(task=task, agent=AgentKind.FF, episodes=study.episodes,
-                           seeds=study.train_seeds, annotations=runs[TRAINED_ON[task]]),
-            study,
-        )  # fmt: skip
+        with _claim(f"{task}-ff", study) as held:
+            if not held:
+                _log(f"skipping {task}-ff: another process is making it")
+                skipped.append(f"{task}-ff")
+            ff = None if not held else ensure_eval(
+                f"{task}-ff",
+                EvaluateConfig(task=task, agent=AgentKind.FF, episodes=study.episodes,
+                               seeds=study.train_seeds, annotations=runs[TRAINED_ON[task]]),
+                study,
+            )  # fmt: skip
+        eval_seconds += ff["seconds"] if ff else 0.0
         cells[task] = {
             "ff": ff,
             "sizes": {s: {k: [] for k in AGENT_COLUMNS} for s in study.sizes},
         }
     policies: dict[str, list[dict[str, Any]]] = {}
-    eval_seconds = sum(cell["ff"]["seconds"] for cell in cells.values())
-    skipped = []
     for trained_on, run in runs.items():
         for size in study.sizes:
             for seed in study.train_seeds:
