@@ -142,7 +142,7 @@ STUDY_DEMOS = 400
 
 
 def ensure_run(task: str, study: Study) -> Path:
-    """A run of ``max(sizes)`` (at least :data:`STUDY_DEMOS`) demos of ``task`` in ``--work``.
+    """A generation run of ``max(sizes)`` demos of ``task`` in ``--work``.
 
     A run cut short, or made for fewer demos, is resumed. Its records (:data:`RUN_RECORDS`)
     are copied to ``--results/TASK/run``.
@@ -153,7 +153,7 @@ def ensure_run(task: str, study: Study) -> Path:
         root.mkdir(parents=True, exist_ok=True)
         write_source_dataset(source, task, record_expert_demos(task, 1, 0), 0)
     run = study.work / task / "run"
-    wanted = max(STUDY_DEMOS, *study.sizes)
+    wanted = max(study.sizes)
     demos = run / "demos.hdf5"
     if not demos.exists() or len(dataset_summary(demos).demos) < wanted:
         _log(f"generating {wanted} {task} demos")
@@ -501,7 +501,7 @@ def main() -> None:
     else:
         study = Study(
             tasks,
-            args.sizes or (25, 50, 100, 200, 400),
+            args.sizes or (25, 50, 100, 200, STUDY_DEMOS),
             args.seeds or (0, 1, 2),
             args.episodes or 50,
             None,
