@@ -9,9 +9,10 @@ factors of ``demoforge train``'s default recipe, is trained with a training seed
 evaluated as the IL agent alone for 50 episodes. Evaluation trials use seeds ``100 +
 training seed``, apart from the study's reported seeds (0-2), so the recipe is not chosen on
 the scenes the study reports. ``act-baseline`` is the recipe before this ablation (ACT,
-absolute goals, 8000 steps of 64, idle steps kept). The screen ran in two rounds: the first
-from ``no-shift`` (the variants named ``...-no-shift``), which found the corrective EE shift;
-the second from the default, which has it.
+absolute goals, 8000 steps of 64, idle steps kept). The screen ran in three rounds: the
+first from ``no-shift`` (chunks of 10, no shift; variants ``...-no-shift``), which found the
+corrective EE shift; the second from ``chunk-10`` (with the shift; variants ``...-k10``),
+which found chunks of 20 better; the third from the default.
 
 Each (variant, seed) writes one JSON record to ``--results`` and is skipped when it is
 there, so an interrupted ablation continues where it stopped; cells are locked while a
@@ -65,14 +66,16 @@ class Variant:
     evaluates: str | None = None
 
 
+K10 = {"chunk_size": 10}
+"""Rounds 1 and 2 predicted chunks of 10; round 2 found 20 better."""
 NO_SHIFT = {"eef_shift": 0.0}
-"""The first round's base: the default before the corrective augmentation."""
+"""Round 1's base: chunks of 10, without the corrective augmentation."""
 ACT_STEPS = {"steps": 8000, "batch_size": 64}
 
 VARIANTS: dict[str, Variant] = {
     "default": Variant(
-        "recipe", "`demoforge train`'s default: mlp, relative goals, object offsets, idle "
-        "steps dropped, EE shift of 10 mm",
+        "recipe", "`demoforge train`'s default: mlp, chunks of 20, relative goals, object "
+        "offsets, idle steps dropped, EE shift of 10 mm, 300 epochs",
     ),
     "act-baseline": Variant(
         "family", "the recipe before: ACT, absolute goals, 8000 steps of 64, idle steps kept, "
@@ -87,56 +90,74 @@ VARIANTS: dict[str, Variant] = {
         {"action_frame": "relative", "object_offsets": True, "kl_weight": 1.0},
         {**ACT_STEPS, **NO_SHIFT},
     ),
-    "no-shift": Variant("corrective augmentation", "no EE shift (round 1's base)", train=NO_SHIFT),
-    "eef-shift-5mm": Variant(
-        "corrective augmentation", "EE shift of 5 mm", train={"eef_shift": 0.005}
-    ),
-    "eef-shift-20mm": Variant(
-        "corrective augmentation", "EE shift of 20 mm", train={"eef_shift": 0.02}
+    # round 1: from no-shift
+    "no-shift": Variant(
+        "corrective augmentation", "round 1's base: chunks of 10, no EE shift", policy=K10,
+        train=NO_SHIFT,
     ),
     "keep-idle-no-shift": Variant(
-        "idle steps", "no shift, idle steps kept", train={**NO_SHIFT, "keep_idle": True}
+        "idle steps", "no-shift, idle steps kept", policy=K10,
+        train={**NO_SHIFT, "keep_idle": True},
     ),
-    "keep-idle": Variant("idle steps", "idle steps kept", train={"keep_idle": True}),
     "absolute-no-shift": Variant(
-        "action frame", "no shift, absolute goals", policy={"action_frame": "absolute"},
+        "action frame", "no-shift, absolute goals", policy={**K10, "action_frame": "absolute"},
         train=NO_SHIFT,
+    ),
+    "no-offsets-no-shift": Variant(
+        "observation", "no-shift, no object offsets", policy={**K10, "object_offsets": False},
+        train=NO_SHIFT,
+    ),
+    "temporal-none-no-shift": Variant(
+        "temporal ensembling", "no-shift; none: the newest chunk's first action",
+        temporal={"kind": "none"}, evaluates="no-shift",
+    ),
+    "temporal-exp-no-shift": Variant(
+        "temporal ensembling", "no-shift; ACT's exponential (default: adaptive)",
+        temporal={"kind": "exponential"}, evaluates="no-shift",
+    ),
+    "obs-noise-no-shift": Variant(
+        "observation noise", "no-shift; Gaussian noise of std 0.1 on the normalised states",
+        policy=K10, train={**NO_SHIFT, "obs_noise": 0.1},
+    ),
+    # round 2: from chunk-10 (no-shift with the 10 mm shift)
+    "chunk-10": Variant("chunk", "round 2's base: chunks of 10 (default 20)", policy=K10),
+    "eef-shift-5mm-k10": Variant(
+        "corrective augmentation", "chunk-10, EE shift of 5 mm", policy=K10,
+        train={"eef_shift": 0.005},
+    ),
+    "eef-shift-20mm-k10": Variant(
+        "corrective augmentation", "chunk-10, EE shift of 20 mm", policy=K10,
+        train={"eef_shift": 0.02},
+    ),
+    "keep-idle-k10": Variant(
+        "idle steps", "chunk-10, idle steps kept", policy=K10, train={"keep_idle": True}
+    ),
+    "no-offsets-k10": Variant(
+        "observation", "chunk-10, no object offsets", policy={**K10, "object_offsets": False}
+    ),
+    "epochs-100-k10": Variant(
+        "training length", "chunk-10, 100 epochs", policy=K10, train={"epochs": 100}
+    ),
+    "width-512-k10": Variant(
+        "width", "chunk-10, hidden width 512 (default 256)", policy={**K10, "hidden": 512}
+    ),
+    # round 3: from the default
+    "epochs-100": Variant("training length", "100 epochs (default 300)", train={"epochs": 100}),
+    "chunk-40": Variant("chunk", "chunks of 40", policy={"chunk_size": 40}),
+    "temporal-exp": Variant(
+        "temporal ensembling", "ACT's exponential (default: adaptive)",
+        temporal={"kind": "exponential"}, evaluates="default",
     ),
     "absolute": Variant("action frame", "absolute goals", policy={"action_frame": "absolute"}),
-    "no-offsets-no-shift": Variant(
-        "observation", "no shift, no object offsets", policy={"object_offsets": False},
-        train=NO_SHIFT,
-    ),
-    "no-offsets": Variant(
-        "observation", "no object offsets in the state", policy={"object_offsets": False}
-    ),
     "offsets-only": Variant(
         "observation", "object offsets but no object world positions",
         policy={"object_world_positions": False},
     ),
-    "temporal-none-no-shift": Variant(
-        "temporal ensembling", "no shift; none: the newest chunk's first action",
-        temporal={"kind": "none"}, evaluates="no-shift",
-    ),
-    "temporal-exp-no-shift": Variant(
-        "temporal ensembling", "no shift; ACT's exponential (default: adaptive)",
-        temporal={"kind": "exponential"}, evaluates="no-shift",
-    ),
-    "obs-noise-no-shift": Variant(
-        "observation noise", "no shift; Gaussian noise of std 0.1 on the normalised states",
-        train={**NO_SHIFT, "obs_noise": 0.1},
-    ),
-    "chunk-1": Variant("chunk", "chunk of 1 (no chunking)", policy={"chunk_size": 1}),
-    "chunk-20": Variant("chunk", "chunk of 20 (default 10)", policy={"chunk_size": 20}),
-    "epochs-100": Variant("training length", "100 epochs (default 300)", train={"epochs": 100}),
-    "epochs-1000": Variant("training length", "1000 epochs", train={"epochs": 1000}),
-    "width-512": Variant("width", "hidden width 512 (default 256)", policy={"hidden": 512}),
-    "depth-6": Variant("width", "6 residual blocks (default 3)", policy={"n_blocks": 6}),
-    "batch-64": Variant("batch", "batch 64 (default 256)", train={"batch_size": 64}),
     "lr-constant": Variant(
         "lr schedule", "constant learning rate (default: cosine)",
         train={"lr_schedule": "constant"},
     ),
+    "batch-64": Variant("batch", "batch 64 (default 256)", train={"batch_size": 64}),
     "dropout": Variant("regularisation", "dropout 0.1 (default 0)", policy={"dropout": 0.1}),
 }  # fmt: skip
 
@@ -199,9 +220,9 @@ def markdown(results: Path, command: str) -> str:
         f"in `{results.as_posix()}` (`--table`).  ",
         f"Per trial: a policy trained with one seed, evaluated as the IL agent alone for "
         f"{EPISODES} episodes on evaluation seed 100 + training seed (the study reports seeds "
-        "0-2). Each variant changes one factor of the default recipe, or, named "
-        "`...-no-shift`, one factor of the first round's base (`no-shift`, the default "
-        "without the EE shift). Success [%]: the trials' mean ± std, and each trial's in "
+        "0-2). Each variant changes one factor of its round's base: `no-shift` (round 1, "
+        "variants `...-no-shift`), `chunk-10` (round 2, variants `...-k10`) or the default "
+        "(round 3). Success [%]: the trials' mean ± std, and each trial's in "
         "brackets. Training time as measured, one CPU thread, beside another job on the "
         "second core; a variant of evaluation only has none of its own.",
         "",

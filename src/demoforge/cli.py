@@ -786,9 +786,7 @@ def train(
     lr: Annotated[float, typer.Option("--lr", min=0.0, help="Peak learning rate (AdamW).")] = 1e-3,
     chunk_size: Annotated[
         int | None,
-        typer.Option(
-            "--chunk-size", min=1, help="Actions predicted per query, K (default: mlp 10, act 20)."
-        ),
+        typer.Option("--chunk-size", min=1, help="Actions predicted per query, K (default 20)."),
     ] = None,
     kl_weight: Annotated[
         float | None,

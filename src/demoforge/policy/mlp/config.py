@@ -23,7 +23,7 @@ class MLPConfig(PolicyConfig):
     family: ClassVar[str] = "mlp"
     positive_ints: ClassVar[tuple[str, ...]] = (*PolicyConfig.positive_ints, "hidden", "n_blocks")
 
-    chunk_size: int = 10
+    chunk_size: int = 20
     action_frame: ActionFrame = ActionFrame.RELATIVE
     object_offsets: bool = True
     dropout: float = 0.0
