@@ -12,7 +12,8 @@ the scenes the study reports. ``act-baseline`` is the recipe before this ablatio
 absolute goals, 8000 steps of 64, idle steps kept). The screen ran in three rounds: the
 first from ``no-shift`` (chunks of 10, no shift; variants ``...-no-shift``), which found the
 corrective EE shift; the second from ``chunk-10`` (with the shift; variants ``...-k10``),
-which found chunks of 20 better; the third from the default.
+which found chunks of 20 better; the third from the default, first with 300 epochs
+(``epochs-300``), then with 100, which did as well at a third of the cost.
 
 Each (variant, seed) writes one JSON record to ``--results`` and is skipped when it is
 there, so an interrupted ablation continues where it stopped; cells are locked while a
@@ -75,7 +76,7 @@ ACT_STEPS = {"steps": 8000, "batch_size": 64}
 VARIANTS: dict[str, Variant] = {
     "default": Variant(
         "recipe", "`demoforge train`'s default: mlp, chunks of 20, relative goals, object "
-        "offsets, idle steps dropped, EE shift of 10 mm, 300 epochs",
+        "offsets, idle steps dropped, EE shift of 10 mm, 100 epochs",
     ),
     "act-baseline": Variant(
         "family", "the recipe before: ACT, absolute goals, 8000 steps of 64, idle steps kept, "
@@ -141,8 +142,11 @@ VARIANTS: dict[str, Variant] = {
     "width-512-k10": Variant(
         "width", "chunk-10, hidden width 512 (default 256)", policy={**K10, "hidden": 512}
     ),
-    # round 3: from the default
-    "epochs-100": Variant("training length", "100 epochs (default 300)", train={"epochs": 100}),
+    # round 3: from the default (first with 300 epochs, named epochs-300 since)
+    "epochs-300": Variant(
+        "training length", "300 epochs (default 100; round 3's first base)",
+        train={"epochs": 300},
+    ),
     "chunk-40": Variant("chunk", "chunks of 40", policy={"chunk_size": 40}),
     "temporal-exp": Variant(
         "temporal ensembling", "ACT's exponential (default: adaptive)",

@@ -772,7 +772,7 @@ def train(
         typer.Option(
             "--epochs",
             min=1,
-            help="Passes over the data (default: 300, and at least 6000 optimiser steps).",
+            help="Passes over the data (default: 100, and at least 6000 optimiser steps).",
         ),
     ] = None,
     steps: Annotated[

@@ -41,9 +41,10 @@ from demoforge.policy.features import ObsLayout
 from demoforge.policy.network import PolicyNetwork
 from demoforge.policy.trained import TrainedPolicy
 
-DEFAULT_EPOCHS = 300
+DEFAULT_EPOCHS = 100
 """Passes over the data of a run given neither ``epochs`` nor ``steps``: the step budget
-grows with the data (benchmarks/results/il-ablation.md)."""
+grows with the data. On stack at 100 demos 300 epochs did no better
+(benchmarks/results/il-ablation.md)."""
 MIN_STEPS = 6000
 """The fewest optimiser steps of a default run, so that a small dataset is fitted too."""
 DEFAULT_EEF_SHIFT = 0.01
