@@ -37,6 +37,7 @@ TAUS = (-0.3, 0.0, 0.3)
 WINDOWS = (5, 10, 20)
 TASKS = ("stack", "stack-walking")
 TRAIN_SEEDS = (0, 1)
+POLICIES = "epochs-300"  # the ablation variant whose policies the ensemble runs
 EVAL_SEED_OFFSET = 200
 
 
@@ -75,7 +76,7 @@ def markdown(rows: dict[tuple[float, int], dict[str, list[float]]], command: str
         "# The ensemble's τ and window",
         "",
         f"Command: `{command}`  ",
-        f"The ensemble of the IL ablation's default policies (stack, {SIZE} demos, training "
+        f"The ensemble of the IL ablation's {POLICIES} policies (stack, {SIZE} demos, training "
         f"seeds {', '.join(map(str, TRAIN_SEEDS))}) with the stack run's best annotation; "
         f"{n} episodes per policy and task on evaluation seeds {EVAL_SEED_OFFSET} + training "
         "seed, apart from the IL study's reported seeds. Success [%] over the policies' "
@@ -111,10 +112,10 @@ def main() -> None:
     rows: dict[tuple[float, int], dict[str, list[float]]] = {}
     skipped: list[str] = []
     for seed in TRAIN_SEEDS:
-        policy = args.work / "ablation" / f"default-seed{seed}"
+        policy = args.work / "ablation" / f"{POLICIES}-seed{seed}"
         if not (policy / "policy.pt").exists():  # seeded: the ablation's policy again
-            _log(f"training the default policy, seed {seed}")
-            train_policy(_train_config(VARIANTS["default"], run / "demos.hdf5", policy, seed))
+            _log(f"training the {POLICIES} policy, seed {seed}")
+            train_policy(_train_config(VARIANTS[POLICIES], run / "demos.hdf5", policy, seed))
         for (tau, window), task in itertools.product(itertools.product(TAUS, WINDOWS), TASKS):
             name = f"ensemble-{task}-tau{tau:g}-window{window}-seed{seed}"
             with _claim(name, study) as held:

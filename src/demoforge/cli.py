@@ -918,11 +918,15 @@ def evaluate(
         str,
         typer.Option("--temporal", help="IL temporal ensembling: adaptive, exponential or none."),
     ] = "adaptive",
-    tau: Annotated[float, typer.Option("--tau", help="Ensemble: similarity threshold.")] = 0.0,
+    tau: Annotated[
+        float | None, typer.Option("--tau", help="Ensemble: similarity threshold (default -0.3).")
+    ] = None,
     window: Annotated[
-        int,
-        typer.Option("--window", min=1, help="Ensemble: disagreeing steps before IL takes over."),
-    ] = 10,
+        int | None,
+        typer.Option(
+            "--window", min=1, help="Ensemble: disagreeing steps before IL takes over (10)."
+        ),
+    ] = None,
     max_steps: Annotated[
         int | None, typer.Option("--max-steps", min=1, help="Steps per episode (default: budget).")
     ] = None,
@@ -936,7 +940,11 @@ def evaluate(
 
     try:
         temporal_config = TemporalConfig(kind=temporal)  # type: ignore[arg-type]
-        ensemble_config = EnsembleConfig(tau=tau, window=window)
+        defaults = EnsembleConfig()
+        ensemble_config = EnsembleConfig(
+            tau=defaults.tau if tau is None else tau,
+            window=defaults.window if window is None else window,
+        )
     except ValueError as exc:
         raise DemoforgeError(f"invalid settings: {exc}") from None
     config = _config(

@@ -35,15 +35,16 @@ class EnsembleConfig:
     """Settings of the ensemble, validated at construction.
 
     Attributes:
-        tau: similarity threshold ``τ`` in [-1, 1). The paper gives no value; 0 (the actions
-            point apart) was best of -0.3, 0, 0.2, 0.3, 0.4 over 20 ``stack`` and 20
-            ``stack-walking`` episodes with a 100-demo policy, whose agreement with a plan
-            that works has a median similarity of about 0.3-0.65.
+        tau: similarity threshold ``τ`` in [-1, 1). The paper gives no value; -0.3 (the
+            actions point well apart) with ``window`` 10 was best of τ in -0.3, 0, 0.3 and
+            windows 5, 10, 20, on stack and stack-walking with two 100-demo policies of the
+            default recipe (benchmarks/results/ensemble-tuning.md, scenes apart from the IL
+            study's).
         window: steps of ``sim < τ`` in a row that make the agent switch from FF to IL.
         cooldown: steps that must pass after a switch before the next one (paper: 5).
     """
 
-    tau: float = 0.0
+    tau: float = -0.3
     window: int = 10
     cooldown: int = 5
 
