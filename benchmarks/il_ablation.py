@@ -69,8 +69,11 @@ class Variant:
 
 K10 = {"chunk_size": 10}
 """Rounds 1 and 2 predicted chunks of 10; round 2 found 20 better."""
-NO_SHIFT = {"eef_shift": 0.0}
-"""Round 1's base: chunks of 10, without the corrective augmentation."""
+E300 = {"epochs": 300}
+"""Rounds 1 and 2 trained for 300 epochs; round 3 found 100 as good."""
+SHIFT_OFF = {"eef_shift": 0.0}
+NO_SHIFT = {**E300, **SHIFT_OFF}
+"""Round 1's base: chunks of 10, 300 epochs, without the corrective augmentation."""
 ACT_STEPS = {"steps": 8000, "batch_size": 64}
 
 VARIANTS: dict[str, Variant] = {
@@ -80,16 +83,16 @@ VARIANTS: dict[str, Variant] = {
     ),
     "act-baseline": Variant(
         "family", "the recipe before: ACT, absolute goals, 8000 steps of 64, idle steps kept, "
-        "no shift", "act", {}, {**ACT_STEPS, **NO_SHIFT, "keep_idle": True},
+        "no shift", "act", {}, {**ACT_STEPS, **SHIFT_OFF, "keep_idle": True},
     ),
     "act-recipe": Variant(
         "family", "ACT with relative goals, offsets, no idle steps, 8000 steps of 64, no shift",
-        "act", {"action_frame": "relative", "object_offsets": True}, {**ACT_STEPS, **NO_SHIFT},
+        "act", {"action_frame": "relative", "object_offsets": True}, {**ACT_STEPS, **SHIFT_OFF},
     ),
     "act-kl1": Variant(
         "KL", "as act-recipe, KL weight 1 (ACT: 10)", "act",
         {"action_frame": "relative", "object_offsets": True, "kl_weight": 1.0},
-        {**ACT_STEPS, **NO_SHIFT},
+        {**ACT_STEPS, **SHIFT_OFF},
     ),
     # round 1: from no-shift
     "no-shift": Variant(
@@ -121,31 +124,47 @@ VARIANTS: dict[str, Variant] = {
         policy=K10, train={**NO_SHIFT, "obs_noise": 0.1},
     ),
     # round 2: from chunk-10 (no-shift with the 10 mm shift)
-    "chunk-10": Variant("chunk", "round 2's base: chunks of 10 (default 20)", policy=K10),
+    "chunk-10": Variant(
+        "chunk", "round 2's base: chunks of 10 (default 20), 300 epochs", policy=K10, train=E300
+    ),
     "eef-shift-5mm-k10": Variant(
         "corrective augmentation", "chunk-10, EE shift of 5 mm", policy=K10,
-        train={"eef_shift": 0.005},
+        train={**E300, "eef_shift": 0.005},
     ),
     "eef-shift-20mm-k10": Variant(
         "corrective augmentation", "chunk-10, EE shift of 20 mm", policy=K10,
-        train={"eef_shift": 0.02},
+        train={**E300, "eef_shift": 0.02},
     ),
     "keep-idle-k10": Variant(
-        "idle steps", "chunk-10, idle steps kept", policy=K10, train={"keep_idle": True}
+        "idle steps", "chunk-10, idle steps kept", policy=K10,
+        train={**E300, "keep_idle": True},
     ),
     "no-offsets-k10": Variant(
-        "observation", "chunk-10, no object offsets", policy={**K10, "object_offsets": False}
+        "observation", "chunk-10, no object offsets", policy={**K10, "object_offsets": False},
+        train=E300,
+    ),
+    "offsets-only-k10": Variant(
+        "observation", "chunk-10, object offsets but no object world positions",
+        policy={**K10, "object_world_positions": False}, train=E300,
+    ),
+    "absolute-k10": Variant(
+        "action frame", "chunk-10, absolute goals", policy={**K10, "action_frame": "absolute"},
+        train=E300,
+    ),
+    "chunk-1-k10": Variant(
+        "chunk", "chunk-10 with chunks of 1 (no chunking)", policy={"chunk_size": 1},
+        train=E300,
     ),
     "epochs-100-k10": Variant(
         "training length", "chunk-10, 100 epochs", policy=K10, train={"epochs": 100}
     ),
     "width-512-k10": Variant(
-        "width", "chunk-10, hidden width 512 (default 256)", policy={**K10, "hidden": 512}
+        "width", "chunk-10, hidden width 512 (default 256)", policy={**K10, "hidden": 512},
+        train=E300,
     ),
     # round 3: from the default (first with 300 epochs, named epochs-300 since)
     "epochs-300": Variant(
-        "training length", "300 epochs (default 100; round 3's first base)",
-        train={"epochs": 300},
+        "training length", "300 epochs (default 100; round 3's first base)", train=E300
     ),
     "chunk-40": Variant("chunk", "chunks of 40", policy={"chunk_size": 40}),
     "temporal-exp": Variant(
