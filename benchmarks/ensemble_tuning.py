@@ -118,10 +118,8 @@ def main() -> None:
             train_policy(_train_config(VARIANTS[POLICIES], run / "demos.hdf5", policy, seed))
         for (tau, window), task in itertools.product(itertools.product(TAUS, WINDOWS), TASKS):
             name = f"ensemble-{task}-tau{tau:g}-window{window}-seed{seed}"
-            with _claim(name, study) as held:
+            with _claim(name, study, skipped) as held:
                 if not held:
-                    _log(f"skipping {name}: another process is making it")
-                    skipped.append(name)
                     continue
                 record = ensure_point(
                     tau, window, task, seed, policy, run, args.results, args.episodes

@@ -296,11 +296,9 @@ def main() -> None:
     # the trained variants first: the evaluation-only ones reuse their policies
     for name in sorted(names, key=lambda n: VARIANTS[n].evaluates is not None):
         for seed in args.seeds:
-            with _claim(f"ablation-{name}-seed{seed}", study) as held:
+            with _claim(f"ablation-{name}-seed{seed}", study, []) as held:
                 if held:
                     ensure_cell(name, seed, run / "demos.hdf5", args.results, work)
-                else:
-                    _log(f"skipping {name} seed {seed}: another process is making it")
     text = markdown(args.results, "python benchmarks/il_ablation.py")
     args.out.write_text(text)
     print(text)

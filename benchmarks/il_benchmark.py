@@ -231,11 +231,12 @@ def ensure_eval(name: str, config: EvaluateConfig, study: Study) -> dict[str, An
 
 
 @contextmanager
-def _claim(name: str, study: Study) -> Iterator[bool]:
-    """Hold one policy's cell for this process; False while another process holds it.
+def _claim(name: str, study: Study, skipped: list[str]) -> Iterator[bool]:
+    """Hold one cell for this process; False while another process holds it.
 
     An advisory lock on a file in ``--work``: the kernel drops it when its holder exits,
-    however it exits, so a crashed process never leaves a cell claimed.
+    however it exits, so a crashed process never leaves a cell claimed. A cell another
+    process holds is logged and appended to ``skipped``.
     """
     path = study.work / "claims" / f"{name}.lock"
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -243,6 +244,8 @@ def _claim(name: str, study: Study) -> Iterator[bool]:
         try:
             fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:
+            _log(f"skipping {name}: another process is making it")
+            skipped.append(name)
             yield False
             return
         try:
@@ -265,13 +268,10 @@ def run_study(study: Study, trained_on: str | None = None, il_only: bool = False
         if trained_on in (None, task)
     }
     cells: dict[str, Any] = {}
-    skipped = []
+    skipped: list[str] = []
     eval_seconds = 0.0
     for task in (t for t in study.tasks if TRAINED_ON[t] in runs):
-        with _claim(f"{task}-ff", study) as held:
-            if not held:
-                _log(f"skipping {task}-ff: another process is making it")
-                skipped.append(f"{task}-ff")
+        with _claim(f"{task}-ff", study, skipped) as held:
             ff = None if not held else ensure_eval(
                 f"{task}-ff",
                 EvaluateConfig(task=task, agent=AgentKind.FF, episodes=study.episodes,
@@ -296,10 +296,8 @@ def run_study(study: Study, trained_on: str | None = None, il_only: bool = False
                     )
                 ]
                 cell = _tagged(f"{trained_on}-{size}-seed{seed}", study)
-                with _claim(cell, study) as held:
+                with _claim(cell, study, skipped) as held:
                     if not held:
-                        _log(f"skipping {cell}: another process is making it")
-                        skipped.append(cell)
                         continue
                     pending = any(
                         _cached(_eval_path(_tagged(name, study), study)) is None
