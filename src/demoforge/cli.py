@@ -1,7 +1,7 @@
 """The ``demoforge`` command line: parse arguments, call one library function, print.
 
-Errors the library raises on purpose (:class:`~demoforge.errors.DemoforgeError`) become one
-line on stderr and exit code 2; nothing else is caught here.
+Errors the library raises on purpose (:class:`~demoforge.errors.DemoforgeError`) and usage
+errors become one line on stderr and exit code 2 (Ctrl-C: 130); nothing else is caught here.
 """
 
 from __future__ import annotations
@@ -16,18 +16,33 @@ from rich.console import Console
 from rich.markup import escape
 from rich.table import Table
 
-from demoforge.errors import DemoforgeError
+from demoforge import __version__
+from demoforge.errors import DemoforgeError, Interrupted
 
 app = typer.Typer(
     name="demoforge",
     help="Turn one robot demonstration into a thousand (LLM Trainer): record source demos, "
     "annotate key poses, generate warped demos, check them by replay.",
-    no_args_is_help=True,
     add_completion=False,
     pretty_exceptions_enable=False,
 )
 out = Console()
 err = Console(stderr=True)
+
+
+@app.callback(invoke_without_command=True)
+def _root(
+    ctx: typer.Context,
+    version: Annotated[
+        bool, typer.Option("--version", is_eager=True, help="Print the version and exit.")
+    ] = False,
+) -> None:
+    if version:
+        out.print(f"demoforge {__version__}", highlight=False)
+        raise typer.Exit()
+    if ctx.invoked_subcommand is None:  # bare `demoforge`: the command list
+        typer.echo(ctx.get_help())
+        raise typer.Exit()
 
 JsonFlag = Annotated[
     bool, typer.Option("--json", help="Print machine-readable JSON instead of a table.")
@@ -597,16 +612,24 @@ def generate(
     )
     with _progress(quiet=robot is not None) as progress:  # a bar would redraw over the prompts
         bar = progress.add_task(f"generating {task}", total=num_demos)
+        saved = [0]
 
         def show(stats: dict[str, Any]) -> None:
             rate = stats["success_rate"] or 0.0
+            saved[0] = stats["successes"]
             progress.update(
                 bar,
                 completed=stats["successes"],
                 description=f"generating {task}: {stats['attempts']} attempts, {rate:.0%} success",
             )
 
-        result = run_generation(config, resume=resume, on_progress=show)
+        try:
+            result = run_generation(config, resume=resume, on_progress=show)
+        except KeyboardInterrupt:
+            raise Interrupted(
+                f"interrupted after {saved[0]} of {_count(num_demos, 'demo')}; "
+                f"rerun with --resume to continue"
+            ) from None
     if result.aborted:
         raise DemoforgeError(result.message)
     _report_generation(result)
@@ -1004,13 +1027,27 @@ def _config(config_class: Any, /, **fields: Any) -> Any:
         raise DemoforgeError(f"invalid settings: {problems}") from None
 
 
-def main() -> None:
-    """Console-script entry point."""
+def _fail(message: str, code: int = 2) -> None:
+    err.print(f"[red]error:[/] {escape(message)}", highlight=False, soft_wrap=True)
+    sys.exit(code)
+
+
+def main(args: list[str] | None = None) -> None:
+    """Console-script entry point: every error is one line on stderr."""
     try:
-        app()
+        code = app(args=args, prog_name="demoforge", standalone_mode=False)
+    except Interrupted as exc:
+        err.print(f"[yellow]{escape(str(exc))}[/]", highlight=False, soft_wrap=True)
+        sys.exit(exc.exit_code)
     except DemoforgeError as exc:
-        err.print(f"[red]error:[/] {escape(str(exc))}", highlight=False, soft_wrap=True)
-        sys.exit(2)
-    except KeyboardInterrupt:
+        _fail(str(exc))
+    except typer.TyperException as exc:  # usage errors: a bad or missing option or argument
+        ctx = getattr(exc, "ctx", None)
+        hint = f"; see '{ctx.command_path} --help'" if ctx is not None else ""
+        _fail(f"{exc.format_message().rstrip('.')}{hint}")
+    except typer.Abort:  # input ended at a prompt
+        _fail("aborted: input ended")
+    if code == Interrupted.exit_code:  # Ctrl-C anywhere else (typer turns it into exit 130)
         err.print("[yellow]interrupted[/]")
-        sys.exit(130)
+    if isinstance(code, int) and code:
+        sys.exit(code)

@@ -12,6 +12,12 @@ class DemoforgeError(Exception):
     """Root of every error demoforge raises on purpose; its message says what to do."""
 
 
+class Interrupted(DemoforgeError):
+    """The user stopped a command (Ctrl-C or SIGTERM); the message says what was kept."""
+
+    exit_code = 130
+
+
 class UnknownTaskError(DemoforgeError, KeyError):
     """A task name that is not in the registry."""
 

@@ -27,7 +27,6 @@ import importlib
 import inspect
 import json
 import logging
-import sys
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
@@ -36,6 +35,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from demoforge.compat import make_torchvision_importable
 from demoforge.core.demo import Demo
 from demoforge.data.export_common import ExportError
 from demoforge.data.hdf5_layout import DatasetSummary, iter_demos
@@ -60,12 +60,9 @@ IMAGE_PREFIX = "observation.images."
 # and H.264 plays everywhere.
 VIDEO_CODEC = "h264"
 INSTALL_HINT = (
-    "install lerobot without its pinned torch: pip install 'lerobot==0.4.*' --no-deps plus "
-    "its dataset dependencies (the README's Export section lists the exact commands)"
+    "install it without its pinned torch: run scripts/install-lerobot.sh (a plain "
+    "pip install lerobot would replace the CPU torch with a CUDA build)"
 )
-
-_torchvision_ops: Any = None  # keeps the op schemas of the torchvision shim alive
-
 
 @dataclass(frozen=True)
 class FrameLayout:
@@ -131,38 +128,9 @@ def import_lerobot_dataset() -> Any:
         importlib.import_module("lerobot")
     except ImportError as exc:
         raise DependencyNotInstalled(f"--format lerobot needs lerobot; {INSTALL_HINT}") from exc
-    _make_torchvision_importable()
+    make_torchvision_importable()
     module = importlib.import_module("lerobot.datasets.lerobot_dataset")
     return module.LeRobotDataset
-
-
-def _make_torchvision_importable() -> None:
-    """Let torchvision's Python part import beside a torch whose build its C++ ops do not fit.
-
-    PyPI's Linux torchvision wheels are CUDA builds: beside CPU torch their ``_C`` extension
-    cannot load, and torchvision (0.2x) then fails at import, registering a fake kernel
-    for its ``nms``/``qnms`` ops, which were never defined. lerobot's dataset code imports
-    torchvision but uses only its pure-Python parts (``transforms.ToTensor``), so when the
-    ops are missing this defines their two schemas and imports again. Where torchvision
-    imports normally, nothing is changed.
-    """
-    global _torchvision_ops
-    try:
-        importlib.import_module("torchvision")
-        return
-    except ImportError as exc:
-        raise DependencyNotInstalled(f"lerobot needs torchvision; {INSTALL_HINT}") from exc
-    except RuntimeError as exc:
-        if "torchvision::" not in str(exc):
-            raise
-    import torch.library
-
-    for name in [m for m in sys.modules if m == "torchvision" or m.startswith("torchvision.")]:
-        del sys.modules[name]
-    _torchvision_ops = torch.library.Library("torchvision", "DEF")
-    _torchvision_ops.define("nms(Tensor dets, Tensor scores, float iou_threshold) -> Tensor")
-    _torchvision_ops.define("qnms(Tensor qdets, Tensor scores, float iou_threshold) -> Tensor")
-    importlib.import_module("torchvision")
 
 
 def _task_text(env_name: str) -> str:
