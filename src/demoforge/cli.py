@@ -6,6 +6,7 @@ errors become one line on stderr and exit code 2 (Ctrl-C: 130); nothing else is 
 
 from __future__ import annotations
 
+import functools
 import json
 import sys
 from pathlib import Path
@@ -15,17 +16,50 @@ import typer
 from rich.console import Console
 from rich.markup import escape
 from rich.table import Table
+from typer.core import TyperCommand, TyperGroup
 
 from demoforge import __version__
 from demoforge.errors import DemoforgeError, Interrupted
+from demoforge.text import counted
+
+
+class _ClickStyleHelp:
+    """Help as click prints it: ``PATH`` (not ``{path}``) in usage lines, no type on flags."""
+
+    def get_params(self, ctx: Any) -> list[Any]:
+        params: list[Any] = super().get_params(ctx)  # type: ignore[misc]
+        for param in params:
+            if getattr(param, "is_flag", False):
+                param.metavar = ""  # shown in place of the type: "<bool>" says nothing
+        return params
+
+    def collect_usage_pieces(self, ctx: Any) -> list[str]:
+        pieces: list[str] = super().collect_usage_pieces(ctx)  # type: ignore[misc]
+        for param in self.get_params(ctx):
+            if param.param_type_name == "argument":
+                name = param.name.upper()
+                shown = param.get_usage_pieces(ctx)[0]
+                pieces[pieces.index(shown)] = name if param.required else f"[{name}]"
+        return pieces
+
+
+class _Command(_ClickStyleHelp, TyperCommand):
+    pass
+
+
+class _Group(_ClickStyleHelp, TyperGroup):
+    pass
+
 
 app = typer.Typer(
+    cls=_Group,
     name="demoforge",
     help="Turn one robot demonstration into a thousand (LLM Trainer): record source demos, "
     "annotate key poses, generate warped demos, check them by replay.",
     add_completion=False,
     pretty_exceptions_enable=False,
 )
+command = functools.partial(app.command, cls=_Command)
 out = Console()
 err = Console(stderr=True)
 
@@ -43,6 +77,7 @@ def _root(
     if ctx.invoked_subcommand is None:  # bare `demoforge`: the command list
         typer.echo(ctx.get_help())
         raise typer.Exit()
+
 
 JsonFlag = Annotated[
     bool, typer.Option("--json", help="Print machine-readable JSON instead of a table.")
@@ -64,7 +99,7 @@ def _progress(*, quiet: bool = False) -> Any:
     )
 
 
-@app.command()
+@command()
 def tasks(as_json: JsonFlag = False) -> None:
     """List the tasks: name, description, objects and step budget."""
     from demoforge.envs import TASKS
@@ -123,7 +158,7 @@ SegmenterModel = Annotated[
 ]
 
 
-@app.command()
+@command()
 def record(
     task: Annotated[str, typer.Option("--task", "-t", help="Task name (see `demoforge tasks`).")],
     output: Annotated[Path, typer.Option("--out", "-o", help="HDF5 file to write.")],
@@ -204,7 +239,9 @@ def record(
         count = sources.write_source_dataset(
             output, task, sources.record_expert_demos(task, num, seed), seed, on_demo=advance
         )
-    out.print(f"recorded {count} {task} demos ({sum(successes)} successful) -> {output}")
+    out.print(
+        f"recorded {counted(count, f'{task} demo')} ({sum(successes)} successful) -> {output}"
+    )
 
 
 def _perceive_config(rgbd: Path, prompts: tuple[str, ...], **fields: Any) -> Any:
@@ -254,7 +291,7 @@ def _record_from_rgbd(
     )
 
 
-@app.command()
+@command()
 def perceive(
     rgbd: Annotated[
         Path, typer.Option("--rgbd", help="RGB-D episode folder (docs/rgbd-format.md).")
@@ -335,7 +372,7 @@ def _print_poses(run: Any) -> None:
         out.print(f"[yellow]{escape(message)}[/]")
 
 
-@app.command()
+@command()
 def inspect(
     path: Annotated[Path, typer.Argument(help="HDF5 dataset.")], as_json: JsonFlag = False
 ) -> None:
@@ -380,7 +417,7 @@ def inspect(
     out.print(table)
 
 
-@app.command()
+@command()
 def replay(
     path: Annotated[Path, typer.Argument(help="HDF5 dataset.")],
     task: Annotated[str, typer.Option("--task", "-t", help="Task the demos belong to.")],
@@ -390,12 +427,14 @@ def replay(
 
     Exits 1 if any demo fails on replay: the stored demo is not faithful.
     """
+    from demoforge.data.hdf5_layout import dataset_summary
     from demoforge.data.sources import replay_dataset
     from demoforge.envs import task_spec
 
     task_spec(task)
+    total = dataset_summary(path).n_demos
     with _progress() as progress:
-        bar = progress.add_task(f"replaying {path.name}", total=None)
+        bar = progress.add_task(f"replaying {path.name}", total=total)
         results = replay_dataset(path, task, on_result=lambda _: progress.advance(bar))
     ok = sum(r.replay_success for r in results)
     if as_json:
@@ -420,7 +459,7 @@ def replay(
                 "[green]yes[/]" if r.replay_success else "[red]no[/]",
             )
         out.print(table)
-        out.print(f"{ok}/{len(results)} demos replay to success")
+        out.print(f"{ok} of {counted(len(results), 'demo')} replay to success")
     if ok < len(results):
         raise typer.Exit(1)
 
@@ -462,7 +501,7 @@ def _llm_config(model: str, base_url: str | None, no_cache: bool, timeout: float
     )
 
 
-@app.command()
+@command()
 def annotate(
     source: Annotated[Path, typer.Option("--source", "-s", help="HDF5 file of source demos.")],
     output: Annotated[
@@ -512,7 +551,7 @@ def annotate(
         out.print(f"wrote {path}")
 
 
-@app.command()
+@command()
 def generate(
     task: Annotated[str, typer.Option("--task", "-t", help="Task name (see `demoforge tasks`).")],
     source: Annotated[Path, typer.Option("--source", "-s", help="HDF5 file of source demos.")],
@@ -627,7 +666,7 @@ def generate(
             result = run_generation(config, resume=resume, on_progress=show)
         except KeyboardInterrupt:
             raise Interrupted(
-                f"interrupted after {saved[0]} of {_count(num_demos, 'demo')}; "
+                f"interrupted after {saved[0]} of {counted(num_demos, 'demo')}; "
                 f"rerun with --resume to continue"
             ) from None
     if result.aborted:
@@ -653,7 +692,7 @@ def _report_generation(result: Any) -> None:
         )
 
 
-@app.command("llm-check")
+@command("llm-check")
 def llm_check(
     llm: LLMModel = "gpt-4o",
     llm_base_url: LLMBaseURL = None,
@@ -679,7 +718,7 @@ def llm_check(
         raise typer.Exit(1)
 
 
-@app.command()
+@command()
 def export(
     path: Annotated[Path, typer.Argument(help="HDF5 dataset, e.g. a run's demos.hdf5.")],
     fmt: Annotated[
@@ -713,24 +752,27 @@ def export(
     """Export a dataset for training elsewhere: robomimic HDF5 or a LeRobot dataset."""
     from demoforge.data.export_common import export_dataset
 
-    result = export_dataset(
-        path,
-        output,
-        fmt,
-        fps=fps,
-        video=video,
-        repo_id=repo_id,
-        seed=seed,
-        next_obs=not no_next_obs,
-    )
+    with _progress() as progress:
+        bar = progress.add_task(f"exporting {path.name} as {fmt}", total=None)
+        result = export_dataset(
+            path,
+            output,
+            fmt,
+            fps=fps,
+            video=video,
+            repo_id=repo_id,
+            seed=seed,
+            next_obs=not no_next_obs,
+            on_progress=lambda done, total: progress.update(bar, completed=done, total=total),
+        )
     kind = " (camera video)" if result.video else ""
     out.print(
-        f"exported {result.n_episodes} episodes, {result.n_frames} frames as "
+        f"exported {counted(result.n_episodes, 'episode')}, {counted(result.n_frames, 'frame')} as "
         f"{result.format.value}{kind} -> {result.out}"
     )
 
 
-@app.command()
+@command()
 def report(
     run_dir: Annotated[Path, typer.Argument(help="Run folder (the --out of `generate`).")],
 ) -> None:
@@ -744,7 +786,7 @@ def report(
     out.print(f"wrote {result.html} ({len(result.figures)} figures in {result.html.parent}/report)")
 
 
-@app.command()
+@command()
 def video(
     path: Annotated[Path, typer.Argument(help="Run folder or HDF5 dataset.")],
     demo: Annotated[int, typer.Option("--demo", "-d", min=0, help="Demo index (demo_<i>).")],
@@ -771,7 +813,7 @@ def video(
     )
 
 
-@app.command()
+@command()
 def train(
     data: Annotated[Path, typer.Option("--data", "-d", help="HDF5 dataset, e.g. RUN/demos.hdf5.")],
     output: Annotated[
@@ -892,8 +934,8 @@ def train(
 
         result = train_policy(config, on_epoch=show)
     out.print(
-        f"trained on {_count(result.n_demos, 'demo')} ({result.n_frames} steps) for "
-        f"{_count(result.epochs, 'epoch')} in {result.seconds:.0f} s ({result.samples_per_s:.0f} "
+        f"trained on {counted(result.n_demos, 'demo')} ({result.n_frames} steps) for "
+        f"{counted(result.epochs, 'epoch')} in {result.seconds:.0f} s ({result.samples_per_s:.0f} "
         f"samples/s); policy {family.name}, final loss {result.curve[-1].loss:.4g}; checkpoint "
         f"{result.checkpoint}, loss curve {result.out / 'loss.png'}"
     )
@@ -913,7 +955,7 @@ def _parse_seeds(values: list[str] | None) -> tuple[int, ...]:
     return tuple(seeds)
 
 
-@app.command()
+@command()
 def evaluate(
     task: Annotated[str, typer.Option("--task", "-t", help="Task name (see `demoforge tasks`).")],
     agent: Annotated[
@@ -1006,12 +1048,9 @@ def evaluate(
     out.print(table)
     out.print(
         f"{agent} on {task}: success {100 * report.mean:.1f} ± {100 * report.std:.1f} % "
-        f"over {_count(len(report.seeds), 'seed')} x {_count(report.episodes_per_seed, 'episode')}"
+        f"over {counted(len(report.seeds), 'seed')} x "
+        f"{counted(report.episodes_per_seed, 'episode')}"
     )
-
-
-def _count(n: int, noun: str) -> str:
-    return f"{n} {noun}" + ("" if n == 1 else "s")
 
 
 def _config(config_class: Any, /, **fields: Any) -> Any:

@@ -85,7 +85,7 @@ def test_missing_lerobot_names_the_install(
     tmp_path: Path, source: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
     monkeypatch.setitem(sys.modules, "lerobot", None)  # import lerobot -> ImportError
-    with pytest.raises(DependencyNotInstalled, match="needs lerobot; install lerobot"):
+    with pytest.raises(DependencyNotInstalled, match="needs lerobot; .*scripts/install-lerobot.sh"):
         export_dataset(source, tmp_path / "out", "lerobot")
     assert list(tmp_path.iterdir()) == []
 

@@ -309,7 +309,7 @@ def test_half_garbage_completes_and_saves_no_bad_demo(
         text=True,
         timeout=300,
     )
-    assert replay.returncode == 0 and "8/8" in replay.stdout
+    assert replay.returncode == 0 and "8 of 8 demos replay to success" in replay.stdout
 
 
 def test_only_garbage_stops_by_itself_keeping_nothing_half(

@@ -48,6 +48,10 @@ def test_report_writes_a_self_contained_page_and_pngs(run_dir: Path) -> None:
             assert image.format == "PNG" and image.width >= 600
     assert "Run configuration (run.json)" in page and ">stack<" in page
     assert "3 / 3" in page  # successful demos card
+    config = page[page.index("<section id='config'>") :]
+    config = config[: config.index("</section>")]
+    assert ">annotator<" in config and ">heuristic<" in config
+    assert ">retarget<" not in config and ">llm<" not in config  # the LLM's unused settings
 
 
 def test_video_has_one_frame_per_step(run_dir: Path) -> None:

@@ -13,7 +13,7 @@ import contextlib
 import os
 import shutil
 import uuid
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from enum import StrEnum
 from pathlib import Path
@@ -97,6 +97,7 @@ def export_dataset(
     repo_id: str | None = None,
     seed: int = 0,
     next_obs: bool = True,
+    on_progress: Callable[[int, int], None] | None = None,
 ) -> ExportResult:
     """Export the dataset at ``source`` (or a run folder's) to the new folder ``out``.
 
@@ -104,6 +105,7 @@ def export_dataset(
     ``video`` stores LeRobot camera features as mp4 instead of per-frame PNG images;
     ``repo_id`` names the LeRobot dataset (default ``demoforge/<task>``); ``seed`` draws
     the robomimic train/valid split; ``next_obs`` adds robomimic's ``next_obs`` groups.
+    ``on_progress(done, total)`` is called after each demo is written.
     """
     try:
         fmt = ExportFormat(fmt)
@@ -118,11 +120,19 @@ def export_dataset(
     if source.is_dir():  # a run folder: its dataset
         source = source / "demos.hdf5"
     summary = check_export(source, out)
+    written = 0
+
+    def on_demo() -> None:
+        nonlocal written
+        written += 1
+        if on_progress is not None:
+            on_progress(written, summary.n_demos)
+
     if fmt is ExportFormat.ROBOMIMIC:
         from demoforge.data.export_robomimic import write_robomimic
 
         with staged_folder(out) as stage:
-            write_robomimic(summary.path, stage, seed=seed, next_obs=next_obs)
+            write_robomimic(summary.path, stage, seed=seed, next_obs=next_obs, on_demo=on_demo)
         return ExportResult(
             Path(out), fmt, summary.n_demos, summary.total_steps, summary.cameras, video=False
         )
@@ -130,6 +140,11 @@ def export_dataset(
 
     with staged_folder(out) as stage:
         n_episodes, n_frames = write_lerobot(
-            summary, stage, fps=fps, video=video, repo_id=repo_id or f"demoforge/{summary.env_name}"
+            summary,
+            stage,
+            fps=fps,
+            video=video,
+            repo_id=repo_id or f"demoforge/{summary.env_name}",
+            on_demo=on_demo,
         )
     return ExportResult(Path(out), fmt, n_episodes, n_frames, summary.cameras, video=video)

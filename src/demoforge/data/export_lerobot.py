@@ -27,7 +27,7 @@ import importlib
 import inspect
 import json
 import logging
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -154,11 +154,18 @@ def _camera_shapes(summary: DatasetSummary) -> dict[str, tuple[int, int]]:
 
 
 def write_lerobot(
-    summary: DatasetSummary, root: Path, *, fps: int, video: bool, repo_id: str
+    summary: DatasetSummary,
+    root: Path,
+    *,
+    fps: int,
+    video: bool,
+    repo_id: str,
+    on_demo: Callable[[], None] | None = None,
 ) -> tuple[int, int]:
     """Write the dataset of ``summary`` as a LeRobot dataset at the new folder ``root``.
 
-    Returns (episodes, frames) as lerobot counted them.
+    ``on_demo`` is called after each episode is saved. Returns (episodes, frames) as lerobot
+    counted them.
     """
     lerobot_dataset = import_lerobot_dataset()
     layout = frame_layout(summary.object_names, _camera_shapes(summary), video=video)
@@ -195,6 +202,8 @@ def write_lerobot(
                         "num_frames": len(demo),
                     }
                 )
+                if on_demo is not None:
+                    on_demo()
         finally:
             dataset.finalize()
     _remove_empty_dirs(root / "images")
@@ -205,20 +214,27 @@ def write_lerobot(
 
 @contextlib.contextmanager
 def _quiet_lerobot() -> Iterator[None]:
-    """Hide lerobot's decoder warnings and the datasets library's progress bars meanwhile.
+    """Hide lerobot's decoder warnings, FFmpeg's encoder log and datasets' progress bars.
 
     lerobot warns that it will decode videos with pyav when torchcodec is missing; an
-    export decodes nothing, so the warning would only mislead.
+    export decodes nothing, so the warning would only mislead. After each video it encodes,
+    lerobot hands FFmpeg's log back to FFmpeg's own callback, which prints libx264's
+    statistics (about 17 lines per episode) to the terminal; meanwhile that hand-back
+    restores PyAV's default instead, which drops FFmpeg's log (errors still raise).
     """
+    import av.logging
     from datasets.utils import logging as datasets_logging
 
     root = logging.getLogger()
     level, bars = root.level, datasets_logging.is_progress_bar_enabled()
+    restore_ffmpeg_log = av.logging.restore_default_callback
     root.setLevel(logging.ERROR)
     datasets_logging.disable_progress_bar()
+    av.logging.restore_default_callback = lambda: av.logging.set_level(None)
     try:
         yield
     finally:
+        av.logging.restore_default_callback = restore_ffmpeg_log
         root.setLevel(level)
         if bars:
             datasets_logging.enable_progress_bar()

@@ -16,6 +16,7 @@ and ``<camera>_image`` (uint8 HWC); list the ones a policy uses in its robomimic
 from __future__ import annotations
 
 import json
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -66,8 +67,18 @@ def add_next_obs(path: Path) -> None:
                     next_obs.create_dataset(key, data=shifted_next(values))
 
 
-def write_robomimic(source: Path, folder: Path, *, seed: int = 0, next_obs: bool = True) -> Path:
-    """Write ``folder/demos.hdf5`` (``folder`` is created) from the dataset at ``source``."""
+def write_robomimic(
+    source: Path,
+    folder: Path,
+    *,
+    seed: int = 0,
+    next_obs: bool = True,
+    on_demo: Callable[[], None] | None = None,
+) -> Path:
+    """Write ``folder/demos.hdf5`` (``folder`` is created) from the dataset at ``source``.
+
+    ``on_demo`` is called after each demo is copied.
+    """
     try:
         folder.mkdir(parents=True)
     except OSError as exc:
@@ -77,6 +88,8 @@ def write_robomimic(source: Path, folder: Path, *, seed: int = 0, next_obs: bool
     with DatasetWriter(path, _env_kwargs(source), rng) as writer:
         for demo in iter_demos(source):
             writer.add(demo)
+            if on_demo is not None:
+                on_demo()
     if next_obs:
         add_next_obs(path)
     return path

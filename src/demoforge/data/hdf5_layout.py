@@ -38,6 +38,7 @@ from demoforge.data.hdf5_codec import (
     read_success,
 )
 from demoforge.errors import DatasetError
+from demoforge.text import counted
 
 _DEMO_KEY = re.compile(r"demo_(\d+)")
 
@@ -117,7 +118,7 @@ def read_demo(path: str | os.PathLike[str], index: int) -> Demo:
             valid = f"; valid indices are 0..{len(names) - 1}" if names else ""
             raise DatasetError(
                 f"dataset {path}: demo index {index} is out of range, the file has "
-                f"{len(names)} demos{valid}"
+                f"{counted(len(names), 'demo')}{valid}"
             )
         return _read(data, names[index], _env_args(data, path)["env_name"], path)
 

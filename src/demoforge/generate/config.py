@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+from collections.abc import Mapping
 from enum import StrEnum
 from pathlib import Path
 from typing import Any
@@ -142,6 +143,23 @@ def path_from_run(path: Path, run: Path) -> str:
         return os.path.relpath(path.resolve(), run.resolve())
     except ValueError:  # on another drive (Windows): no relative path exists
         return str(path.resolve())
+
+
+# Settings only the LLM annotator reads: a run of another annotator records them, unused.
+LLM_SETTINGS = (
+    "llm",
+    "retarget",
+    "description",
+    "prompt_dir",
+    "llm_annotation_attempts",
+)
+
+
+def settings_in_use(record: Mapping[str, Any]) -> dict[str, Any]:
+    """A ``run.json`` record without the settings its annotator does not read."""
+    if record.get("annotator") == AnnotatorKind.LLM.value:
+        return dict(record)
+    return {key: value for key, value in record.items() if key not in LLM_SETTINGS}
 
 
 RESUME_KEYS = ("task", "source", "annotator", "seed", "images", "retarget", "robot")

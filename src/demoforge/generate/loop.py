@@ -36,6 +36,7 @@ from demoforge.generate.stats import run_stats
 from demoforge.generate.store import AttemptRecord, RunStore, RunStoreError
 from demoforge.generate.worker import MIMICGEN, AttemptJob, AttemptOutcome, WorkerSettings
 from demoforge.robot.errors import OperatorAbort
+from demoforge.text import counted
 
 if TYPE_CHECKING:
     from demoforge.robot.operator import Operator
@@ -370,11 +371,12 @@ def _summary(
 ) -> str:
     """One line on how the run ended."""
     if complete:
-        return f"{count} demos in {run.store.dataset_path}"
+        return f"{counted(count, 'demo')} in {run.store.dataset_path}"
     attempts = len(run.state.records)
     if stopped is not None:
         ended = (
-            f"{stopped} after {attempts} attempts; continue it with --resume --out {run.store.root}"
+            f"{stopped} after {counted(attempts, 'attempt')}; continue it with --resume --out "
+            f"{run.store.root}"
         )
     elif run.annotator_gave_up():
         last = next(r.failure for r in reversed(run.state.records) if r.kind == "new")
@@ -383,7 +385,12 @@ def _summary(
             f"times in a row (last: {last})"
         )
     else:
-        ended = f"stopped after {attempts} attempts (--max-attempts {config.attempt_limit})"
+        ended = (
+            f"stopped after {counted(attempts, 'attempt')} (--max-attempts {config.attempt_limit})"
+        )
     if count:
-        return f"{ended}; kept {count} of {config.num_demos} demos in {run.store.dataset_path}"
+        return (
+            f"{ended}; kept {count} of {counted(config.num_demos, 'demo')} in "
+            f"{run.store.dataset_path}"
+        )
     return f"{ended}; no successful demo"

@@ -47,6 +47,7 @@ from demoforge.llm.parsing import parse_reply
 from demoforge.llm.request import MODES, Completion, build_request, make_sdk, read_completion
 from demoforge.llm.retry import Failure, FailureKind, backoff_delay, classify
 from demoforge.llm.usage import CallUsage, UsageTotals
+from demoforge.text import counted
 
 T = TypeVar("T", bound=BaseModel)
 log = logging.getLogger(__name__)
@@ -259,9 +260,9 @@ class LLMClient:
         if failure.kind is FailureKind.RETRY:
             if failure.status is None and "timed out" in reason:
                 reason = f"timed out after {self.config.timeout_s:g} s"
-            noun = "try" if tries == 1 else "tries"
             return LLMUnavailable(
-                f"could not reach the LLM at {where} after {tries} {noun}: {reason}"
+                f"could not reach the LLM at {where} after {counted(tries, 'try', 'tries')}: "
+                f"{reason}"
             )
         return LLMRequestError(f"the LLM at {where} rejected the request ({reason})")
 

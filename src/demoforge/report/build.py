@@ -13,6 +13,7 @@ from pathlib import Path
 from demoforge.core import Demo
 from demoforge.data.atomic import AtomicOutput, write_text_atomic
 from demoforge.errors import DemoforgeError
+from demoforge.generate.config import settings_in_use
 from demoforge.generate.store import recorded_source
 from demoforge.report import plots
 from demoforge.report.html import Figure, Table, render_page
@@ -235,7 +236,9 @@ def write_report(root: str | Path) -> ReportResult:
             written.append(path)
     task = run.config.get("task", "?")
     subtitle = f"{run.root} · task {task} · annotator {run.config.get('annotator', '?')}"
-    page = render_page(f"demoforge run report: {task}", subtitle, _cards(run), figures, run.config)
+    page = render_page(
+        f"demoforge run report: {task}", subtitle, _cards(run), figures, settings_in_use(run.config)
+    )
     html_path = run.root / "report.html"
     write_text_atomic(html_path, page)
     return ReportResult(html_path, tuple(written))
