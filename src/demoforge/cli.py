@@ -101,9 +101,11 @@ def _progress(*, quiet: bool = False) -> Any:
 
 @command()
 def tasks(as_json: JsonFlag = False) -> None:
-    """List the tasks: name, description, objects and step budget."""
+    """List the tasks: name, description, objects, step budget and simulator."""
     from demoforge.envs import TASKS
+    from demoforge.envs.registry import SIMULATOR_INSTALL, simulator_installed
 
+    installed = {s.simulator: simulator_installed(s) for s in TASKS.values()}
     if as_json:
         rows = [
             {
@@ -112,16 +114,23 @@ def tasks(as_json: JsonFlag = False) -> None:
                 "objects": list(s.object_names),
                 "step_budget": s.step_budget,
                 "simulator": s.simulator,
+                "simulator_installed": installed[s.simulator],
                 "notes": s.notes,
             }
             for s in TASKS.values()
         ]
         out.print_json(json.dumps(rows))
         return
-    table = Table("task", "description", "objects", "steps")
+    table = Table("task", "description", "objects", "steps", "simulator")
     for s in TASKS.values():
-        table.add_row(s.name, s.description, ", ".join(s.object_names), str(s.step_budget))
+        simulator = s.simulator if installed[s.simulator] else f"{s.simulator} (not installed)"
+        table.add_row(
+            s.name, s.description, ", ".join(s.object_names), str(s.step_budget), simulator
+        )
     out.print(table)
+    for simulator in sorted(name for name, ok in installed.items() if not ok):
+        how = SIMULATOR_INSTALL.get(simulator, f"pip install {simulator}")
+        out.print(f"The {simulator} tasks need {simulator}: {how}", highlight=False)
 
 
 RGBDObjects = Annotated[

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import importlib.util
 import json
 import subprocess
 import sys
@@ -39,6 +40,26 @@ def test_help_and_tasks_load_no_simulator() -> None:
     tasks = {t["name"]: t for t in json.loads(result.stdout)}
     assert {"pick-place", "stack", "stack-flipped", "stack-walking"} <= set(tasks)
     assert tasks["stack"]["objects"] == ["blue_block", "green_block", "goal_region"]
+    assert tasks["stack"]["simulator"] == "pybullet" and tasks["stack"]["simulator_installed"]
+    robosuite = importlib.util.find_spec("robosuite") is not None
+    assert tasks["coffee"]["simulator_installed"] is robosuite
+
+
+def test_tasks_say_how_to_install_a_missing_simulator(
+    monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from demoforge.cli import main
+    from demoforge.envs import registry
+
+    monkeypatch.setattr(registry, "simulator_installed", lambda s: s.simulator != "robosuite")
+    monkeypatch.setenv("COLUMNS", "200")
+    with pytest.raises(SystemExit) as stop:
+        main(["tasks"])
+        raise SystemExit(0)
+    listing = capsys.readouterr().out
+    assert stop.value.code == 0
+    assert "robosuite (not installed)" in listing and "pybullet (not installed)" not in listing
+    assert "The robosuite tasks need robosuite: bash scripts/install-robosuite.sh" in listing
 
 
 def test_record_inspect_replay(pick_place_file: Path) -> None:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import importlib
+import importlib.util
 from dataclasses import replace
 from typing import Any
 
@@ -121,6 +122,15 @@ def task_spec(name: str) -> TaskSpec:
         return TASKS[name]
     except KeyError:
         raise UnknownTaskError(name, TASKS) from None
+
+
+# How to install each simulator a task may need (pybullet comes with the package).
+SIMULATOR_INSTALL = {"robosuite": "bash scripts/install-robosuite.sh"}
+
+
+def simulator_installed(spec: TaskSpec) -> bool:
+    """Whether the simulator of ``spec`` can be imported (checked without importing it)."""
+    return importlib.util.find_spec(spec.simulator) is not None
 
 
 def make_env(name: str, **kwargs: Any) -> TaskEnv:
