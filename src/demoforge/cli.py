@@ -245,9 +245,15 @@ def record(
             successes.append(bool(demo.success))
             progress.advance(bar)
 
-        count = sources.write_source_dataset(
-            output, task, sources.record_expert_demos(task, num, seed), seed, on_demo=advance
-        )
+        try:
+            count = sources.write_source_dataset(
+                output, task, sources.record_expert_demos(task, num, seed), seed, on_demo=advance
+            )
+        except KeyboardInterrupt:  # the file is written whole or not at all
+            raise Interrupted(
+                f"interrupted after {len(successes)} of {counted(num, 'demo')}; nothing written "
+                f"to {output}"
+            ) from None
     out.print(
         f"recorded {counted(count, f'{task} demo')} ({sum(successes)} successful) -> {output}"
     )

@@ -106,3 +106,15 @@ def test_bare_command_prints_the_command_list(capsys: pytest.CaptureFixture[str]
     code, stdout, stderr = run_main([], capsys)
     assert code == 0 and stderr == ""
     assert all(name in stdout for name in COMMANDS)
+
+
+@pytest.mark.parametrize("name", sorted(COMMANDS))
+def test_help_names_arguments_as_click_does(
+    name: str, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.setenv("COLUMNS", "200")
+    code, page, _ = run_main([name, "--help"], capsys)
+    usage = next(line for line in page.splitlines() if "Usage:" in line)
+    arguments = [p.name.upper() for p in COMMANDS[name].params if p.param_type_name == "argument"]
+    assert code == 0 and "<bool>" not in page
+    assert "{" not in usage and all(a in usage for a in arguments), usage

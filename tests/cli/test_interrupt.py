@@ -1,0 +1,62 @@
+"""Ctrl-C: one line saying what was kept and how to go on, exit code 130."""
+
+from __future__ import annotations
+
+import json
+import signal
+import subprocess
+import sys
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+from clitools import run_cli
+
+
+def interrupt_when(args: list[str | Path], ready: Callable[[], bool], cwd: Path) -> tuple[int, str]:
+    """Start ``demoforge ARGS``, send SIGINT once ``ready()``; (exit code, stderr)."""
+    process = subprocess.Popen(
+        [sys.executable, "-m", "demoforge", *map(str, args)],
+        cwd=cwd,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    deadline = time.monotonic() + 240
+    while not ready() and process.poll() is None and time.monotonic() < deadline:
+        time.sleep(0.2)
+    process.send_signal(signal.SIGINT)
+    _, stderr = process.communicate(timeout=120)
+    return process.returncode, stderr
+
+
+def test_ctrl_c_in_generate_says_how_many_demos_were_kept(
+    source_file: Callable[[str, int], Path], tmp_path: Path
+) -> None:
+    run = tmp_path / "run"
+    args: list[str | Path] = ["generate", "-t", "pick-place", "-s", source_file("pick-place", 0),
+                              "-n", "500", "-o", run]  # fmt: skip
+    stats = run / "stats.json"
+    code, stderr = interrupt_when(
+        args, lambda: stats.exists() and json.loads(stats.read_text())["successes"] >= 2, tmp_path
+    )
+    lines = stderr.strip().splitlines()
+    assert code == 130 and len(lines) == 1, stderr
+    assert lines[0].startswith("interrupted after ") and lines[0].endswith(
+        " of 500 demos; rerun with --resume to continue"
+    )
+    kept = int(lines[0].split()[2])
+    assert kept >= 2
+    resumed = run_cli(*args[:-2], "-n", kept + 1, "-o", run, "--resume")
+    assert resumed.returncode == 0, resumed.stderr
+
+
+def test_ctrl_c_in_record_writes_nothing(tmp_path: Path) -> None:
+    code, stderr = interrupt_when(
+        ["record", "--task", "stack", "--num", "50", "--out", "s.hdf5"],
+        lambda: time.sleep(6) is None,
+        tmp_path,
+    )
+    assert code == 130 and stderr.strip().startswith("interrupted"), stderr
+    assert stderr.strip().endswith("nothing written to s.hdf5") and len(stderr.splitlines()) == 1
+    assert not (tmp_path / "s.hdf5").exists()
