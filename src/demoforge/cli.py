@@ -72,7 +72,7 @@ def _root(
     ] = False,
 ) -> None:
     if version:
-        out.print(f"demoforge {__version__}", highlight=False)
+        out.print(f"demoforge {__version__}", highlight=False, markup=False)
         raise typer.Exit()
     if ctx.invoked_subcommand is None:  # bare `demoforge`: the command list
         typer.echo(ctx.get_help())
@@ -130,7 +130,7 @@ def tasks(as_json: JsonFlag = False) -> None:
     out.print(table)
     for simulator in sorted(name for name, ok in installed.items() if not ok):
         how = SIMULATOR_INSTALL.get(simulator, f"pip install {simulator}")
-        out.print(f"The {simulator} tasks need {simulator}: {how}", highlight=False)
+        out.print(f"The {simulator} tasks need {simulator}: {how}", highlight=False, markup=False)
 
 
 RGBDObjects = Annotated[
@@ -234,7 +234,8 @@ def record(
         sources.write_source_dataset(output, task, [demo], seed)
         verdict = "[green]succeeded[/]" if demo.success else "[yellow]did NOT succeed[/]"
         out.print(
-            f"imported {from_trajectory} as 1 demo of {len(demo)} steps ({verdict}) -> {output}"
+            f"imported {escape(str(from_trajectory))} as 1 demo of {len(demo)} steps ({verdict}) "
+            f"-> {escape(str(output))}"
         )
         return
     with _progress() as progress:
@@ -255,7 +256,8 @@ def record(
                 f"to {output}"
             ) from None
     out.print(
-        f"recorded {counted(count, f'{task} demo')} ({sum(successes)} successful) -> {output}"
+        f"recorded {counted(count, f'{task} demo')} ({sum(successes)} successful) -> {output}",
+        markup=False,
     )
 
 
@@ -302,7 +304,8 @@ def _record_from_rgbd(
     unposed = len(run.poses.failures())
     out.print(
         f"built 1 demo of {len(demo)} steps from {folder} ({len(prompts)} objects, "
-        f"{unposed} object-frames without a pose held from a neighbour) -> {output}"
+        f"{unposed} object-frames without a pose held from a neighbour) -> {output}",
+        markup=False,
     )
 
 
@@ -373,7 +376,9 @@ def _print_poses(run: Any) -> None:
     from demoforge.perception.track import PoseEstimate, PoseFailure
 
     source = " (named by the LLM)" if run.objects_from_llm else ""
-    out.print(f"{len(run.poses.frames)} frames, objects{source}: {', '.join(run.objects)}")
+    out.print(
+        f"{len(run.poses.frames)} frames, objects{source}: {', '.join(run.objects)}", markup=False
+    )
     table = Table("object", "posed", "no pose", "first pose [m]", "last pose [m]")
     for name in run.objects:
         rows = run.poses.results[name]
@@ -424,8 +429,11 @@ def inspect(
         f"[bold]{s.path}[/]: task {s.env_name}, {s.n_demos} demos, {s.total_steps} steps, "
         f"{s.n_successful} successful"
     )
-    out.print(f"objects: {', '.join(s.object_names)}   cameras: {', '.join(s.cameras) or '-'}")
-    out.print(f"obs keys: {', '.join(s.obs_keys)}")
+    out.print(
+        f"objects: {', '.join(s.object_names)}   cameras: {', '.join(s.cameras) or '-'}",
+        markup=False,
+    )
+    out.print(f"obs keys: {', '.join(s.obs_keys)}", markup=False)
     table = Table("demo", "steps", "success", "source")
     for d in s.demos:
         table.add_row(d.name, str(d.num_samples), str(d.success), d.source)
@@ -474,7 +482,7 @@ def replay(
                 "[green]yes[/]" if r.replay_success else "[red]no[/]",
             )
         out.print(table)
-        out.print(f"{ok} of {counted(len(results), 'demo')} replay to success")
+        out.print(f"{ok} of {counted(len(results), 'demo')} replay to success", markup=False)
     if ok < len(results):
         raise typer.Exit(1)
 
@@ -563,7 +571,7 @@ def annotate(
         max_attempts=max_attempts,
     )
     for path in paths:
-        out.print(f"wrote {path}")
+        out.print(f"wrote {path}", markup=False)
 
 
 @command()
@@ -695,7 +703,8 @@ def _report_generation(result: Any) -> None:
     stats = result.stats
     out.print(
         f"{result.message}; {stats['attempts']} attempts, success rate "
-        f"{(stats['success_rate'] or 0):.1%}; stats in {result.store.stats_path}"
+        f"{(stats['success_rate'] or 0):.1%}; stats in {result.store.stats_path}",
+        markup=False,
     )
     usage = stats.get("llm") or {}
     if usage:
@@ -703,7 +712,8 @@ def _report_generation(result: Any) -> None:
         out.print(
             f"LLM: {usage.get('calls', 0):.0f} calls ({usage.get('cached_calls', 0):.0f} cached), "
             f"{usage.get('prompt_tokens', 0):.0f} + {usage.get('completion_tokens', 0):.0f} tokens"
-            + (f", about ${cost:.2f}" if cost is not None else "")
+            + (f", about ${cost:.2f}" if cost is not None else ""),
+            markup=False,
         )
 
 
@@ -723,12 +733,13 @@ def llm_check(
     else:
         yes = {True: "[green]yes[/]", False: "[red]no[/]", None: "?"}
         out.print(
-            f"model {report.model} at {report.base_url}: {report.latency_s:.2f} s; "
-            f"text {yes[report.text_ok]}, images {yes[report.images_ok]}, structured output "
-            f"{yes[report.structured_ok]} (json_schema {yes[report.json_schema_supported]})"
+            f"model {escape(report.model)} at {escape(report.base_url)}: "
+            f"{report.latency_s:.2f} s; text {yes[report.text_ok]}, images "
+            f"{yes[report.images_ok]}, structured output {yes[report.structured_ok]} "
+            f"(json_schema {yes[report.json_schema_supported]})"
         )
-        if report.error:
-            out.print(f"[yellow]{report.error}[/]")
+        if report.error:  # the server's words: text, never markup
+            out.print(f"[yellow]{escape(report.error)}[/]")
     if not report.ok:
         raise typer.Exit(1)
 
@@ -783,7 +794,8 @@ def export(
     kind = " (camera video)" if result.video else ""
     out.print(
         f"exported {counted(result.n_episodes, 'episode')}, {counted(result.n_frames, 'frame')} as "
-        f"{result.format.value}{kind} -> {result.out}"
+        f"{result.format.value}{kind} -> {result.out}",
+        markup=False,
     )
 
 
@@ -798,7 +810,10 @@ def report(
     from demoforge.report.build import write_report
 
     result = write_report(run_dir)
-    out.print(f"wrote {result.html} ({len(result.figures)} figures in {result.html.parent}/report)")
+    out.print(
+        f"wrote {result.html} ({len(result.figures)} figures in {result.html.parent}/report)",
+        markup=False,
+    )
 
 
 @command()
@@ -824,7 +839,8 @@ def video(
 
     result = write_demo_video(path, demo, output, fps=fps, camera=camera, force=force)
     out.print(
-        f"wrote {result.n_frames} frames of {result.camera} at {result.fps:g} fps -> {result.path}"
+        f"wrote {result.n_frames} frames of {result.camera} at {result.fps:g} fps -> {result.path}",
+        markup=False,
     )
 
 
@@ -952,7 +968,8 @@ def train(
         f"trained on {counted(result.n_demos, 'demo')} ({result.n_frames} steps) for "
         f"{counted(result.epochs, 'epoch')} in {result.seconds:.0f} s ({result.samples_per_s:.0f} "
         f"samples/s); policy {family.name}, final loss {result.curve[-1].loss:.4g}; checkpoint "
-        f"{result.checkpoint}, loss curve {result.out / 'loss.png'}"
+        f"{result.checkpoint}, loss curve {result.out / 'loss.png'}",
+        markup=False,
     )
 
 
@@ -1064,7 +1081,8 @@ def evaluate(
     out.print(
         f"{agent} on {task}: success {100 * report.mean:.1f} ± {100 * report.std:.1f} % "
         f"over {counted(len(report.seeds), 'seed')} x "
-        f"{counted(report.episodes_per_seed, 'episode')}"
+        f"{counted(report.episodes_per_seed, 'episode')}",
+        markup=False,
     )
 
 

@@ -9,6 +9,7 @@ from pathlib import Path
 
 import pytest
 
+from clitools import run_cli
 from demoforge.llm import LLMCheckReport, LLMConfig, LLMModelNotFound, LLMUnavailable, check_llm
 
 from .fake_openai import RESPONDERS, FakeOpenAIServer, FakeReply, error, ok_json
@@ -96,3 +97,14 @@ def test_tries_are_overridable(fake: FakeOpenAIServer, llm_config: Config) -> No
     assert check_llm(llm_config(), tries=2).ok
     with pytest.raises(ValueError, match="tries"):
         check_llm(llm_config(), tries=0)
+
+
+def test_the_servers_words_are_printed_as_text_not_markup(fake: FakeOpenAIServer) -> None:
+    words = "no images here [redacted] [bold]loud[/bold] [link=http://evil.example]click[/link]"
+    fake.push(ok_json({"answer": "pong"}), error(400, words))
+    done = run_cli(
+        "llm-check", "--llm", "gpt-4o", "--llm-base-url", fake.base_url, "--llm-timeout", "5",
+        cwd=None,
+    )  # fmt: skip
+    assert done.returncode == 1, done.stderr
+    assert words in " ".join(done.stdout.split())

@@ -28,6 +28,7 @@ from demoforge.data.hdf5_layout import read_demo
 from demoforge.envs import make_env
 from demoforge.llm import LLMConfig
 from demoforge.llm.client import LLMClient
+from demoforge.llm.errors import LLMResponseError
 from demoforge.retarget.base import RetargetError, validate_key_poses
 from demoforge.retarget.llm import LLMRetargeter
 
@@ -149,6 +150,39 @@ def test_f_rejects_and_retries_out_of_range_and_garbage(
         ].annotate(stack_demo, SourceRef("s", 0), np.random.default_rng(1))
 
 
+def _cached_texts(cache: Path) -> list[str]:
+    return [json.loads(p.read_text())["raw_text"] for p in cache.rglob("*.json")]
+
+
+def test_f_retries_a_nan_pose_and_never_serves_a_rejected_reply_again(
+    fake: FakeOpenAIServer, llm_config: Config, stack_demo: Any, tmp_path: Path
+) -> None:
+    fake.responder = RESPONDERS["solve"]()
+    nan_pose = _annotation_reply(stack_demo, [(40, [math.nan, 0.0, 0.0])])
+    fake.push(
+        ok_json({"reasoning": "r", "timesteps": [5, 99999]}),  # attempt 1: outside the demo
+        ok_json({"reasoning": "r", "timesteps": [10, 40]}),  # attempt 2: fine ...
+        ok(json.dumps(nan_pose)),  # ... then a pose with NaN (JSON as Python writes it)
+    )
+    annotator, _ = _annotator(llm_config, home=stack_demo.eef_pose(0).rotation, max_attempts=3)
+    annotation = annotator.annotate(stack_demo, SourceRef("s", 0), np.random.default_rng(0))
+    assert annotation.provenance.options["attempt"] == 3
+    assert np.isfinite(np.stack([k.pose for k in annotation.key_poses])).all()
+    cached = _cached_texts(tmp_path / "llm-cache")
+    assert len(cached) == 3  # attempt 2's query 1 and attempt 3's two replies
+    assert not any("99999" in text or "NaN" in text for text in cached)
+
+
+def test_a_reply_rejected_after_parsing_leaves_the_cache(
+    fake: FakeOpenAIServer, llm_config: Config, stack_demo: Any, tmp_path: Path
+) -> None:
+    fake.push(ok_json({"reasoning": "r", "timesteps": [99999]}))
+    annotator, _ = _annotator(llm_config, home=stack_demo.eef_pose(0).rotation, max_attempts=1)
+    with pytest.raises(AnnotationFailed, match="outside the demo"):
+        annotator.annotate(stack_demo, SourceRef("s", 0), np.random.default_rng(0))
+    assert _cached_texts(tmp_path / "llm-cache") == []
+
+
 def _retarget_setup(
     solving: FakeOpenAIServer, llm_config: Config, demo: Any
 ) -> tuple[Any, Any, Any]:
@@ -209,8 +243,10 @@ def test_g_invalid_answers_never_reach_the_robot(
     with pytest.raises(RetargetError, match="key pose 1 .* outside the workspace"):
         validate_key_poses(result.key_poses, annotation, workspace)
     solving.push(ok(json.dumps(_retarget_reply(n, k2={"x": math.nan, "y": 0.0, "z": 0.0}))))
-    with pytest.raises(RetargetError, match="not finite"):
+    with pytest.raises(LLMResponseError, match="key_poses.2.position_mm.x: .*finite"):
         retargeter.retarget(annotation, stack_demo, nudged(first, 1))
+    cached = " ".join(_cached_texts(Path(retargeter.client.config.resolved_cache_dir())))
+    assert "NaN" not in cached and "3000.0" in cached  # outside the workspace: G's answer stands
 
 
 def nudged(first: Any, shift: int = 0) -> Any:

@@ -2,11 +2,14 @@
 
 from __future__ import annotations
 
+import time
+
 import pytest
 from pydantic import BaseModel
 
 from demoforge.llm import LLMResponseError
 from demoforge.llm.parsing import extract_json, parse_reply
+from demoforge.llm.schemas import NewKeyPose
 
 
 class KeyframeSelection(BaseModel):
@@ -62,3 +65,29 @@ def test_messages_are_one_line() -> None:
 
 def test_extract_json_returns_the_first_object() -> None:
     assert extract_json('x {"a": 1} {"b": 2}') == {"a": 1}
+
+
+@pytest.mark.parametrize(
+    ("text", "reason"),
+    [
+        ("{ " * 100_000, "not JSON"),  # 200 KB of braces: each start would read to the end
+        ('{"a": ' * 30_000, "nested too deeply"),  # an object that never closes
+        ("[" * 100_000, "nested too deeply"),  # Python's parser would recurse out of stack
+        ('{"timesteps": [' + "1, " * 100_000 + "1]}", "characters long, over the"),
+    ],
+)
+def test_hostile_replies_are_refused_in_linear_time(text: str, reason: str) -> None:
+    start = time.perf_counter()
+    with pytest.raises(LLMResponseError, match=reason) as error:
+        parse_reply(text, KeyframeSelection)
+    assert time.perf_counter() - start < 1.0
+    assert "\n" not in str(error.value)
+
+
+def test_nan_and_infinity_are_not_valid_numbers() -> None:
+    with pytest.raises(LLMResponseError, match="position_mm.x: .*finite"):
+        parse_reply(
+            '{"index": 0, "position_mm": {"x": NaN, "y": 0, "z": 0}, '
+            '"rotation_deg": {"x": 0, "y": 0, "z": Infinity}}',
+            NewKeyPose,
+        )

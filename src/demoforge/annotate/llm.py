@@ -23,7 +23,7 @@ from demoforge.annotate.llm_repair import AnnotationRejected, repair_key_poses
 from demoforge.annotate.summary import object_rows, robot_trajectory, sample_timesteps, state_rows
 from demoforge.core.annotation import Annotation, AnnotationError, Provenance
 from demoforge.core.demo import Demo
-from demoforge.llm.client import LLMClient
+from demoforge.llm.client import LLMClient, Reply
 from demoforge.llm.errors import LLMResponseError
 from demoforge.llm.messages import ChatMessage
 from demoforge.llm.prompts import load_prompt
@@ -107,12 +107,13 @@ class LLMAnnotator(Annotator):
         steps = sorted(set(reply.parsed.timesteps))
         outside = [t for t in steps if not 0 <= t < len(demo)]
         if outside or not steps:
+            self.client.discard(reply)
             raise AnnotationRejected(
                 f"query 1 named timesteps {outside or steps} outside the demo (0..{len(demo) - 1})"
             )
         return steps
 
-    def describe(self, demo: Demo, steps: list[int], seed: int) -> AnnotationReply:
+    def describe(self, demo: Demo, steps: list[int], seed: int) -> Reply[AnnotationReply]:
         """Query 2 (a fresh conversation): key poses, objects, rules and a description."""
         shown = (
             steps
@@ -128,13 +129,12 @@ class LLMAnnotator(Annotator):
             object_poses=object_rows(demo, shown),
         )
         images = tuple(_image(demo, self.config.camera, t) for t in shown)
-        reply = self.client.complete(
+        return self.client.complete(
             [ChatMessage("system", system), ChatMessage("user", user, images)],
             AnnotationReply,
             name="annotation",
             seed=seed,
         )
-        return reply.parsed
 
     def annotate(self, demo: Demo, source: SourceRef, rng: np.random.Generator) -> Annotation:
         """Make the annotation, discarding and retrying unusable replies."""
@@ -154,7 +154,22 @@ class LLMAnnotator(Annotator):
         self, demo: Demo, source: SourceRef, rng: np.random.Generator, seed: int, attempt: int
     ) -> Annotation:
         steps = self.select_timesteps(demo, rng, seed)
-        reply = self.describe(demo, steps, seed)
+        described = self.describe(demo, steps, seed)
+        try:
+            return self._build(demo, source, seed, attempt, steps, described.parsed)
+        except AnnotationRejected:
+            self.client.discard(described)  # a rerun asks again instead of reading it back
+            raise
+
+    def _build(
+        self,
+        demo: Demo,
+        source: SourceRef,
+        seed: int,
+        attempt: int,
+        steps: list[int],
+        reply: AnnotationReply,
+    ) -> Annotation:
         repaired = repair_key_poses(reply, demo, self.home)
         provenance = Provenance(
             annotator=self.name,

@@ -84,6 +84,13 @@ class ResponseCache:
             log.warning("ignoring unreadable LLM cache entry %s: %s", path, error)
             return None
 
+    def remove(self, key: CacheKey) -> None:
+        """Delete the entry of ``key``, if there is one (a failure to is logged, not raised)."""
+        try:
+            self.path(key).unlink(missing_ok=True)
+        except OSError as error:
+            log.warning("could not remove LLM cache entry %s: %s", self.path(key), error)
+
     def put(self, key: CacheKey, reply: CachedReply) -> Path:
         """Store ``reply`` under ``key`` atomically; returns the file written."""
         path = self.path(key)

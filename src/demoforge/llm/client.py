@@ -63,6 +63,7 @@ class Reply(Generic[T]):
     raw_text: str
     usage: CallUsage
     cached: bool
+    key: CacheKey | None = None  # where the cache keeps it (see LLMClient.discard)
 
 
 class LLMClient:
@@ -142,7 +143,12 @@ class LLMClient:
         text = completion.text or ""
         self._store(key, CachedReply(text, usage.prompt_tokens, usage.completion_tokens))
         log.debug("LLM %s: %s tokens in %.2f s", name, usage.prompt_tokens, usage.seconds)
-        return Reply(parsed, text, usage, cached=False)
+        return Reply(parsed, text, usage, cached=False, key=key)
+
+    def discard(self, reply: Reply[Any]) -> None:
+        """Forget ``reply``: a caller found it unusable, so no rerun is served it again."""
+        if self._cache is not None and reply.key is not None:
+            self._cache.remove(reply.key)
 
     def _cache_key(
         self, messages: Sequence[ChatMessage], schema: type[BaseModel], name: str, seed: int | None
@@ -173,7 +179,7 @@ class LLMClient:
         seconds = time.perf_counter() - start
         usage = CallUsage(stored.prompt_tokens, stored.completion_tokens, seconds, 0.0, True)
         self.usage.add(usage)
-        return Reply(parsed, stored.raw_text, usage, cached=True)
+        return Reply(parsed, stored.raw_text, usage, cached=True, key=key)
 
     def _store(self, key: CacheKey, reply: CachedReply) -> None:
         if self._cache is None:

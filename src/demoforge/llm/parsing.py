@@ -1,12 +1,16 @@
 """Turn a reply's text into a validated pydantic object, or one clear :class:`LLMResponseError`.
 
 Accepted: the text is a JSON object; or it contains a fenced block (```` ```json ... ``` ````)
-holding one; or, failing both, the first ``{...}`` object that decodes. The object is then
-validated by the schema (pydantic's lax mode, so ``"3"`` is a valid integer).
+holding one; or, failing both, the first ``{...}`` object that decodes, among the first
+:data:`MAX_OBJECT_STARTS` braces. The object is then validated by the schema (pydantic's lax
+mode, so ``"3"`` is a valid integer). A reply over :data:`MAX_REPLY_CHARS` characters, or
+nested deeper than Python's parser goes, is refused before or while it is read: parsing time
+stays linear in the reply's size.
 """
 
 from __future__ import annotations
 
+import itertools
 import json
 import re
 from typing import Any, TypeVar
@@ -19,6 +23,8 @@ T = TypeVar("T", bound=BaseModel)
 
 _FENCE = re.compile(r"```(?:json|JSON)?\s*\n?(.*?)```", re.DOTALL)
 _SNIPPET = 80
+MAX_REPLY_CHARS = 200_000  # our largest reply (query 2, 20 key poses) is about 10 000
+MAX_OBJECT_STARTS = 32  # each try may read to the end of the text
 
 
 def _snippet(text: str) -> str:
@@ -28,19 +34,30 @@ def _snippet(text: str) -> str:
 
 def extract_json(text: str) -> Any:
     """The JSON object in ``text`` (see the module docstring); raises LLMResponseError."""
-    candidates = [text.strip(), *(m.strip() for m in _FENCE.findall(text))]
-    for candidate in candidates:
-        try:
-            return json.loads(candidate)
-        except json.JSONDecodeError:
-            continue
-    decoder = json.JSONDecoder()
-    for match in re.finditer(r"\{", text):
-        try:
-            value, _ = decoder.raw_decode(text, match.start())
-        except json.JSONDecodeError:
-            continue
-        return value
+    if len(text) > MAX_REPLY_CHARS:
+        raise LLMResponseError(
+            f"reply is {len(text)} characters long, over the {MAX_REPLY_CHARS} accepted: "
+            f"{_snippet(text)}",
+            raw_text=text[:MAX_REPLY_CHARS],
+        )
+    try:
+        candidates = [text.strip(), *(m.strip() for m in _FENCE.findall(text))]
+        for candidate in candidates:
+            try:
+                return json.loads(candidate)
+            except json.JSONDecodeError:
+                continue
+        decoder = json.JSONDecoder()
+        for match in itertools.islice(re.finditer(r"\{", text), MAX_OBJECT_STARTS):
+            try:
+                value, _ = decoder.raw_decode(text, match.start())
+            except json.JSONDecodeError:
+                continue
+            return value
+    except RecursionError:
+        raise LLMResponseError(
+            f"reply is JSON nested too deeply to read: {_snippet(text)}", raw_text=text
+        ) from None
     raise LLMResponseError(f"reply is not JSON: {_snippet(text)}", raw_text=text)
 
 

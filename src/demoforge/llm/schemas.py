@@ -15,13 +15,14 @@ from demoforge.core.annotation import AdaptationKind
 
 
 class _Reply(BaseModel):
-    model_config = ConfigDict(extra="ignore")
+    # JSON as Python reads it allows NaN and Infinity: no reply may carry them into a pose.
+    model_config = ConfigDict(extra="ignore", allow_inf_nan=False)
 
 
 class Vector3(BaseModel):
-    """Three numbers (a position in mm or Euler angles in degrees)."""
+    """Three finite numbers (a position in mm or Euler angles in degrees)."""
 
-    model_config = ConfigDict(extra="ignore")
+    model_config = ConfigDict(extra="ignore", allow_inf_nan=False)
     x: float
     y: float
     z: float

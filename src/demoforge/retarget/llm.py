@@ -117,5 +117,9 @@ class LLMRetargeter(Retargeter):
             ChatMessage("user", user, _images(first_obs, demo, self.camera)),
         ]
         reply = self.client.complete(messages, RetargetReply, name="retarget")
-        poses = reply_to_key_poses(reply.parsed, annotation, self.home)
+        try:
+            poses = reply_to_key_poses(reply.parsed, annotation, self.home)
+        except RetargetError:
+            self.client.discard(reply)  # a rerun asks again instead of reading it back
+            raise
         return RetargetResult(poses, np.array(annotation.timesteps, dtype=np.int64))
