@@ -324,6 +324,7 @@ def perceive(
         typer.Option("--description", help="With --llm: the task, e.g. 'stack green on blue'."),
     ] = None,
     llm_base_url: LLMBaseURL = None,
+    llm_key_over_http: LLMKeyOverHTTP = False,
     no_cache: NoCache = False,
     llm_timeout: LLMTimeout = 60.0,
     prompt_dir: PromptDir = None,
@@ -352,7 +353,9 @@ def perceive(
         box_threshold=box_threshold,
         device=device,
         seed=seed,
-        llm=_llm_config(llm, llm_base_url, no_cache, llm_timeout) if llm else None,
+        llm=_llm_config(llm, llm_base_url, no_cache, llm_timeout, llm_key_over_http)
+        if llm
+        else None,
         description=description,
         prompt_dir=prompt_dir,
     )
@@ -498,6 +501,14 @@ LLMBaseURL = Annotated[
         "default OpenAI. The key comes from DEMOFORGE_LLM_API_KEY or OPENAI_API_KEY.",
     ),
 ]
+LLMKeyOverHTTP = Annotated[
+    bool,
+    typer.Option(
+        "--llm-key-over-http",
+        help="Send the API key to a plain-http server on another machine (refused otherwise: "
+        "anyone on the way could read it).",
+    ),
+]
 NoCache = Annotated[
     bool, typer.Option("--no-cache", help="Ask the LLM again instead of reusing cached replies.")
 ]
@@ -516,11 +527,18 @@ Description = Annotated[
 ]
 
 
-def _llm_config(model: str, base_url: str | None, no_cache: bool, timeout: float) -> Any:
+def _llm_config(
+    model: str, base_url: str | None, no_cache: bool, timeout: float, key_over_http: bool
+) -> Any:
     from demoforge.llm.config import LLMConfig
 
     return _config(
-        LLMConfig, model=model, base_url=base_url, use_cache=not no_cache, timeout_s=timeout
+        LLMConfig,
+        model=model,
+        base_url=base_url,
+        use_cache=not no_cache,
+        timeout_s=timeout,
+        key_over_http=key_over_http,
     )
 
 
@@ -545,6 +563,7 @@ def annotate(
     description: Description = None,
     llm: LLMModel = "gpt-4o",
     llm_base_url: LLMBaseURL = None,
+    llm_key_over_http: LLMKeyOverHTTP = False,
     no_cache: NoCache = False,
     llm_timeout: LLMTimeout = 60.0,
     prompt_dir: PromptDir = None,
@@ -557,7 +576,9 @@ def annotate(
     from demoforge.annotate.batch import annotate_source
 
     llm_config = (
-        _llm_config(llm, llm_base_url, no_cache, llm_timeout) if annotator == "llm" else None
+        _llm_config(llm, llm_base_url, no_cache, llm_timeout, llm_key_over_http)
+        if annotator == "llm"
+        else None
     )
     paths = annotate_source(
         source,
@@ -627,6 +648,7 @@ def generate(
     description: Description = None,
     llm: LLMModel = "gpt-4o",
     llm_base_url: LLMBaseURL = None,
+    llm_key_over_http: LLMKeyOverHTTP = False,
     no_cache: NoCache = False,
     llm_timeout: LLMTimeout = 60.0,
     prompt_dir: PromptDir = None,
@@ -650,7 +672,9 @@ def generate(
     from demoforge.generate.loop import generate as run_generation
 
     llm_config = (
-        _llm_config(llm, llm_base_url, no_cache, llm_timeout) if annotator == "llm" else None
+        _llm_config(llm, llm_base_url, no_cache, llm_timeout, llm_key_over_http)
+        if annotator == "llm"
+        else None
     )
     config = _config(
         GenerateConfig,
@@ -721,13 +745,14 @@ def _report_generation(result: Any) -> None:
 def llm_check(
     llm: LLMModel = "gpt-4o",
     llm_base_url: LLMBaseURL = None,
+    llm_key_over_http: LLMKeyOverHTTP = False,
     llm_timeout: LLMTimeout = 20.0,
     as_json: JsonFlag = False,
 ) -> None:
     """Send one small request: report the model, latency, and whether images and JSON work."""
     from demoforge.llm.check import check_llm
 
-    report = check_llm(_llm_config(llm, llm_base_url, True, llm_timeout))
+    report = check_llm(_llm_config(llm, llm_base_url, True, llm_timeout, llm_key_over_http))
     if as_json:
         out.print_json(json.dumps(report.to_dict()))
     else:

@@ -179,3 +179,38 @@ def test_index_into_empty_data(tmp_path: Path) -> None:
     with pytest.raises(DatasetError, match="demo index 0 is out of range, the file has 0 demos$"):
         read_demo(path, 0)
     assert dataset_summary(path).n_demos == 0
+
+
+def test_an_array_declared_too_large_is_refused_before_it_is_read(tmp_path: Path) -> None:
+    path = tmp_path / "bomb.hdf5"
+    rng = np.random.default_rng(0)
+    write_demos(path, [make_demo(rng, 20)], {}, rng)
+    with h5py.File(path, "a") as f:  # (1e8, 4, 4) float64, 12 GiB, in a file of a few KB
+        info = f["data/demo_0/datagen_info"]
+        del info["eef_pose"]
+        info.create_dataset("eef_pose", shape=(10**8, 4, 4), dtype="f8", chunks=(1024, 4, 4))
+    assert path.stat().st_size < 200_000
+    with pytest.raises(DatasetError, match=r"eef_pose declares \(100000000, 4, 4\) float64"):
+        read_demo(path, 0)
+
+
+@pytest.mark.parametrize(
+    "scene", ['["a", "list"]', '{"task": "t", "objects": [1, 2]}', "7", "[" * 100_000]
+)
+def test_a_scene_that_is_no_scene_is_a_dataset_error(dataset: Path, scene: str) -> None:
+    with h5py.File(dataset, "a") as f:
+        f["data/demo_0"].attrs["scene"] = scene
+    with pytest.raises(DatasetError, match="demo 'demo_0' cannot be read"):
+        read_demo(dataset, 0)
+
+
+def test_deeply_nested_attributes_are_dataset_errors(dataset: Path) -> None:
+    with h5py.File(dataset, "a") as f:
+        f["data/demo_1"].attrs["object_names"] = "[" * 100_000
+        f["data"].attrs["env_args"] = '{"env_name": ' * 100_000
+    with pytest.raises(DatasetError, match="'env_args' is not valid JSON"):
+        dataset_summary(dataset)
+    with h5py.File(dataset, "a") as f:
+        f["data"].attrs["env_args"] = json.dumps({"env_name": "stack"})
+    with pytest.raises(DatasetError, match="nested too deeply"):
+        dataset_summary(dataset)

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import time
+import tracemalloc
 from pathlib import Path
 
 import numpy as np
@@ -198,3 +200,16 @@ def test_resample_properties(n_samples: int, n_steps: int, seed: int) -> None:
     assert set(actions[:, 7]) <= set(traj.gripper_commands)
     lo, hi = traj.poses[:, :3].min(axis=0), traj.poses[:, :3].max(axis=0)
     assert np.all(actions[:, :3] >= lo - 1e-12) and np.all(actions[:, :3] <= hi + 1e-12)
+
+
+def test_a_million_rows_are_refused_without_reading_them_all(tmp_path: Path) -> None:
+    path = tmp_path / "huge.csv"
+    path.write_text("t,x,y,z,gripper\n" + "".join(f"{i},0.1,0.2,0.3,1\n" for i in range(10**6)))
+    tracemalloc.start()
+    start = time.perf_counter()
+    with pytest.raises(TrajectoryImportError, match="more than 100000 samples"):
+        load_trajectory_csv(path)
+    seconds = time.perf_counter() - start
+    peak = tracemalloc.get_traced_memory()[1]
+    tracemalloc.stop()
+    assert seconds < 5.0 and peak < 200 * 2**20  # was 21 s and 855 MB, reading all of it

@@ -16,6 +16,7 @@ import pytest
 from PIL import Image
 from pydantic import BaseModel
 
+from clitools import assert_one_error_line, run_cli
 from demoforge.llm import (
     ChatMessage,
     LLMAuthError,
@@ -26,6 +27,7 @@ from demoforge.llm import (
     LLMResponseError,
     LLMUnavailable,
 )
+from demoforge.llm.config import api_key_from_env
 from demoforge.llm.request import MODES, build_request
 
 from .conftest import SECRET
@@ -251,6 +253,36 @@ def test_local_server_without_a_key(
     fake.responder = _always(GOOD)
     _ask(_client(llm_config()))
     assert fake.chat_requests[0].headers["authorization"] == "Bearer not-needed"
+
+
+@pytest.mark.parametrize(
+    ("url", "sent"),
+    [
+        ("http://10.1.2.3:8000/v1", False),
+        ("http://llm.example.org/v1", False),
+        ("http://127.0.0.1:8000/v1", True),
+        ("http://localhost:11434/v1", True),
+        ("http://[::1]:8080/v1", True),
+        ("https://llm.example.org/v1", True),
+    ],
+)
+def test_a_key_goes_over_plain_http_only_to_this_machine(url: str, sent: bool) -> None:
+    if sent:
+        assert api_key_from_env(LLMConfig(base_url=url)) == SECRET
+    else:
+        with pytest.raises(LLMAuthError, match="refusing to send DEMOFORGE_LLM_API_KEY in clear"):
+            LLMClient(LLMConfig(base_url=url))
+        assert api_key_from_env(LLMConfig(base_url=url, key_over_http=True)) == SECRET
+
+
+def test_without_a_key_any_server_is_fine(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.delenv("DEMOFORGE_LLM_API_KEY")
+    assert api_key_from_env(LLMConfig(base_url="http://10.1.2.3/v1")) == "not-needed"
+
+
+def test_the_refusal_is_one_line_on_the_command_line() -> None:
+    done = run_cli("llm-check", "--llm-base-url", "http://10.1.2.3:8000/v1")
+    assert_one_error_line(done, "--llm-key-over-http")
 
 
 def test_usage_and_cost_add_up(fake: FakeOpenAIServer, llm_config: Config) -> None:

@@ -36,7 +36,7 @@ def test_the_realsense_rig_names_the_robot_extra_when_pyrealsense2_is_missing() 
 
 def test_the_arm_dynamics_are_capped_at_the_speed_limits() -> None:
     assert dynamics_factor(LIMITS) == pytest.approx(0.1)  # 0.17 of the Panda's 1.7 m/s
-    fast = SafetyLimits(LIMITS.workspace, max_linear_speed=5.0, max_angular_speed=0.5)
+    fast = SafetyLimits(LIMITS.workspace, max_linear_speed=1.7, max_angular_speed=0.5)
     assert dynamics_factor(fast) == pytest.approx(0.2)  # 0.5 of its 2.5 rad/s
 
 

@@ -66,8 +66,8 @@ def setup_file(tmp_path_factory: pytest.TempPathFactory) -> Path:
         # task's workspace, so a plan can pass the task's checks and still be refused here
         "limits": {
             "workspace": {"low": [-0.2, -0.25, 0.0], "high": [0.25, 0.25, 0.4]},
-            "max_linear_speed": 2.0,
-            "max_angular_speed": 12.0,
+            "max_linear_speed": 1.7,
+            "max_angular_speed": 2.5,
             "max_step": 0.08,
             "max_rotation_step": 0.45,
         },

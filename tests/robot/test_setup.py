@@ -39,6 +39,10 @@ def test_the_documented_example_loads(tmp_path: Path) -> None:
         ),
         (("driver: franka", "driver: simulated"), r"driver: simulated needs simulated:"),
         (("high: [0.75, 0.35, 0.6]", "high: [0.75, 0.35, 0.0]"), r"workspace low .* below high"),
+        (("high: [0.75, 0.35, 0.6]", "high: [.inf, 0.35, 0.6]"), r"bounds must be finite"),
+        (("high: [0.75, 0.35, 0.6]", "high: [9.0, 0.35, 0.6]"), r"more than the arm reaches"),
+        (("max_step: 0.02", "max_step: 5"), r"max_step is 5, over the robot's own maximum 0.2"),
+        (("max_step: 0.02", "max_step: .nan"), r"SafetyLimits.max_step must be positive"),
     ],
 )
 def test_a_bad_setup_is_one_error_naming_the_field(

@@ -84,8 +84,10 @@ class Scene(_Picklable):
 
     @classmethod
     def from_json(cls, text: str) -> Scene:
-        """Inverse of :meth:`to_json`."""
+        """Inverse of :meth:`to_json`; raises ValueError for text that is not a scene."""
         raw = json.loads(text)
+        if not isinstance(raw, dict) or not isinstance(raw.get("objects"), dict):
+            raise ValueError("a scene is a JSON object with a 'task' and an 'objects' object")
         return cls(
             task=raw["task"],
             object_poses={k: Pose.from_pos_quat(v) for k, v in raw["objects"].items()},

@@ -39,6 +39,9 @@ from demoforge.errors import DatasetError
 IMAGE_SUFFIX = "_image"
 OPEN_WIDTH = 0.08  # [m] Panda finger opening assumed when only gripper commands are stored
 MIMICGEN_SOURCE = "mimicgen"
+# The most one array of a demo may take when read (a 1000-step demo with two 256x256 cameras
+# stores 393 MB of images): a file that declares more is refused before anything is allocated.
+MAX_DATASET_BYTES = 2 * 2**30
 
 
 def pos_quat_to_matrices(pos_quat: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -128,6 +131,13 @@ def _dataset(group: h5py.Group, key: str, where: str) -> NDArray[Any]:
     item = group.get(key)
     if not isinstance(item, h5py.Dataset):
         raise DatasetError(f"{where} has no dataset {key!r} (in group {group.name!r})")
+    size = int(np.prod(item.shape, dtype=np.float64)) * item.dtype.itemsize  # no overflow
+    if size > MAX_DATASET_BYTES:
+        raise DatasetError(
+            f"{where}: {group.name}/{key} declares {item.shape} {item.dtype} "
+            f"({size / 2**30:.1f} GiB), over the {MAX_DATASET_BYTES / 2**30:.0f} GiB a demo's "
+            "array may take"
+        )
     return np.asarray(item[()])
 
 

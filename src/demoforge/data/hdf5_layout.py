@@ -86,8 +86,8 @@ def _env_args(data: h5py.Group, path: str | os.PathLike[str]) -> dict[str, Any]:
         raise DatasetError(f"dataset {path}: group 'data' has no 'env_args' attribute")
     try:
         env_args = json.loads(text)
-    except ValueError as exc:
-        raise DatasetError(f"dataset {path}: 'env_args' is not valid JSON: {exc}") from exc
+    except (ValueError, RecursionError) as exc:
+        raise DatasetError(f"dataset {path}: 'env_args' is not valid JSON: {exc!r}") from None
     if not isinstance(env_args, dict) or not isinstance(env_args.get("env_name"), str):
         raise DatasetError(f"dataset {path}: 'env_args' has no string 'env_name'")
     return env_args
@@ -102,6 +102,8 @@ def _as_dataset_error(where: str) -> Iterator[None]:
         raise
     except (OSError, KeyError, ValueError, TypeError) as exc:
         raise DatasetError(f"{where} cannot be read: {exc}") from exc
+    except RecursionError:  # an attribute's JSON nested deeper than Python's parser goes
+        raise DatasetError(f"{where} cannot be read: an attribute is nested too deeply") from None
 
 
 def _read(data: h5py.Group, name: str, env_name: str, path: str | os.PathLike[str]) -> Demo:

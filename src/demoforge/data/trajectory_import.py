@@ -18,6 +18,7 @@ message names the file and, where relevant, the line and column.
 from __future__ import annotations
 
 import csv
+import itertools
 import os
 from dataclasses import dataclass
 from pathlib import Path
@@ -32,6 +33,9 @@ from demoforge.errors import TrajectoryImportError
 REQUIRED_COLUMNS = ("t", "x", "y", "z", "gripper")
 QUAT_COLUMNS = ("qx", "qy", "qz", "qw")
 PANDA_MAX_GRIPPER_WIDTH = 0.08  # [m] full finger opening of the Franka Panda hand
+# The most samples a trajectory file may hold (100 s at 1 kHz); reading stops past it, so a
+# larger file costs neither the time nor the memory of reading it whole.
+MAX_TRAJECTORY_ROWS = 100_000
 IDENTITY_QUAT = (0.0, 0.0, 0.0, 1.0)  # xyzw
 
 
@@ -115,7 +119,8 @@ def _read_rows(file: Path) -> tuple[list[str], list[tuple[int, list[str]]]]:
     try:
         with open(file, newline="", encoding="utf-8-sig") as handle:
             reader = csv.reader(handle)
-            rows = [(reader.line_num, row) for row in reader if any(f.strip() for f in row)]
+            nonblank = ((reader.line_num, row) for row in reader if any(f.strip() for f in row))
+            rows = list(itertools.islice(nonblank, MAX_TRAJECTORY_ROWS + 2))  # header + 1 over
     except FileNotFoundError:
         raise TrajectoryImportError(f"trajectory file not found: {file}") from None
     except (OSError, UnicodeDecodeError, csv.Error) as exc:
@@ -123,6 +128,11 @@ def _read_rows(file: Path) -> tuple[list[str], list[tuple[int, list[str]]]]:
     if not rows:
         raise TrajectoryImportError(
             f"{file} is empty; expected a header row with columns {', '.join(REQUIRED_COLUMNS)}"
+        )
+    if len(rows) > MAX_TRAJECTORY_ROWS + 1:
+        raise TrajectoryImportError(
+            f"{file} has more than {MAX_TRAJECTORY_ROWS} samples; a demo is resampled to the "
+            "task's step budget (at most a few hundred steps), so downsample the file first"
         )
     (_, header), data = rows[0], rows[1:]
     return [name.strip().lower() for name in header], data

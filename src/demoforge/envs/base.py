@@ -22,6 +22,8 @@ class Workspace:
     high: tuple[float, float, float]
 
     def __post_init__(self) -> None:
+        if not np.all(np.isfinite([*self.low, *self.high])):
+            raise ValueError(f"workspace bounds must be finite, got {self.low} to {self.high}")
         if not all(lo < hi for lo, hi in zip(self.low, self.high, strict=True)):
             raise ValueError(
                 f"workspace low {self.low} must be below high {self.high} on every axis"

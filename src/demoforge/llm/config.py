@@ -7,8 +7,10 @@ llama.cpp's ``llama-server`` (``http://127.0.0.1:8080/v1``).
 
 from __future__ import annotations
 
+import ipaddress
 import os
 from pathlib import Path
+from urllib.parse import urlsplit
 
 from pydantic import BaseModel, ConfigDict, Field, field_validator
 
@@ -35,7 +37,9 @@ class LLMConfig(BaseModel):
     default, needed for reasoning models such as o4-mini); ``max_tokens`` per reply
     (``None``: the server's default); ``cache_dir`` of the response cache (``None``:
     :meth:`resolved_cache_dir`); ``use_cache``: read and write that cache; ``prices``:
-    USD per 1M tokens, overriding :data:`demoforge.llm.cost.PRICES`.
+    USD per 1M tokens, overriding :data:`demoforge.llm.cost.PRICES`; ``key_over_http``:
+    send the API key to a plain-``http://`` server that is not on this machine (refused
+    otherwise: anyone on the way could read it).
     """
 
     model_config = ConfigDict(frozen=True, extra="forbid")
@@ -51,6 +55,7 @@ class LLMConfig(BaseModel):
     cache_dir: Path | None = None
     use_cache: bool = True
     prices: dict[str, ModelPrice] = Field(default_factory=dict)
+    key_over_http: bool = False
 
     @field_validator("base_url")
     @classmethod
@@ -88,6 +93,7 @@ def api_key_from_env(config: LLMConfig) -> str:
     for name in API_KEY_ENV_VARS:
         value = os.environ.get(name, "").strip()
         if value:
+            _check_key_transport(config, name)
             return value
     if config.base_url is not None:
         return LOCAL_PLACEHOLDER_KEY
@@ -95,3 +101,24 @@ def api_key_from_env(config: LLMConfig) -> str:
         f"no API key for {config.endpoint}: set {API_KEY_ENV_VARS[0]} or "
         f"{API_KEY_ENV_VARS[1]}, or set base_url to a local server that needs none"
     )
+
+
+def _check_key_transport(config: LLMConfig, variable: str) -> None:
+    """Refuse to send a key in clear text to another machine unless ``key_over_http``."""
+    url = urlsplit(config.endpoint)
+    if url.scheme != "http" or config.key_over_http or _is_loopback(url.hostname or ""):
+        return
+    raise LLMAuthError(
+        f"refusing to send {variable} in clear text to {url.hostname} over plain http: use "
+        "https, a server on this machine (127.0.0.1), unset the key if the server needs none, "
+        "or pass --llm-key-over-http"
+    )
+
+
+def _is_loopback(host: str) -> bool:
+    if host == "localhost":
+        return True
+    try:
+        return ipaddress.ip_address(host).is_loopback
+    except ValueError:  # a name: only "localhost" is known to stay on this machine
+        return False

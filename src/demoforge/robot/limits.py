@@ -24,6 +24,17 @@ from demoforge.robot.errors import RobotConfigError, UnsafeCommandError
 
 TRAVEL_MARGIN = 1.25  # a long move (see plan_travel) runs at 1 / TRAVEL_MARGIN of the limits
 
+# The Franka Panda's own maxima (its datasheet and libfranka's Cartesian limits): no limit
+# may allow more than the arm can do. A workspace wider than the arm's reach on both sides
+# of its base is a typing error, not a workspace.
+ROBOT_MAXIMA = {
+    "max_linear_speed": 1.7,  # [m/s] end-effector translation
+    "max_angular_speed": 2.5,  # [rad/s] end-effector rotation
+    "max_step": 0.2,  # [m] between consecutive goals (0.12 s at full speed)
+    "max_rotation_step": math.pi,  # [rad]
+}
+PANDA_REACH = 0.855  # [m]
+
 
 @dataclass(frozen=True)
 class SafetyLimits:
@@ -42,10 +53,20 @@ class SafetyLimits:
     max_rotation_step: float = 0.25
 
     def __post_init__(self) -> None:
-        for name in ("max_linear_speed", "max_angular_speed", "max_step", "max_rotation_step"):
+        for name, most in ROBOT_MAXIMA.items():
             value = getattr(self, name)
             if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
                 raise RobotConfigError(f"SafetyLimits.{name} must be positive, got {value!r}")
+            if value > most:
+                raise RobotConfigError(
+                    f"SafetyLimits.{name} is {value:g}, over the robot's own maximum {most:g}"
+                )
+        extent = np.asarray(self.workspace.high) - np.asarray(self.workspace.low)
+        if np.any(extent > 2 * PANDA_REACH):
+            raise RobotConfigError(
+                f"the workspace spans {_vec(extent)} m, more than the arm reaches "
+                f"({2 * PANDA_REACH:.2f} m across its base) on some axis"
+            )
 
 
 def _vec(values: ArrayLike) -> str:
