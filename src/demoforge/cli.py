@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import functools
 import json
+import signal
 import sys
 from pathlib import Path
 from typing import Annotated, Any
@@ -1129,8 +1130,13 @@ def _fail(message: str, code: int = 2) -> None:
     sys.exit(code)
 
 
+def _terminate(signum: int, frame: Any) -> None:
+    raise KeyboardInterrupt  # SIGTERM (a scheduler, docker stop) ends a command as Ctrl-C does
+
+
 def main(args: list[str] | None = None) -> None:
     """Console-script entry point: every error is one line on stderr."""
+    signal.signal(signal.SIGTERM, _terminate)
     try:
         code = app(args=args, prog_name="demoforge", standalone_mode=False)
     except Interrupted as exc:

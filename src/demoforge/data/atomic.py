@@ -4,7 +4,8 @@ A reader never sees a half-written file at the target path: the data goes to a h
 temporary file in the *same directory* (so the final :func:`os.replace` is a rename on one
 file system, atomic on POSIX and Windows) and only a complete file is moved into place.
 If writing fails, the temporary file is removed and an existing file at the target path
-is left untouched.
+is left untouched. The file is fsync'd before the rename and its directory after, so a
+committed file survives a power loss whole.
 """
 
 from __future__ import annotations
@@ -36,7 +37,10 @@ class AtomicOutput:
         if self._done:
             raise RuntimeError(f"output to {self.target} was already committed or discarded")
         self._done = True
+        with open(self.temp_path, "rb") as written:
+            os.fsync(written.fileno())
         os.replace(self.temp_path, self.target)
+        fsync_directory(self.target.parent)
 
     def discard(self) -> None:
         """Remove the temporary file if it exists; the target is not touched."""
@@ -47,14 +51,24 @@ class AtomicOutput:
             pass
 
 
+def fsync_directory(path: str | os.PathLike[str]) -> None:
+    """Make the entries of directory ``path`` durable (where directories can be opened)."""
+    try:
+        fd = os.open(path, os.O_RDONLY)
+    except OSError:  # Windows cannot open a directory; its renames are durable already
+        return
+    try:
+        os.fsync(fd)
+    finally:
+        os.close(fd)
+
+
 def write_file_atomic(path: str | os.PathLike[str], write: Callable[[BinaryIO], object]) -> None:
-    """Create ``path`` atomically: ``write`` fills a binary temporary file, fsync'd, renamed."""
+    """Create ``path`` atomically: ``write`` fills a binary temporary file, then it is committed."""
     output = AtomicOutput(path)
     try:
         with open(output.temp_path, "xb") as handle:
             write(handle)
-            handle.flush()
-            os.fsync(handle.fileno())
         output.commit()
     except BaseException:
         output.discard()

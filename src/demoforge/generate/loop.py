@@ -108,6 +108,14 @@ class Generator:
         self.store = RunStore(config.out)
         # demos recorded on a robot have no simulator to replay in
         self.sources = load_checked_sources(config.source, config.task, replay=config.robot is None)
+        self.store.lock(create=not resume)  # held until generate() ends
+        try:
+            self._open(config, resume)
+        except BaseException:
+            self.store.unlock()
+            raise
+
+    def _open(self, config: GenerateConfig, resume: bool) -> None:
         if resume:
             self.store.open_existing(config.identity(), keys=RESUME_KEYS, paths=RESUME_PATHS)
         else:
@@ -311,6 +319,15 @@ def generate(
     """
     launch = time.perf_counter()
     run = Generator(config, resume, operator)
+    try:
+        return _run(run, config, launch, on_progress)
+    finally:
+        run.store.unlock()
+
+
+def _run(
+    run: Generator, config: GenerateConfig, launch: float, on_progress: ProgressHook | None
+) -> GenerateResult:
     stopped: OperatorAbort | None = None
     waiting = 0.0
     attempts_left = config.attempt_limit - len(run.state.records)

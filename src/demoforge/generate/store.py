@@ -13,24 +13,29 @@ Layout of ``DIR``:
 - ``demos.hdf5`` — the dataset, assembled from the journal's shards in attempt order when
   the run completes (and again on resume).
 - ``stats.json`` — the run's statistics, rewritten atomically as the run goes.
+- ``.lock`` — held (an advisory lock, with the holder's pid) by the one process running the
+  run; the kernel drops it when that process ends, however it ends.
 """
 
 from __future__ import annotations
 
+import fcntl
 import json
 import os
 from collections.abc import Iterator, Mapping
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import IO, Any
 
 import numpy as np
 
 from demoforge.core import Demo
-from demoforge.data.atomic import write_text_atomic
+from demoforge.data.atomic import fsync_directory, write_text_atomic
 from demoforge.data.hdf5_layout import read_demo
 from demoforge.data.hdf5_writer import DatasetWriter, write_demos
 from demoforge.errors import DemoforgeError
+
+LOCK_NAME = ".lock"
 
 
 class RunStoreError(DemoforgeError):
@@ -69,21 +74,67 @@ class RunStore:
         self.config_path = self.root / "run.json"
         self.stats_path = self.root / "stats.json"
         self.dataset_path = self.root / "demos.hdf5"
+        self.lock_path = self.root / LOCK_NAME
+        self._lock: IO[str] | None = None
+
+    # -- one process per run folder ------------------------------------------------------------
+    def lock(self, *, create: bool) -> None:
+        """Hold the run folder for this process; refuses one another process holds.
+
+        ``create`` makes the folder first (a new run); a resumed run's folder must exist.
+        """
+        if not create and not self.root.is_dir():
+            raise RunStoreError(f"{self.root} holds no run to resume (no such folder)")
+        try:
+            self.root.mkdir(parents=True, exist_ok=True)
+            handle = open(self.lock_path, "a+", encoding="utf-8")  # noqa: SIM115 - held
+        except OSError as exc:
+            raise RunStoreError(f"cannot create the run folder {self.root}: {exc}") from exc
+        try:
+            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            handle.seek(0)
+            holder = handle.read().strip() or "unknown"
+            handle.close()
+            raise RunStoreError(
+                f"{self.root} is in use by another demoforge process (pid {holder}); wait for "
+                "it to end, or stop it, before running here"
+            ) from None
+        handle.seek(0)
+        handle.truncate()
+        handle.write(f"{os.getpid()}\n")
+        handle.flush()
+        self._lock = handle
+
+    def unlock(self) -> None:
+        """Let the run folder go (a no-op when this process does not hold it)."""
+        if self._lock is not None:
+            self._lock.close()  # closing the file drops the lock
+            self._lock = None
 
     # -- opening -------------------------------------------------------------------------------
     def create(self, config: Mapping[str, Any]) -> None:
-        """Start a new run; refuses a folder that already holds one."""
+        """Start a new run; refuses a folder that holds one, or holds anything else."""
         if self.config_path.exists() or self.journal_path.exists():
             raise RunStoreError(
                 f"{self.root} already holds a run; pass --resume to continue it "
                 "or choose another --out"
             )
+        present = sorted(p.name for p in self.root.iterdir() if p.name != LOCK_NAME)
+        if present:
+            shown = ", ".join(present[:3]) + (", ..." if len(present) > 3 else "")
+            raise RunStoreError(
+                f"{self.root} is not empty ({shown}) and holds no run: choose a new --out, "
+                "or empty it first"
+            )
+        # run.json first: a run killed before its folders exist can still be resumed
+        write_text_atomic(self.config_path, json.dumps(dict(config), indent=2, sort_keys=True))
         try:
-            self.annotations_dir.mkdir(parents=True, exist_ok=True)
+            self.annotations_dir.mkdir(exist_ok=True)
             self.shards_dir.mkdir(exist_ok=True)
         except OSError as exc:
             raise RunStoreError(f"cannot create the run folder {self.root}: {exc}") from exc
-        write_text_atomic(self.config_path, json.dumps(dict(config), indent=2, sort_keys=True))
+        fsync_directory(self.root)
 
     def open_existing(
         self, config: Mapping[str, Any], *, keys: tuple[str, ...], paths: tuple[str, ...] = ()
@@ -139,12 +190,15 @@ class RunStore:
         return relative
 
     def append(self, record: AttemptRecord) -> None:
-        """Append one attempt to the journal, durably."""
+        """Append one attempt to the journal, durably (its shard is durable already)."""
         line = json.dumps(asdict(record), sort_keys=True)
+        new = not self.journal_path.exists()
         with open(self.journal_path, "a", encoding="utf-8") as journal:
             journal.write(line + "\n")
             journal.flush()
             os.fsync(journal.fileno())
+        if new:  # the journal's own directory entry
+            fsync_directory(self.root)
 
     def _drop_unjournaled_shards(self) -> None:
         self._repair_torn_journal()

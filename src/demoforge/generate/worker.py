@@ -12,6 +12,8 @@ refused plan or command is a failed attempt with the reason.
 
 from __future__ import annotations
 
+import os
+import threading
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -327,11 +329,24 @@ _RUNNER: AttemptRunner | None = None
 
 
 def init_worker(settings: WorkerSettings, ready: Any = None) -> None:
-    """Process-pool initializer: build this process's runner once, then release ``ready``."""
+    """Process-pool initializer: build this process's runner once, then release ``ready``.
+
+    The worker also ends itself once its coordinator is gone, whatever ended it (even
+    ``kill -9``, which leaves the pool no chance to stop its workers).
+    """
     global _RUNNER
+    coordinator = os.getppid()
+    threading.Thread(target=_exit_without, args=(coordinator,), daemon=True).start()
     _RUNNER = AttemptRunner(settings)
     if ready is not None:  # a semaphore: the coordinator counts the workers that can start
         ready.release()
+
+
+def _exit_without(coordinator: int, period_s: float = 0.5) -> None:
+    """Poll the parent pid; a changed one means the coordinator died: exit at once."""
+    while os.getppid() == coordinator:
+        time.sleep(period_s)
+    os._exit(1)
 
 
 def run_attempt(job: AttemptJob) -> AttemptOutcome:

@@ -1,0 +1,168 @@
+"""One process per run folder, nothing replaced that is not a run's, and durable writes.
+
+Fault injection: a second process on a running run, a folder holding someone's files,
+fsync watched call by call, SIGTERM and SIGKILL to a coordinator with two workers.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+import pytest
+
+from clitools import assert_one_error_line, run_cli
+from demoforge.data.hdf5_layout import read_demo
+from demoforge.generate.store import AttemptRecord, RunStore, RunStoreError
+
+SourceFile = Callable[[str, int], Path]
+
+
+def _generate(source: Path, out: Path, *extra: str) -> list[str]:
+    return [sys.executable, "-m", "demoforge", "generate", "-t", "stack", "-s", str(source),
+            "-n", "400", "-o", str(out), *extra]  # fmt: skip
+
+
+def _wait_for(ready: Callable[[], bool], process: subprocess.Popen[str], seconds: float) -> None:
+    deadline = time.monotonic() + seconds
+    while not ready():
+        assert process.poll() is None, "the run ended before the test could act"
+        assert time.monotonic() < deadline, "the run made no progress"
+        time.sleep(0.1)
+
+
+def _successes(out: Path) -> int:
+    journal = out / "journal.jsonl"
+    if not journal.exists():
+        return 0
+    return sum(json.loads(line)["success"] for line in journal.read_text().splitlines())
+
+
+def _children(pid: int) -> set[int]:
+    """Processes whose parent is ``pid`` (Linux /proc)."""
+    kids = set()
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat.read_text().rsplit(")", 1)[1].split()
+        except OSError:
+            continue
+        if int(fields[1]) == pid:
+            kids.add(int(stat.parent.name))
+    return kids
+
+
+def _alive(pids: set[int]) -> set[int]:
+    alive = set()
+    for pid in pids:
+        try:
+            state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+        except OSError:
+            continue
+        if state != "Z":
+            alive.add(pid)
+    return alive
+
+
+def test_a_second_process_on_a_running_run_is_refused(
+    source_file: SourceFile, tmp_path: Path
+) -> None:
+    out = tmp_path / "run"
+    first = subprocess.Popen(_generate(source_file("stack", 0), out), stderr=subprocess.PIPE,
+                             stdout=subprocess.DEVNULL, text=True)  # fmt: skip
+    try:
+        _wait_for(lambda: _successes(out) >= 1, first, 120)
+        second = run_cli(*_generate(source_file("stack", 0), out, "--resume")[3:])
+        assert_one_error_line(second, f"in use by another demoforge process (pid {first.pid})")
+        journal = (out / "journal.jsonl").read_text().splitlines()
+        attempts = [json.loads(line)["attempt"] for line in journal]
+        assert len(attempts) == len(set(attempts))
+    finally:
+        first.send_signal(signal.SIGINT)
+        first.communicate(timeout=120)
+    store = RunStore(out)  # the first process is gone: the folder is free again
+    store.lock(create=False)
+    store.unlock()
+
+
+def test_the_lock_names_its_holder_in_one_process_too(tmp_path: Path) -> None:
+    holder, other = RunStore(tmp_path / "run"), RunStore(tmp_path / "run")
+    holder.lock(create=True)
+    with pytest.raises(RunStoreError, match=rf"in use by another demoforge process \(pid {os.getpid()}\)"):  # noqa: E501
+        other.lock(create=True)
+    holder.unlock()
+    other.lock(create=True)
+    other.unlock()
+    with pytest.raises(RunStoreError, match="holds no run to resume"):
+        RunStore(tmp_path / "nothing").lock(create=False)
+    assert not (tmp_path / "nothing").exists()
+
+
+def test_a_folder_that_holds_no_run_is_never_written_into(
+    source_file: SourceFile, tmp_path: Path
+) -> None:
+    out = tmp_path / "mine"
+    out.mkdir()
+    (out / "demos.hdf5").write_bytes(b"my own data")
+    (out / "stats.json").write_text("{}")
+    done = run_cli(*_generate(source_file("stack", 0), out)[3:])
+    assert_one_error_line(done, "is not empty (demos.hdf5, stats.json) and holds no run")
+    assert (out / "demos.hdf5").read_bytes() == b"my own data"
+    assert sorted(p.name for p in out.iterdir()) == [".lock", "demos.hdf5", "stats.json"]
+
+
+def test_a_shard_and_its_folder_are_durable_before_its_journal_line(
+    source_file: SourceFile, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    store = RunStore(tmp_path / "run")
+    store.lock(create=True)
+    store.create({"task": "stack"})
+    synced: list[str] = []
+    real_fsync = os.fsync
+
+    def watched(fd: int) -> None:
+        synced.append(os.readlink(f"/proc/self/fd/{fd}"))
+        real_fsync(fd)
+
+    monkeypatch.setattr(os, "fsync", watched)
+    demo = read_demo(source_file("stack", 0), 0)
+    shard = store.save_success(0, demo, {})
+    store.append(AttemptRecord(0, "new", "a", 0, True, shard=shard))
+    store.unlock()
+    root = str(store.root.resolve())
+    shard_file = str((store.root / shard).resolve())
+    journal = str(store.journal_path.resolve())
+    temp = next(i for i, p in enumerate(synced) if ".attempt_000000.hdf5." in p)
+    assert synced[temp + 1 :] == [f"{root}/shards", journal, root]
+    assert shard_file not in synced  # synced under its temporary name, then renamed
+    assert synced.index(f"{root}/shards") < synced.index(journal)
+
+
+@pytest.mark.parametrize("stop", [signal.SIGTERM, signal.SIGKILL], ids=["sigterm", "sigkill"])
+def test_the_workers_end_with_their_coordinator(
+    source_file: SourceFile, tmp_path: Path, stop: signal.Signals
+) -> None:
+    out = tmp_path / "run"
+    coordinator = subprocess.Popen(
+        _generate(source_file("stack", 0), out, "--workers", "2"),
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    _wait_for(lambda: _successes(out) >= 2, coordinator, 180)
+    workers = _children(coordinator.pid)
+    assert len(workers) >= 2  # the two workers (and the resource tracker)
+    coordinator.send_signal(stop)
+    _, stderr = coordinator.communicate(timeout=120)
+    if stop == signal.SIGTERM:
+        assert coordinator.returncode == 130
+        assert stderr.strip().endswith("of 400 demos; rerun with --resume to continue"), stderr
+    deadline = time.monotonic() + 20
+    while _alive(workers) and time.monotonic() < deadline:
+        time.sleep(0.2)
+    assert not _alive(workers), "a worker outlived its coordinator"
