@@ -510,6 +510,15 @@ LLMKeyOverHTTP = Annotated[
         "anyone on the way could read it).",
     ),
 ]
+LLMImages = Annotated[
+    int,
+    typer.Option(
+        "--llm-images",
+        min=1,
+        help="F's query 2 shows at most this many of the timesteps query 1 chose, as images: "
+        "more let the LLM see more of the demo, at more tokens per annotation.",
+    ),
+]
 NoCache = Annotated[
     bool, typer.Option("--no-cache", help="Ask the LLM again instead of reusing cached replies.")
 ]
@@ -572,6 +581,7 @@ def annotate(
         int,
         typer.Option("--max-attempts", min=1, help="Tries per LLM annotation (reject and retry)."),
     ] = 3,
+    llm_images: LLMImages = 8,
 ) -> None:
     """Annotate source demos: key poses, their objects and how each adapts to a new scene."""
     from demoforge.annotate.batch import annotate_source
@@ -591,6 +601,7 @@ def annotate(
         description=description,
         prompt_dir=prompt_dir,
         max_attempts=max_attempts,
+        max_images=llm_images,
     )
     for path in paths:
         out.print(f"wrote {path}", markup=False)
@@ -659,6 +670,7 @@ def generate(
             "--annotation-attempts", min=1, help="Tries per LLM annotation (reject and retry)."
         ),
     ] = 3,
+    llm_images: LLMImages = 8,
     robot: Annotated[
         Path | None,
         typer.Option(
@@ -695,6 +707,7 @@ def generate(
         description=description,
         prompt_dir=prompt_dir,
         llm_annotation_attempts=annotation_attempts,
+        llm_max_images=llm_images,
         robot=robot,
     )
     with _progress(quiet=robot is not None) as progress:  # a bar would redraw over the prompts

@@ -166,3 +166,30 @@ def test_the_workers_end_with_their_coordinator(
     while _alive(workers) and time.monotonic() < deadline:
         time.sleep(0.2)
     assert not _alive(workers), "a worker outlived its coordinator"
+
+
+@pytest.mark.parametrize(
+    "shard", ["../../elsewhere.hdf5", "/etc/passwd", "shards/../../x.hdf5", "annotations/a.json"]
+)
+def test_a_journal_cannot_name_a_shard_outside_the_run(tmp_path: Path, shard: str) -> None:
+    store = RunStore(tmp_path / "run")
+    store.lock(create=True)
+    store.create({"task": "stack"})
+    store.append(AttemptRecord(0, "new", "a", 0, True, shard=shard))
+    with pytest.raises(RunStoreError, match="line 1 names the shard .* inside its folder"):
+        list(store.successful_demos())
+    store.unlock()
+
+
+def test_an_annotation_that_could_not_be_made_is_no_rollout() -> None:
+    from demoforge.generate.loop import RunState
+    from demoforge.generate.stats import run_stats
+
+    made = AttemptRecord(0, "new", "a", 0, True, shard="shards/attempt_000000.hdf5")
+    unmade = AttemptRecord(1, "new", "b", 1, False, failure="annotation: no usable reply")
+    state = RunState.from_records([made, unmade])
+    assert state.bandit == RunState.from_records([made]).bandit  # P_add untouched
+    stats = run_stats(state.records, state.arms, state.bandit, 1.0, 0.1, 1)
+    assert stats["attempts"] == 1 and stats["annotation_failures"] == 1
+    assert stats["success_rate"] == 1.0 and stats["first_try"]["success_rate"] == 1.0
+    assert stats["failures"] == {"annotation": 1}

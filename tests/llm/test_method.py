@@ -19,10 +19,12 @@ from typing import Any
 
 import numpy as np
 import pytest
+import typer.main
 from PIL import Image
 
+from demoforge import cli
 from demoforge.annotate.base import SourceRef
-from demoforge.annotate.llm import AnnotationFailed, LLMAnnotator
+from demoforge.annotate.llm import DEFAULT_MAX_IMAGES, AnnotationFailed, LLMAnnotator
 from demoforge.core.annotation import AdaptationKind
 from demoforge.data.hdf5_layout import read_demo
 from demoforge.envs import make_env
@@ -112,6 +114,23 @@ def _annotation_reply(demo: Any, keys: list[tuple[int, list[float]]]) -> dict[st
             for t, mm in keys
         ],
     }
+
+
+def test_f_shows_at_most_max_images_spread_over_the_selection(
+    fake: FakeOpenAIServer, llm_config: Config, stack_demo: Any
+) -> None:
+    fake.responder = RESPONDERS["solve"]()
+    fake.push(ok_json({"reasoning": "r", "timesteps": list(range(10, 110, 10))}))
+    annotator, _ = _annotator(llm_config, home=stack_demo.eef_pose(0).rotation, max_images=3)
+    annotator.annotate(stack_demo, SourceRef("s", 0), np.random.default_rng(0))
+    shown = _images(fake.chat_requests[1].body)
+    assert len(shown) == 3
+    for image, t in zip(shown, (10, 50, 100), strict=True):  # first, middle, last selected
+        np.testing.assert_array_equal(image, stack_demo.images["overview"][t])
+    commands = typer.main.get_command(cli.app).commands  # type: ignore[attr-defined]
+    for name in ("generate", "annotate"):  # the command line's default is F's
+        (option,) = [p for p in commands[name].params if p.name == "llm_images"]
+        assert option.default == DEFAULT_MAX_IMAGES
 
 
 def test_f_repairs_wrong_poses_and_adds_endpoints(
@@ -330,7 +349,13 @@ def test_half_garbage_completes_and_saves_no_bad_demo(
     assert "Traceback" not in result.stderr
     stats = json.loads((tmp_path / "run" / "stats.json").read_text())
     assert stats["successes"] == 8 and stats["attempts"] > 8
-    assert sum(stats["failures"].values()) == stats["attempts"] - 8
+    journal = [json.loads(x) for x in (tmp_path / "run" / "journal.jsonl").read_text().splitlines()]
+    unmade = [r for r in journal if (r["failure"] or "").startswith("annotation:")]
+    assert stats["annotation_failures"] == len(unmade) and stats["failures"]["annotation"] == len(
+        unmade
+    )
+    assert stats["attempts"] == len(journal) - len(unmade)  # rollouts only
+    assert sum(stats["failures"].values()) == stats["attempts"] - 8 + len(unmade)
     replay = subprocess.run(
         [
             sys.executable,

@@ -96,3 +96,16 @@ def test_folder_problems_name_the_file(mug_episode: RenderedEpisode, tmp_path: P
     (folder / "cameras.json").unlink()
     with pytest.raises(RGBDFolderError, match="cameras.json is missing"):
         read_rgbd_folder(folder)
+
+
+@pytest.mark.parametrize("name", ["../outside", "/etc", "a/b", "..", ""])
+def test_a_camera_name_cannot_reach_outside_the_folder(
+    mug_episode: RenderedEpisode, tmp_path: Path, name: str
+) -> None:
+    folder = _broken(mug_episode, tmp_path)
+    raw = json.loads((folder / "cameras.json").read_text(encoding="utf-8"))
+    raw["cameras"][name] = raw["cameras"].pop("cam1")
+    raw["overview"] = name
+    (folder / "cameras.json").write_text(json.dumps(raw), encoding="utf-8")
+    with pytest.raises(RGBDFolderError, match=f"camera name {name!r} must be letters"):
+        read_rgbd_folder(folder)

@@ -7,6 +7,7 @@ from pathlib import Path
 from demoforge.annotate.base import Annotator, SourceRef
 from demoforge.annotate.expert_specs import OneActPlayAnnotator
 from demoforge.annotate.heuristic import HeuristicAnnotator, heuristic_variants
+from demoforge.annotate.llm import DEFAULT_MAX_IMAGES
 from demoforge.annotate.store import save_annotation
 from demoforge.core.annotation import AnnotationError
 from demoforge.core.seeding import np_random
@@ -28,6 +29,7 @@ def annotate_source(
     description: str | None = None,
     prompt_dir: Path | None = None,
     max_attempts: int = 3,
+    max_images: int = DEFAULT_MAX_IMAGES,
 ) -> list[Path]:
     """Write ``num`` annotations of the demos in ``source`` (round-robin) to ``out``.
 
@@ -54,7 +56,7 @@ def annotate_source(
             LLMClient(llm),
             text,
             demos[0].eef_pose(0).rotation,
-            LLMAnnotatorConfig(max_attempts=max_attempts),
+            LLMAnnotatorConfig(max_attempts=max_attempts, max_images=max_images),
             prompt_dir,
         )
         makers = [maker] * num

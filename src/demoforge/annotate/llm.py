@@ -29,7 +29,9 @@ from demoforge.llm.messages import ChatMessage
 from demoforge.llm.prompts import load_prompt
 from demoforge.llm.schemas import AnnotationReply, KeyframeSelection
 
-MAX_IMAGES = 8  # query 2 shows at most this many selected timesteps as images
+# Query 2 shows at most this many of the selected timesteps as images (spread evenly over
+# them): each image costs tokens, and a long demo may have many selected steps.
+DEFAULT_MAX_IMAGES = 8
 
 
 class AnnotationFailed(AnnotationError):
@@ -38,16 +40,23 @@ class AnnotationFailed(AnnotationError):
 
 @dataclass(frozen=True)
 class LLMAnnotatorConfig:
-    """Options of F: pose sampling (every ``every`` steps, ``±jitter``) and attempts."""
+    """Options of F: pose sampling (every ``every`` steps, ``±jitter``), attempts, images.
+
+    ``max_images``: query 2 shows at most this many of the timesteps query 1 selected, as
+    ``camera`` images; more let the LLM see more of the demo, at more tokens per annotation.
+    """
 
     every: int = 5
     jitter: int = 1
     max_attempts: int = 3
     camera: str = "overview"
+    max_images: int = DEFAULT_MAX_IMAGES
 
     def __post_init__(self) -> None:
         if self.max_attempts < 1:
             raise ValueError(f"max_attempts must be >= 1, got {self.max_attempts}")
+        if self.max_images < 1:
+            raise ValueError(f"max_images must be >= 1, got {self.max_images}")
 
 
 def _image(demo: Demo, camera: str, t: int) -> np.ndarray:
@@ -117,8 +126,11 @@ class LLMAnnotator(Annotator):
         """Query 2 (a fresh conversation): key poses, objects, rules and a description."""
         shown = (
             steps
-            if len(steps) <= MAX_IMAGES
-            else [steps[i] for i in np.linspace(0, len(steps) - 1, MAX_IMAGES).astype(int)]
+            if len(steps) <= self.config.max_images
+            else [
+                steps[i]
+                for i in np.linspace(0, len(steps) - 1, self.config.max_images).astype(int)
+            ]
         )
         system, user = self.annotation_prompt.render(
             task_description=self.task_description,

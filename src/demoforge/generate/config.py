@@ -10,6 +10,7 @@ from typing import Any
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
+from demoforge.annotate.llm import DEFAULT_MAX_IMAGES
 from demoforge.envs.registry import task_spec
 from demoforge.llm.config import LLMConfig
 
@@ -81,6 +82,7 @@ class GenerateConfig(BaseModel):
     description: str | None = None
     prompt_dir: Path | None = None
     llm_annotation_attempts: int = Field(default=3, ge=1)
+    llm_max_images: int = Field(default=DEFAULT_MAX_IMAGES, ge=1)
     max_annotation_failures: int = Field(default=10, ge=1)
     robot: Path | None = None
 
@@ -152,6 +154,7 @@ LLM_SETTINGS = (
     "description",
     "prompt_dir",
     "llm_annotation_attempts",
+    "llm_max_images",
 )
 
 

@@ -65,6 +65,8 @@ class RunState:
     def learn(self, record: AttemptRecord) -> None:
         """Fold one finished attempt into the state."""
         self.records.append(record)
+        if not record.rolled_out:  # as the paper does: the reply is discarded, ask again
+            return
         if record.kind == "new":
             self.bandit = bandit.record_new_annotation(self.bandit, record.success)
             if record.success:
@@ -249,8 +251,8 @@ class Generator:
         """The last ``max_annotation_failures`` new annotations all failed to be made at all."""
         news = [r for r in self.state.records if r.kind == "new"]
         tail = news[-self.config.max_annotation_failures :]
-        return len(tail) == self.config.max_annotation_failures and all(
-            (r.failure or "").startswith("annotation:") for r in tail
+        return len(tail) == self.config.max_annotation_failures and not any(
+            r.rolled_out for r in tail
         )
 
     def stats(self, wall_s: float, coordinator_s: float, startup_s: float) -> dict[str, Any]:
@@ -288,6 +290,7 @@ class Generator:
             c.llm_annotation_attempts,
             c.robot,
             c.seed,
+            llm_max_images=c.llm_max_images,
         )
         if c.robot is not None:  # GenerateConfig allows a robot only with one local worker
             return InlineBackend(settings, self.operator)

@@ -59,6 +59,8 @@ def run_stats(
 ) -> dict[str, Any]:
     """``stats.json``: totals, the paper's three success rates, per-annotation counts, times.
 
+    ``attempts`` and the rates count rollouts: a new annotation the annotator could not make
+    ran none, so it is counted in ``annotation_failures`` (and ``failures``) alone.
     ``first_try`` is the paper's "No RL" column (first tries of new annotations);
     ``best_annotation`` is the arm with the highest posterior mean. Times are seconds:
     ``simulation``, ``planning`` and ``llm`` summed over workers; ``coordinator`` is the
@@ -68,6 +70,9 @@ def run_stats(
     at the end of the run. ``startup`` (checking the sources, starting the workers) is not
     part of ``wall``.
     """
+    all_records = records
+    unmade = sum(not r.rolled_out for r in all_records)
+    records = [r for r in all_records if r.rolled_out]  # the rates count rollouts only
     successes = sum(r.success for r in records)
     firsts = [r for r in records if r.kind == "new"]
     table = per_annotation(records)
@@ -81,6 +86,7 @@ def run_stats(
     llm = sum(r.llm_s for r in records)
     return {
         "attempts": len(records),
+        "annotation_failures": unmade,
         "successes": successes,
         "success_rate": _rate(successes, len(records)),
         "first_try": {
@@ -102,6 +108,6 @@ def run_stats(
         },
         "engine_overhead_fraction": 1.0 - (sim + llm) / (workers * wall_s) if wall_s else None,
         "successes_per_minute": successes / wall_s * 60.0 if wall_s else None,
-        "failures": failure_counts(records),
-        "llm": llm_totals(records),
+        "failures": failure_counts(all_records),
+        "llm": llm_totals(all_records),
     }

@@ -22,6 +22,7 @@ from __future__ import annotations
 import fcntl
 import json
 import os
+import re
 from collections.abc import Iterator, Mapping
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -36,6 +37,8 @@ from demoforge.data.hdf5_writer import DatasetWriter, write_demos
 from demoforge.errors import DemoforgeError
 
 LOCK_NAME = ".lock"
+ANNOTATION_FAILURE = "annotation"  # the failure cause of an attempt whose annotation failed
+_SHARD = re.compile(r"shards/attempt_\d{6,}\.hdf5")  # what save_success names, nothing else
 
 
 class RunStoreError(DemoforgeError):
@@ -61,6 +64,11 @@ class AttemptRecord:
     plan_s: float = 0.0
     llm_s: float = 0.0
     extra: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def rolled_out(self) -> bool:
+        """False for a new annotation the annotator could not make: no rollout ran."""
+        return not (self.failure or "").startswith(f"{ANNOTATION_FAILURE}:")
 
 
 class RunStore:
@@ -177,10 +185,16 @@ class RunStore:
         for number, line in enumerate(lines, start=1):
             try:
                 records.append(AttemptRecord(**json.loads(line)))
-            except (ValueError, TypeError) as exc:
+            except (ValueError, TypeError, RecursionError) as exc:
                 if number == len(lines):  # killed mid-append: that attempt never finished
                     break
                 raise RunStoreError(f"{self.journal_path} line {number} is corrupt: {exc}") from exc
+            shard = records[-1].shard
+            if shard is not None and not _SHARD.fullmatch(str(shard)):
+                raise RunStoreError(
+                    f"{self.journal_path} line {number} names the shard {shard!r}; a run's "
+                    "shards are shards/attempt_<n>.hdf5 inside its folder"
+                )
         return records
 
     def save_success(self, attempt: int, demo: Demo, env_kwargs: Mapping[str, Any]) -> str:

@@ -25,6 +25,7 @@ from numpy.typing import NDArray
 from demoforge.annotate.base import Annotator, SourceRef
 from demoforge.annotate.expert_specs import OneActPlayAnnotator, expert_spec
 from demoforge.annotate.heuristic import HeuristicAnnotator, heuristic_variants
+from demoforge.annotate.llm import DEFAULT_MAX_IMAGES
 from demoforge.core import Demo, Observation
 from demoforge.core.annotation import Annotation
 from demoforge.data.hdf5_layout import iter_demos
@@ -34,6 +35,7 @@ from demoforge.envs.rollout import execute_actions
 from demoforge.errors import DemoforgeError
 from demoforge.generate.config import AnnotatorKind, RetargetMode
 from demoforge.generate.plan import plan_actions
+from demoforge.generate.store import ANNOTATION_FAILURE
 from demoforge.retarget.base import Retargeter, validate_key_poses
 from demoforge.retarget.geometric import GeometricRetargeter
 from demoforge.retarget.mimicgen import plan_mimicgen
@@ -62,6 +64,7 @@ class WorkerSettings:
     llm_annotation_attempts: int = 3
     robot: Path | None = None
     seed: int = 0
+    llm_max_images: int = DEFAULT_MAX_IMAGES
 
 
 @dataclass(frozen=True)
@@ -156,7 +159,10 @@ class AttemptRunner:
                 self.client,
                 self.settings.description,
                 self.sources[0].eef_pose(0).rotation,
-                LLMAnnotatorConfig(max_attempts=self.settings.llm_annotation_attempts),
+                LLMAnnotatorConfig(
+                    max_attempts=self.settings.llm_annotation_attempts,
+                    max_images=self.settings.llm_max_images,
+                ),
                 self.settings.prompt_dir,
             )
         return HeuristicAnnotator(heuristic_variants(rng, 1)[0])
@@ -188,7 +194,7 @@ class AttemptRunner:
             except DemoforgeError as exc:
                 return self._failed(
                     job,
-                    f"annotation: {exc}",
+                    f"{ANNOTATION_FAILURE}: {exc}",
                     0.0,
                     0.0,
                     time.perf_counter() - start,

@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import csv
 import json
+import re
 from pathlib import Path
 from typing import Any
 
@@ -36,6 +37,7 @@ from demoforge.perception.frames import RGBDEpisode, RGBDFrame, RobotTrack
 DEFAULT_DEPTH_SCALE = 0.001  # [m] per depth unit: millimetres, as RealSense cameras write
 ROBOT_COLUMNS = ("x", "y", "z", "qx", "qy", "qz", "qw", "gripper_width", "gripper")
 _INTRINSICS = ("width", "height", "fx", "fy", "cx", "cy")
+_CAMERA_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.-]*")
 
 
 def frame_file(folder: Path, kind: str, camera: str, frame: int) -> Path:
@@ -81,6 +83,11 @@ def _read_cameras(path: Path) -> tuple[dict[str, Camera], str, float]:
         )
     cameras = {}
     for name, entry in raw["cameras"].items():
+        if not _CAMERA_NAME.fullmatch(name):  # it names folders: rgb/NAME/, depth/NAME/
+            raise RGBDFolderError(
+                f"{path}: camera name {name!r} must be letters, digits, '_', '-' or '.', "
+                "starting with a letter or digit"
+            )
         try:
             intrinsics = CameraIntrinsics(
                 int(entry["width"]),
