@@ -193,3 +193,36 @@ def test_an_annotation_that_could_not_be_made_is_no_rollout() -> None:
     assert stats["attempts"] == 1 and stats["annotation_failures"] == 1
     assert stats["success_rate"] == 1.0 and stats["first_try"]["success_rate"] == 1.0
     assert stats["failures"] == {"annotation": 1}
+
+
+def test_the_local_ray_instance_asks_a_token_of_whoever_connects(
+    source_file: SourceFile,
+) -> None:
+    pytest.importorskip("ray")
+    pytest.importorskip("ray._private.authentication")
+    import shutil
+    import tempfile
+
+    import ray
+
+    from demoforge.generate.backends import RayBackend
+    from demoforge.generate.worker import WorkerSettings
+
+    short = Path(tempfile.mkdtemp(prefix="dfr", dir="/tmp"))  # Ray's sockets need short paths
+    before = os.environ.get("RAY_AUTH_MODE")
+    try:
+        backend = RayBackend(WorkerSettings("stack", source_file("stack", 0), False), 1, None,
+                             short / "ray")  # fmt: skip
+        try:
+            address = ray.get_runtime_context().gcs_address
+            env = {k: v for k, v in os.environ.items() if not k.startswith("RAY_AUTH")}
+            intruder = subprocess.run(
+                [sys.executable, "-c", f"import ray; ray.init(address={address!r})"],
+                env=env, capture_output=True, text=True, timeout=120,
+            )  # fmt: skip
+            assert intruder.returncode != 0 and "token" in intruder.stderr.lower()
+        finally:
+            backend.close()
+        assert os.environ.get("RAY_AUTH_MODE") == before  # the run's token leaves with it
+    finally:
+        shutil.rmtree(short, ignore_errors=True)

@@ -7,8 +7,10 @@ spawned processes, ``ray`` on Ray actors (a cluster, or a local instance).
 
 from __future__ import annotations
 
+import importlib.util
 import multiprocessing
 import os
+import secrets
 import tempfile
 from abc import ABC, abstractmethod
 from collections import deque
@@ -146,7 +148,10 @@ class RayBackend(Backend):
     """``workers`` Ray actors, each with its own runner, on a cluster or a local instance.
 
     With no ``address`` a local Ray instance starts with its temporary files under
-    ``temp_dir`` (inside the run folder) and stops with the run.
+    ``temp_dir`` (inside the run folder) and stops with the run. Ray's servers listen on
+    every interface whatever address they are given, so that instance demands a token
+    (Ray's token authentication, a fresh random one per run, where the installed Ray has
+    it): another machine that reaches its ports cannot use them.
     """
 
     def __init__(
@@ -161,7 +166,9 @@ class RayBackend(Backend):
             ) from None
         self._ray = ray
         self._owns_instance = address is None
+        self._saved_env: dict[str, str | None] = {}
         if address is None:
+            self._require_a_token()
             ray.init(
                 num_cpus=workers,
                 _temp_dir=str(_ray_temp_dir(temp_dir)),
@@ -194,10 +201,25 @@ class RayBackend(Backend):
         outcome: AttemptOutcome = self._ray.get(ready[0])
         return outcome
 
+    def _require_a_token(self) -> None:
+        """Make the local instance Ray starts (its processes inherit our env) ask a token."""
+        if importlib.util.find_spec("ray._private.authentication") is None:
+            return  # a Ray without token authentication: the README says what that exposes
+        if os.environ.get("RAY_AUTH_MODE"):
+            return  # the user chose Ray's authentication mode themselves
+        token = {"RAY_AUTH_MODE": "token", "RAY_AUTH_TOKEN": secrets.token_hex(32)}
+        self._saved_env = {name: os.environ.get(name) for name in token}
+        os.environ.update(token)
+
     @override
     def close(self) -> None:
         if self._owns_instance:
             self._ray.shutdown()
+        for name, value in self._saved_env.items():
+            if value is None:
+                os.environ.pop(name, None)
+            else:
+                os.environ[name] = value
 
 
 RAY_SOCKET_SUFFIX = 72  # what Ray appends to its temp dir for its longest socket path
