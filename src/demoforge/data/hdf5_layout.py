@@ -100,7 +100,7 @@ def _as_dataset_error(where: str) -> Iterator[None]:
         yield
     except DatasetError:
         raise
-    except (OSError, KeyError, ValueError, TypeError) as exc:
+    except (OSError, KeyError, ValueError, TypeError, IndexError) as exc:  # arrays of bad shapes
         raise DatasetError(f"{where} cannot be read: {exc}") from exc
     except RecursionError:  # an attribute's JSON nested deeper than Python's parser goes
         raise DatasetError(f"{where} cannot be read: an attribute is nested too deeply") from None

@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import csv
 import json
+import math
 import re
 from pathlib import Path
 from typing import Any
@@ -102,12 +103,12 @@ def _read_cameras(path: Path) -> tuple[dict[str, Camera], str, float]:
             ) from None
         cameras[name] = Camera(name, intrinsics, pose)
     overview = raw.get("overview", next(iter(cameras)))
-    if overview not in cameras:
+    if not isinstance(overview, str) or overview not in cameras:
         raise RGBDFolderError(
             f"{path}: overview camera {overview!r} is not among {sorted(cameras)}"
         )
     scale = raw.get("depth_scale", DEFAULT_DEPTH_SCALE)
-    if not isinstance(scale, int | float) or not scale > 0:
+    if isinstance(scale, bool) or not isinstance(scale, int | float) or not 0 < scale < math.inf:
         raise RGBDFolderError(f"{path}: depth_scale must be positive [m per unit], got {scale!r}")
     return cameras, str(overview), float(scale)
 
