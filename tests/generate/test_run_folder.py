@@ -18,15 +18,16 @@ from pathlib import Path
 import pytest
 
 from clitools import assert_one_error_line, run_cli
+from demoforge.data import dataset_summary, iter_demos
 from demoforge.data.hdf5_layout import read_demo
 from demoforge.generate.store import AttemptRecord, RunStore, RunStoreError
 
 SourceFile = Callable[[str, int], Path]
 
 
-def _generate(source: Path, out: Path, *extra: str) -> list[str]:
+def _generate(source: Path, out: Path, *extra: str, demos: int = 400) -> list[str]:
     return [sys.executable, "-m", "demoforge", "generate", "-t", "stack", "-s", str(source),
-            "-n", "400", "-o", str(out), *extra]  # fmt: skip
+            "-n", str(demos), "-o", str(out), *extra]  # fmt: skip
 
 
 def _wait_for(ready: Callable[[], bool], process: subprocess.Popen[str], seconds: float) -> None:
@@ -225,4 +226,46 @@ def test_the_local_ray_instance_asks_a_token_of_whoever_connects(
             backend.close()
         assert os.environ.get("RAY_AUTH_MODE") == before  # the run's token leaves with it
     finally:
+        shutil.rmtree(short, ignore_errors=True)
+
+
+def test_a_ray_node_lost_mid_run_loses_and_duplicates_nothing(source_file: SourceFile) -> None:
+    """Two nodes on this machine (a head and one joining it), the second killed mid-run.
+
+    Not on 127.0.0.1: Ray 2.61 turns a loopback address into the machine's network address
+    before it connects (ray-project/ray#59110), where a loopback-only cluster does not listen.
+    """
+    pytest.importorskip("ray")
+    import shutil
+    import tempfile
+
+    from ray.cluster_utils import Cluster
+
+    short = Path(tempfile.mkdtemp(prefix="dfc", dir="/tmp"))  # Ray's sockets need short paths
+    cluster = Cluster(enable_token_auth=False)
+    try:
+        cluster.add_node(num_cpus=1)
+        second = cluster.add_node(num_cpus=1)
+        cluster.wait_for_nodes()
+        out = short / "run"
+        ray_run = ("--workers", "2", "--backend", "ray", "--ray-address", cluster.address)
+        command = _generate(source_file("stack", 0), out, *ray_run, demos=10)
+        run = subprocess.Popen(
+            command, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True
+        )
+        _wait_for(lambda: _successes(out) >= 3, run, 300)
+        cluster.remove_node(second, allow_graceful=False)
+        _, stderr = run.communicate(timeout=600)
+        assert run.returncode == 0, stderr
+        assert "a Ray worker was lost" in stderr  # the second node's, mid-attempt
+        journal = [json.loads(x) for x in (out / "journal.jsonl").read_text().splitlines()]
+        attempts = [r["attempt"] for r in journal]
+        assert len(attempts) == len(set(attempts))  # no attempt journaled twice
+        shards = sorted(p.name for p in (out / "shards").iterdir())
+        assert len(shards) == sum(r["success"] for r in journal) == 10
+        assert dataset_summary(out / "demos.hdf5").n_demos == 10
+        seeds = [d.scene.seed for d in iter_demos(out / "demos.hdf5")]
+        assert len(set(seeds)) == 10
+    finally:
+        cluster.shutdown()
         shutil.rmtree(short, ignore_errors=True)

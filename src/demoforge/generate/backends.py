@@ -8,6 +8,7 @@ spawned processes, ``ray`` on Ray actors (a cluster, or a local instance).
 from __future__ import annotations
 
 import importlib.util
+import logging
 import multiprocessing
 import os
 import secrets
@@ -21,7 +22,7 @@ from typing import TYPE_CHECKING, Any
 
 from typing_extensions import override
 
-from demoforge.errors import DependencyNotInstalled
+from demoforge.errors import DemoforgeError, DependencyNotInstalled
 from demoforge.generate.worker import (
     AttemptJob,
     AttemptOutcome,
@@ -33,6 +34,9 @@ from demoforge.generate.worker import (
 
 if TYPE_CHECKING:
     from demoforge.robot.operator import Operator
+
+
+log = logging.getLogger(__name__)
 
 
 class Backend(ABC):
@@ -144,6 +148,10 @@ class ProcessBackend(Backend):
         self._pool.shutdown(wait=True, cancel_futures=True)
 
 
+class RayWorkersLost(DemoforgeError):
+    """Every Ray worker of a run was lost (their nodes died); the run stops, resumable."""
+
+
 class RayBackend(Backend):
     """``workers`` Ray actors, each with its own runner, on a cluster or a local instance.
 
@@ -180,7 +188,8 @@ class RayBackend(Backend):
             ray.init(address=address, log_to_driver=False)
         actor = ray.remote(num_cpus=1)(_RayRunner)
         self._idle: list[Any] = [actor.remote(settings) for _ in range(workers)]
-        self._pending: dict[Any, Any] = {}
+        self._pending: dict[Any, tuple[Any, AttemptJob]] = {}  # result ref -> (actor, job)
+        self._lost: deque[AttemptJob] = deque()  # jobs of a lost worker, waiting for another
 
     @override
     def start(self) -> None:
@@ -188,18 +197,41 @@ class RayBackend(Backend):
 
     @override
     def submit(self, job: AttemptJob) -> None:
-        actor = self._idle.pop()
-        self._pending[actor.run.remote(job)] = actor
+        self._run_on(self._idle.pop(), job)
         self.in_flight += 1
+
+    def _run_on(self, actor: Any, job: AttemptJob) -> None:
+        self._pending[actor.run.remote(job)] = (actor, job)
 
     @override
     def next_outcome(self) -> AttemptOutcome:
-        ready, _ = self._ray.wait(list(self._pending), num_returns=1)
-        actor = self._pending.pop(ready[0])
-        self._idle.append(actor)
-        self.in_flight -= 1
-        outcome: AttemptOutcome = self._ray.get(ready[0])
-        return outcome
+        """The next finished attempt; an attempt whose worker was lost runs again elsewhere.
+
+        A lost worker (its node died, its process was killed) returned nothing, and the
+        coordinator saves every shard itself, so nothing of that attempt was kept: it runs
+        again, with the same attempt number and scene, on the next free worker, and the
+        pool goes on one worker smaller. Losing every worker is an error.
+        """
+        while True:
+            ready, _ = self._ray.wait(list(self._pending), num_returns=1)
+            actor, job = self._pending.pop(ready[0])
+            try:
+                outcome: AttemptOutcome = self._ray.get(ready[0])
+            except self._ray.exceptions.RayActorError as exc:
+                self.capacity -= 1
+                if self.capacity == 0:
+                    raise RayWorkersLost(f"every Ray worker was lost (last: {exc})") from None
+                log.warning("a Ray worker was lost (%s); attempt %d runs again", exc, job.attempt)
+                self._lost.append(job)
+                if self._idle:
+                    self._run_on(self._idle.pop(), self._lost.popleft())
+                continue
+            if self._lost:  # this worker is free: the lost attempt goes first
+                self._run_on(actor, self._lost.popleft())
+            else:
+                self._idle.append(actor)
+            self.in_flight -= 1
+            return outcome
 
     def _require_a_token(self) -> None:
         """Make the local instance Ray starts (its processes inherit our env) ask a token."""

@@ -357,7 +357,7 @@ def _run(
                 break
             waiting += time.perf_counter() - wait_start
             needed -= outcome.success
-            if spare is not None and 0 < needed and backend.in_flight < needed:
+            if spare is not None and 0 < needed and backend.in_flight < needed and backend.has_room:
                 backend.submit(spare)  # before saving the outcome: the worker is free now
                 spare = None
                 attempts_left -= 1
