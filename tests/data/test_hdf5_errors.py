@@ -110,11 +110,26 @@ def test_no_env_args(tmp_path: Path, dataset: Path, reader: Callable[[Path], Any
         reader(dataset)
 
 
-@pytest.mark.parametrize("env_args", ["{not json", json.dumps({"type": 2})])
-def test_bad_env_args(dataset: Path, env_args: str) -> None:
+NOT_A_SCENE = "demo 'demo_0' cannot be read"
+
+
+@pytest.mark.parametrize(
+    ("group", "attr", "value", "pattern"),
+    [
+        ("data", "env_args", "{not json", "env_args"),
+        ("data", "env_args", json.dumps({"type": 2}), "env_args"),
+        *(
+            ("data/demo_0", "scene", scene, NOT_A_SCENE)
+            for scene in ("{broken", '["a"]', '{"task": "t", "objects": [1, 2]}', "7", "[" * 10**5)
+        ),
+    ],
+)
+def test_attributes_that_are_not_what_they_should_be(
+    dataset: Path, group: str, attr: str, value: str, pattern: str
+) -> None:
     with h5py.File(dataset, "a") as f:
-        f["data"].attrs["env_args"] = env_args
-    with pytest.raises(DatasetError, match="env_args"):
+        f[group].attrs[attr] = value
+    with pytest.raises(DatasetError, match=pattern):
         read_demo(dataset, 0)
 
 
@@ -158,13 +173,6 @@ def test_inconsistent_lengths(dataset: Path) -> None:
         read_demo(dataset, 1)
 
 
-def test_bad_scene_attr(dataset: Path) -> None:
-    with h5py.File(dataset, "a") as f:
-        f["data/demo_0"].attrs["scene"] = "{broken"
-    with pytest.raises(DatasetError, match="demo 'demo_0' cannot be read"):
-        read_demo(dataset, 0)
-
-
 @pytest.mark.parametrize("index", [3, 17, -1])
 def test_index_out_of_range(dataset: Path, index: int) -> None:
     message = f"demo index {index} is out of range, the file has 3 demos; valid indices are 0..2"
@@ -192,16 +200,6 @@ def test_an_array_declared_too_large_is_refused_before_it_is_read(tmp_path: Path
     assert path.stat().st_size < 200_000
     with pytest.raises(DatasetError, match=r"eef_pose declares \(100000000, 4, 4\) float64"):
         read_demo(path, 0)
-
-
-@pytest.mark.parametrize(
-    "scene", ['["a", "list"]', '{"task": "t", "objects": [1, 2]}', "7", "[" * 100_000]
-)
-def test_a_scene_that_is_no_scene_is_a_dataset_error(dataset: Path, scene: str) -> None:
-    with h5py.File(dataset, "a") as f:
-        f["data/demo_0"].attrs["scene"] = scene
-    with pytest.raises(DatasetError, match="demo 'demo_0' cannot be read"):
-        read_demo(dataset, 0)
 
 
 def test_deeply_nested_attributes_are_dataset_errors(dataset: Path) -> None:
