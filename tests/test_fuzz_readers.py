@@ -21,7 +21,7 @@ from typing import Any
 import h5py
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, assume, given, settings
+from hypothesis import HealthCheck, assume, example, given, settings
 from hypothesis import strategies as st
 from PIL import Image
 
@@ -158,6 +158,7 @@ def _apply(f: h5py.File, change: tuple[str, Any, Any]) -> None:
 
 @fuzzed("hdf5")
 @given(changes=HDF5_CHANGES)
+@example(changes=[("dataset", "datagen_info/gripper_action", ([0], "f8", 0.0))])  # found
 def test_hdf5_readers(scratch: Path, pick_place: Path, changes: list[Any]) -> None:
     path = _fresh(scratch, "mutated.hdf5")
     shutil.copyfile(pick_place, path)
@@ -252,6 +253,7 @@ def _rgbd_base(folder: Path) -> None:
     frames=st.lists(st.lists(CELLS, max_size=4), max_size=4),
     header=st.sampled_from(["frame,t", "frame", "t,frame,x", ""]),
 )  # fmt: skip
+@example(cameras={"cameras": {"cam": CAMERA}}, frames=[["0.0", "0.0"]], header="frame")  # found
 def test_rgbd_folder(scratch: Path, cameras: Any, frames: list[list[str]], header: str) -> None:
     folder = _fresh(scratch, "episode")
     _rgbd_base(folder)

@@ -548,7 +548,7 @@ def _llm_config(
         base_url=base_url,
         use_cache=not no_cache,
         timeout_s=timeout,
-        key_over_http=key_over_http,
+        credentials_over_http=key_over_http,
     )
 
 

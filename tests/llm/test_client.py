@@ -272,7 +272,7 @@ def test_a_key_goes_over_plain_http_only_to_this_machine(url: str, sent: bool) -
     else:
         with pytest.raises(LLMAuthError, match="refusing to send DEMOFORGE_LLM_API_KEY in clear"):
             LLMClient(LLMConfig(base_url=url))
-        assert api_key_from_env(LLMConfig(base_url=url, key_over_http=True)) == SECRET
+        assert api_key_from_env(LLMConfig(base_url=url, credentials_over_http=True)) == SECRET
 
 
 def test_without_a_key_any_server_is_fine(monkeypatch: pytest.MonkeyPatch) -> None:

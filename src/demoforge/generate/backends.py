@@ -7,6 +7,7 @@ spawned processes, ``ray`` on Ray actors (a cluster, or a local instance).
 
 from __future__ import annotations
 
+import functools
 import importlib.util
 import logging
 import multiprocessing
@@ -158,8 +159,8 @@ class RayBackend(Backend):
     With no ``address`` a local Ray instance starts with its temporary files under
     ``temp_dir`` (inside the run folder) and stops with the run. Ray's servers listen on
     every interface whatever address they are given, so that instance demands a token
-    (Ray's token authentication, a fresh random one per run, where the installed Ray has
-    it): another machine that reaches its ports cannot use them.
+    (Ray's token authentication, with a random token made once per process, where the
+    installed Ray has it): another machine that reaches its ports cannot use them.
     """
 
     def __init__(
@@ -239,7 +240,7 @@ class RayBackend(Backend):
             return  # a Ray without token authentication: the README says what that exposes
         if os.environ.get("RAY_AUTH_MODE"):
             return  # the user chose Ray's authentication mode themselves
-        token = {"RAY_AUTH_MODE": "token", "RAY_AUTH_TOKEN": secrets.token_hex(32)}
+        token = {"RAY_AUTH_MODE": "token", "RAY_AUTH_TOKEN": _process_token()}
         self._saved_env = {name: os.environ.get(name) for name in token}
         os.environ.update(token)
 
@@ -252,6 +253,12 @@ class RayBackend(Backend):
                 os.environ.pop(name, None)
             else:
                 os.environ[name] = value
+
+
+@functools.cache
+def _process_token() -> str:
+    """The token of the Ray instances this process starts (Ray reads it once per process)."""
+    return secrets.token_hex(32)
 
 
 RAY_SOCKET_SUFFIX = 72  # what Ray appends to its temp dir for its longest socket path

@@ -37,7 +37,7 @@ class LLMConfig(BaseModel):
     default, needed for reasoning models such as o4-mini); ``max_tokens`` per reply
     (``None``: the server's default); ``cache_dir`` of the response cache (``None``:
     :meth:`resolved_cache_dir`); ``use_cache``: read and write that cache; ``prices``:
-    USD per 1M tokens, overriding :data:`demoforge.llm.cost.PRICES`; ``key_over_http``:
+    USD per 1M tokens, overriding :data:`demoforge.llm.cost.PRICES`; ``credentials_over_http``:
     send the API key to a plain-``http://`` server that is not on this machine (refused
     otherwise: anyone on the way could read it).
     """
@@ -55,7 +55,7 @@ class LLMConfig(BaseModel):
     cache_dir: Path | None = None
     use_cache: bool = True
     prices: dict[str, ModelPrice] = Field(default_factory=dict)
-    key_over_http: bool = False
+    credentials_over_http: bool = False
 
     @field_validator("base_url")
     @classmethod
@@ -104,9 +104,9 @@ def api_key_from_env(config: LLMConfig) -> str:
 
 
 def _check_key_transport(config: LLMConfig, variable: str) -> None:
-    """Refuse to send a key in clear text to another machine unless ``key_over_http``."""
+    """Refuse to send a key in clear text to another machine unless ``credentials_over_http``."""
     url = urlsplit(config.endpoint)
-    if url.scheme != "http" or config.key_over_http or _is_loopback(url.hostname or ""):
+    if url.scheme != "http" or config.credentials_over_http or _is_loopback(url.hostname or ""):
         return
     raise LLMAuthError(
         f"refusing to send {variable} in clear text to {url.hostname} over plain http: use "

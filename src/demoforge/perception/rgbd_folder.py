@@ -129,7 +129,7 @@ def _read_frames(path: Path) -> tuple[list[int], list[float], RobotTrack | None]
     if missing or 0 < len(robot_present) < len(ROBOT_COLUMNS):
         raise RGBDFolderError(
             f"{path}: needs columns frame,t and either all or none of {','.join(ROBOT_COLUMNS)}; "
-            f"found {','.join(rows[0])}"
+            f"found {','.join(c for c in rows[0] if c is not None)}"  # None: a row's extra fields
         )
     columns = ["frame", "t", *robot_present]
     values = np.array(
