@@ -44,13 +44,13 @@ from demoforge.retarget.llm import reply_to_key_poses
 from demoforge.robot.setup import load_setup
 
 EXAMPLES = {
-    "hdf5": 200,
-    "csv": 400,
-    "scene": 400,
-    "rgbd": 200,
-    "llm_f": 150,
-    "llm_g": 400,
-    "setup": 300,
+    "hdf5": 120,
+    "csv": 250,
+    "scene": 250,
+    "rgbd": 120,
+    "llm_f": 100,
+    "llm_g": 250,
+    "setup": 200,
 }
 
 

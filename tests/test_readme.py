@@ -86,7 +86,7 @@ def test_export_report_and_video_run_as_written(exported: Path) -> None:
     assert (exported / "export" / "stack-robomimic" / "demos.hdf5").is_file()
     assert (exported / "export" / "stack-lerobot" / "meta" / "info.json").is_file()
     assert (exported / "runs" / "stack" / "report.html").is_file()
-    assert (exported / "runs" / "stack-images" / "videos" / "demo_3.mp4").stat().st_size > 0
+    assert (exported / "runs" / "stack-images" / "videos" / "demo_2.mp4").stat().st_size > 0
 
 
 def _snippet(word: str) -> str:
@@ -98,7 +98,7 @@ def test_lerobot_loading_snippet_runs_verbatim(exported: Path) -> None:
     done = run([sys.executable, "-c", _snippet("LeRobotDataset")], exported)
     assert done.returncode == 0, done.stderr
     episodes, state, action = done.stdout.split()
-    assert int(episodes) == 50
+    assert int(episodes) == 20  # the quick start generates 20
     assert state == "torch.Size([9])" and action == "torch.Size([8])"
 
 
@@ -108,4 +108,4 @@ def test_robomimic_loading_snippet_runs_verbatim(exported: Path) -> None:
     done = run([sys.executable, "-c", _snippet("SequenceDataset")], exported)
     assert done.returncode == 0, done.stderr
     samples, actions = done.stdout.strip().splitlines()[-1].split(maxsplit=1)
-    assert int(samples) > 50 and actions == "(10, 8)"
+    assert int(samples) > 20 and actions == "(10, 8)"
