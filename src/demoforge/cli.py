@@ -454,15 +454,15 @@ def replay(
 
     Exits 1 if any demo fails on replay: the stored demo is not faithful.
     """
-    from demoforge.data.hdf5_layout import dataset_summary
     from demoforge.data.sources import replay_dataset
     from demoforge.envs import task_spec
 
     task_spec(task)
-    total = dataset_summary(path).n_demos
     with _progress() as progress:
-        bar = progress.add_task(f"replaying {path.name}", total=total)
-        results = replay_dataset(path, task, on_result=lambda _: progress.advance(bar))
+        bar = progress.add_task(f"replaying {path.name}", total=None)
+        results = replay_dataset(
+            path, task, on_result=lambda _, total: progress.update(bar, advance=1, total=total)
+        )
     ok = sum(r.replay_success for r in results)
     if as_json:
         out.print_json(

@@ -127,9 +127,12 @@ def write_source_dataset(
 
 
 def replay_dataset(
-    path: Path, task: str, on_result: Callable[[ReplayResult], None] | None = None
+    path: Path, task: str, on_result: Callable[[ReplayResult, int], None] | None = None
 ) -> list[ReplayResult]:
-    """Re-execute every demo of ``path`` in ``task`` from its stored scene."""
+    """Re-execute every demo of ``path`` in ``task`` from its stored scene.
+
+    ``on_result(result, total)`` is called after each demo, with the number of demos.
+    """
     summary = dataset_summary(path)
     if summary.env_name != task:
         raise DatasetError(f"{path} holds demos of task {summary.env_name!r}, not {task!r}")
@@ -141,7 +144,7 @@ def replay_dataset(
             result = ReplayResult(record.name, len(demo), demo.success, bool(replayed.success))
             results.append(result)
             if on_result is not None:
-                on_result(result)
+                on_result(result, summary.n_demos)
     finally:
         env.close()
     return results

@@ -70,25 +70,23 @@ def run_stats(
     at the end of the run. ``startup`` (checking the sources, starting the workers) is not
     part of ``wall``.
     """
-    all_records = records
-    unmade = sum(not r.rolled_out for r in all_records)
-    records = [r for r in all_records if r.rolled_out]  # the rates count rollouts only
-    successes = sum(r.success for r in records)
-    firsts = [r for r in records if r.kind == "new"]
-    table = per_annotation(records)
+    rollouts = [r for r in records if r.rolled_out]  # the rates count rollouts only
+    successes = sum(r.success for r in rollouts)
+    firsts = [r for r in rollouts if r.kind == "new"]
+    table = per_annotation(rollouts)
     best: dict[str, Any] | None = None
     if arms:
         means = state.posterior_means()
         best_id = arms[int(means.argmax())]
         best = {"annotation_id": best_id, "posterior_mean": float(means.max()), **table[best_id]}
-    sim = sum(r.sim_s for r in records)
-    plan = sum(r.plan_s for r in records)
-    llm = sum(r.llm_s for r in records)
+    sim = sum(r.sim_s for r in rollouts)
+    plan = sum(r.plan_s for r in rollouts)
+    llm = sum(r.llm_s for r in rollouts)
     return {
-        "attempts": len(records),
-        "annotation_failures": unmade,
+        "attempts": len(rollouts),
+        "annotation_failures": len(records) - len(rollouts),
         "successes": successes,
-        "success_rate": _rate(successes, len(records)),
+        "success_rate": _rate(successes, len(rollouts)),
         "first_try": {
             "attempts": len(firsts),
             "successes": sum(r.success for r in firsts),
@@ -108,6 +106,6 @@ def run_stats(
         },
         "engine_overhead_fraction": 1.0 - (sim + llm) / (workers * wall_s) if wall_s else None,
         "successes_per_minute": successes / wall_s * 60.0 if wall_s else None,
-        "failures": failure_counts(all_records),
-        "llm": llm_totals(all_records),
+        "failures": failure_counts(records),
+        "llm": llm_totals(records),
     }
