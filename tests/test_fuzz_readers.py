@@ -211,8 +211,13 @@ POSES = st.one_of(st.lists(NUMBERS, max_size=8), JSON_VALUES)
 @given(
     document=st.one_of(
         JSON_VALUES,
-        st.fixed_dictionaries({"objects": st.dictionaries(
-            st.sampled_from(["green_block", "goal_region", "other", ""]), POSES, max_size=3)}),
+        st.fixed_dictionaries(
+            {
+                "objects": st.dictionaries(
+                    st.sampled_from(["green_block", "goal_region", "other", ""]), POSES, max_size=3
+                )
+            }
+        ),
     ),  # fmt: skip
     subset=st.booleans(),
 )

@@ -94,7 +94,9 @@ def test_a_second_process_on_a_running_run_is_refused(
 def test_the_lock_names_its_holder_in_one_process_too(tmp_path: Path) -> None:
     holder, other = RunStore(tmp_path / "run"), RunStore(tmp_path / "run")
     holder.lock(create=True)
-    with pytest.raises(RunStoreError, match=rf"in use by another demoforge process \(pid {os.getpid()}\)"):  # noqa: E501
+    with pytest.raises(
+        RunStoreError, match=rf"in use by another demoforge process \(pid {os.getpid()}\)"
+    ):  # noqa: E501
         other.lock(create=True)
     holder.unlock()
     other.lock(create=True)

@@ -128,8 +128,7 @@ class LLMAnnotator(Annotator):
             steps
             if len(steps) <= self.config.max_images
             else [
-                steps[i]
-                for i in np.linspace(0, len(steps) - 1, self.config.max_images).astype(int)
+                steps[i] for i in np.linspace(0, len(steps) - 1, self.config.max_images).astype(int)
             ]
         )
         system, user = self.annotation_prompt.render(

@@ -64,6 +64,7 @@ INSTALL_HINT = (
     "pip install lerobot would replace the CPU torch with a CUDA build)"
 )
 
+
 @dataclass(frozen=True)
 class FrameLayout:
     """The LeRobot feature spec of one dataset: names, dtypes and shapes per feature."""

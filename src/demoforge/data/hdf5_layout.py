@@ -139,6 +139,22 @@ def _iter_demos(path: str | os.PathLike[str], names: list[str], env_name: str) -
             yield _read(data, name, env_name, path)
 
 
+@contextmanager
+def stored_demo(path: str | os.PathLike[str]) -> Iterator[tuple[h5py.Group, str, int, bool]]:
+    """The group of the one demo in the file at ``path``, its task, length and success flag."""
+    with _open_data(path) as data, _as_dataset_error(f"dataset {path}"):
+        names = _demo_names(data)
+        if len(names) != 1:
+            raise DatasetError(f"dataset {path} holds {counted(len(names), 'demo')}, not one")
+        group = data[names[0]]
+        yield (
+            group,
+            _env_args(data, path)["env_name"],
+            _num_samples(group),
+            bool(read_success(group)),
+        )
+
+
 @dataclass(frozen=True)
 class DatasetSummary:
     """What ``demoforge inspect`` shows about a dataset, read from metadata only.

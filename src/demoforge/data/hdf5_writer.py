@@ -106,6 +106,34 @@ class DatasetWriter:
         self._records.append(_Record(name, len(demo), success))
         return name
 
+    def add_copy(self, path: str | os.PathLike[str]) -> str:
+        """Copy the one demo of the dataset at ``path`` in as the next group; return its name.
+
+        The group is copied as stored, compressed image chunks included, so assembling a run's
+        shards costs a file copy a demo, not a decode and an encode of every frame.
+        """
+        from demoforge.data.hdf5_layout import stored_demo
+
+        if self._file is None:
+            raise RuntimeError("DatasetWriter.add_copy() called outside its `with` block")
+        name = f"demo_{len(self._records)}"
+        with stored_demo(path) as (group, env_name, num_samples, success):
+            if self.env_name is None:
+                self.env_name = env_name
+            if env_name != self.env_name:
+                raise DatasetError(
+                    f"{path} holds a demo of task {env_name!r}; it cannot go into {self.path}, "
+                    f"a dataset for task {self.env_name!r}"
+                )
+            try:
+                self._file.copy(group, self._file["data"], name=name)
+            except (OSError, KeyError, ValueError) as exc:
+                raise DatasetError(
+                    f"cannot copy the demo of {path} into {self.path}: {exc}"
+                ) from exc
+        self._records.append(_Record(name, num_samples, success))
+        return name
+
     def __exit__(
         self,
         exc_type: type[BaseException] | None,

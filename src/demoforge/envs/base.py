@@ -10,6 +10,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from demoforge.core import Observation, Scene
+from demoforge.core.camera import CameraView
 from demoforge.core.seeding import np_random
 from demoforge.errors import SceneError
 
@@ -117,6 +118,33 @@ class TaskEnv(Protocol):
 
     def close(self) -> None:
         """Release the simulator."""
+        ...
+
+
+@runtime_checkable
+class Redrawable(Protocol):
+    """A simulated env that can draw any moment of an episode again, after it is over.
+
+    A rollout keeps a :meth:`pose_snapshot` each step (the pose of every joint and body: a few
+    microseconds) instead of an image, and only the episodes worth keeping are drawn, from their
+    snapshots, by the same renderer and camera as a live :meth:`TaskEnv.render`. A robot's
+    cameras see the world only once, so hardware envs are not redrawable and render live.
+    """
+
+    def pose_snapshot(self) -> object:
+        """What the renderer needs to draw the current state again."""
+        ...
+
+    def show_snapshot(self, snapshot: object) -> None:
+        """Put the world in the state of ``snapshot`` for drawing (physics is not stepped)."""
+        ...
+
+    def render(self, camera: str = "overview") -> NDArray[np.uint8]:
+        """An RGB image ``(H, W, 3)`` from the named ``camera``."""
+        ...
+
+    def render_view(self, view: CameraView) -> NDArray[np.uint8]:
+        """An RGB image ``(view.height, view.width, 3)`` from a camera the task does not name."""
         ...
 
 

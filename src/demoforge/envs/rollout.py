@@ -3,37 +3,46 @@
 from __future__ import annotations
 
 from collections.abc import Callable, Iterable
+from typing import cast
 
 import numpy as np
 from numpy.typing import NDArray
 
 from demoforge.core import Demo, Observation, Scene
-from demoforge.envs.base import TaskEnv
+from demoforge.core.camera import CameraView
+from demoforge.envs.base import Redrawable, TaskEnv
 
 Policy = Callable[[Observation], NDArray[np.float64]]
+CAMERA = "overview"  # the camera a recorded episode keeps
 
 
 class EpisodeRecorder:
-    """Collects observations and actions step by step, then builds the Demo."""
+    """Collects observations and actions step by step, then builds the Demo.
 
-    def __init__(self, env: TaskEnv, first: Observation, *, images: bool) -> None:
+    With ``images``, a :class:`~demoforge.envs.base.Redrawable` env keeps a pose snapshot a
+    step and draws the frames when the episode is over, and only when they are kept: a failed
+    episode is drawn only if ``images_of_failures``. Other envs render each step as it comes.
+    """
+
+    def __init__(
+        self, env: TaskEnv, first: Observation, *, images: bool, images_of_failures: bool = True
+    ) -> None:
         self.env = env
         self.images = images
+        self.images_of_failures = images_of_failures
         self._obs: list[Observation] = []
+        self._snapshots: dict[int, object] = {}  # step -> the state to draw its frame from
         self._actions: list[NDArray[np.float64]] = []
         self._next = first
 
     def step(self, action: NDArray[np.float64]) -> Observation:
         """Record the current observation with ``action``, apply it, return the next one."""
         obs = self._next
-        if self.images and not obs.images:
-            obs = Observation(
-                obs.step,
-                obs.eef_pose,
-                obs.gripper_width,
-                obs.object_poses,
-                {"overview": self.env.render()},
-            )
+        if self.images and CAMERA not in obs.images:
+            if isinstance(self.env, Redrawable):
+                self._snapshots[len(self._obs)] = self.env.pose_snapshot()
+            else:
+                obs = _with_image(obs, self.env.render(CAMERA))
         self._obs.append(obs)
         self._actions.append(np.asarray(action, dtype=np.float64))
         self._next = self.env.step(action)
@@ -43,11 +52,10 @@ class EpisodeRecorder:
         """The recorded episode, with the env's success verdict on its final state."""
         obs = self._obs
         names = list(obs[0].object_poses)
-        images = (
-            {cam: np.stack([o.images[cam] for o in obs]) for cam in obs[0].images}
-            if self.images
-            else {}
-        )
+        success = self.env.is_success()
+        images = {}
+        if self.images and (success or self.images_of_failures):
+            images = {CAMERA: np.stack(self._frames())}
         return Demo(
             task=self.env.spec.name,
             scene=self.env.scene,
@@ -58,9 +66,38 @@ class EpisodeRecorder:
                 n: np.stack([o.object_poses[n].as_pos_quat() for o in obs]) for n in names
             },
             images=images,
-            success=self.env.is_success(),
+            success=success,
             source=source,
         )
+
+    def _frames(self) -> list[NDArray[np.uint8]]:
+        """One frame a step: those seen live, the others drawn now from their snapshots."""
+        if not self._snapshots:
+            return [o.images[CAMERA] for o in self._obs]
+        env = cast(Redrawable, self.env)
+        now = env.pose_snapshot()
+        drawn = dict(zip(self._snapshots, draw(env, self._snapshots.values(), CAMERA), strict=True))
+        env.show_snapshot(now)  # leave the world as the episode left it
+        return [drawn[t] if t in drawn else o.images[CAMERA] for t, o in enumerate(self._obs)]
+
+
+def draw(
+    env: Redrawable, snapshots: Iterable[object], camera: str | CameraView
+) -> list[NDArray[np.uint8]]:
+    """The frames of ``snapshots`` from a named camera of the task or from a ``CameraView``."""
+    frames = []
+    for snapshot in snapshots:
+        env.show_snapshot(snapshot)
+        frames.append(
+            env.render_view(camera) if isinstance(camera, CameraView) else env.render(camera)
+        )
+    return frames
+
+
+def _with_image(obs: Observation, image: NDArray[np.uint8]) -> Observation:
+    return Observation(
+        obs.step, obs.eef_pose, obs.gripper_width, obs.object_poses, {**obs.images, CAMERA: image}
+    )
 
 
 def run_policy(
@@ -94,6 +131,7 @@ def execute_actions(
     source: str = "replay",
     first: Observation | None = None,
     until_success: bool = False,
+    images_of_failures: bool = True,
 ) -> Demo:
     """Execute a fixed action sequence from ``scene``; the Demo records what happened.
 
@@ -103,12 +141,14 @@ def execute_actions(
     an evaluation episode (and panda-gym) ends it. A block carried through a pick-place goal
     in the air has solved the task there; the rest of the plan (releasing it, so that it
     falls) is not part of the demo. Only for envs whose success check is a cheap read.
+    ``images_of_failures``: whether a failed episode's frames are drawn (see
+    :class:`EpisodeRecorder`); generation keeps only successes and need not draw the others.
     """
     if first is None:
         first = env.reset_to(scene)
     elif first.step != 0 or env.scene is not scene:
         raise ValueError("first must be the observation of a reset to scene, at step 0")
-    recorder = EpisodeRecorder(env, first, images=images)
+    recorder = EpisodeRecorder(env, first, images=images, images_of_failures=images_of_failures)
     for action in actions:
         recorder.step(action)
         if until_success and env.is_success():

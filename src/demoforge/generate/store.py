@@ -245,8 +245,9 @@ class RunStore:
         """Write ``demos.hdf5`` from the shards (atomically); return how many demos."""
         rng = np.random.default_rng(np.random.SeedSequence([seed, 3]))
         with DatasetWriter(self.dataset_path, env_kwargs, rng, env_name=env_name) as writer:
-            for demo in self.successful_demos():
-                writer.add(demo)
+            for record in sorted(self.records(), key=lambda r: r.attempt):
+                if record.success and record.shard:
+                    writer.add_copy(self.root / record.shard)
         return writer.n_demos
 
 

@@ -271,6 +271,7 @@ class AttemptRunner:
             source=f"generated:{annotation.annotation_id if annotation else MIMICGEN}",
             # on a robot, success is the operator's verdict at the end, not a per-step read
             until_success=self.hardware is None,
+            images_of_failures=False,
         )
 
     def _failed(

@@ -6,14 +6,21 @@ base at x = -0.6 m, panda-gym's end-effector IK with the gripper pointing down.
 
 from __future__ import annotations
 
+import functools
+import os
+import re
+import tempfile
 from abc import abstractmethod
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
+from pathlib import Path
+from typing import cast
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from demoforge.core import Observation, Pose, Scene
+from demoforge.core.camera import CameraView, check_image_size
 from demoforge.core.demo import ACTION_DIM
 from demoforge.envs.base import SceneEpisodes, TaskSpec
 from demoforge.envs.controller import PGainConfig, goal_to_displacement_action
@@ -23,6 +30,10 @@ BLOCK_SIZE = 0.04  # [m] edge of every cube
 GREEN = (0.1, 0.9, 0.1)
 BLUE = (0.1, 0.1, 0.9)
 GHOST_ALPHA = 0.3
+# The floor as the Tiny renderer draws panda-gym's dark plane (rgba 0.15) under its light. The
+# plane itself is not drawn: a 6 m box costs the renderer more than the whole arm, and the
+# pixels nothing covers (segmentation -1) get this colour instead, which looks the same.
+FLOOR_RGB = (35, 35, 35)
 
 
 @dataclass(frozen=True)
@@ -36,6 +47,50 @@ class CameraConfig:
     yaw: float = 90.0
     pitch: float = -50.0
     fov: float = 60.0
+
+    def __post_init__(self) -> None:
+        check_image_size(self.width, self.height)
+
+
+# Of every body: its id, base position, orientation (xyzw), linear and angular velocity, and
+# the position and velocity of each joint
+BodyState = tuple[int, tuple[float, ...], tuple[float, ...], tuple[float, ...], tuple[float, ...]]
+BodyPoses = tuple[tuple[BodyState, tuple[tuple[float, float], ...]], ...]
+
+
+def simply_drawn_panda_urdf() -> Path:
+    """panda-gym's Panda URDF with its collision meshes as the visual ones.
+
+    The visual meshes have 100,000 triangles, which the Tiny renderer draws in about 25 ms a
+    frame; the collision meshes have 3,500. Inertia and collision shapes are untouched, so the
+    physics is the same to the last bit (tests/envs/test_rendering.py).
+    """
+    return Path(_urdf_folder(os.getpid()).name) / "panda.urdf"
+
+
+@functools.cache
+def _urdf_folder(pid: int) -> tempfile.TemporaryDirectory[str]:
+    """The folder of the URDF for process ``pid`` (a forked worker writes its own)."""
+    import pybullet_data
+
+    robot_dir = Path(pybullet_data.getDataPath()) / "franka_panda"
+    urdf = (robot_dir / "panda.urdf").read_text()
+    urdf = re.sub(r"package://meshes/visual/(\w+)\.obj", r"package://meshes/collision/\1.obj", urdf)
+    folder = tempfile.TemporaryDirectory(prefix="demoforge-panda-")
+    (Path(folder.name) / "panda.urdf").write_text(urdf.replace("package://", f"{robot_dir}/"))
+    return folder
+
+
+@functools.cache
+def _simply_drawn_panda() -> type:
+    """panda-gym's Panda, loaded from :func:`simply_drawn_panda_urdf`."""
+    from panda_gym.envs.robots.panda import Panda
+
+    class SimplyDrawnPanda(Panda):
+        def _load_robot(self, file_name: str, base_position: NDArray[np.float64]) -> None:
+            super()._load_robot(str(simply_drawn_panda_urdf()), base_position)
+
+    return SimplyDrawnPanda
 
 
 class BlockWorld(SceneEpisodes):
@@ -70,11 +125,11 @@ class BlockWorld(SceneEpisodes):
         from the previous episode behind, so a replay would drift from its recording.
         """
         with c_output_silenced():
-            from panda_gym.envs.robots.panda import Panda
             from panda_gym.pybullet import PyBullet
 
             self.sim = PyBullet(render_mode="rgb_array", renderer="Tiny")
-        self.robot = Panda(
+            panda = _simply_drawn_panda()
+        self.robot = panda(
             self.sim,
             block_gripper=False,
             base_position=np.array([-0.6, 0.0, 0.0]),
@@ -82,6 +137,9 @@ class BlockWorld(SceneEpisodes):
         )
         with self.sim.no_rendering():
             self.sim.create_plane(z_offset=-0.4)
+            self.sim.physics_client.changeVisualShape(
+                self.sim._bodies_idx["plane"], -1, rgbaColor=[0.0, 0.0, 0.0, 0.0]
+            )
             self.sim.create_table(length=1.1, width=0.7, height=0.4, x_offset=-0.3)
             self._build_bodies()
         self.robot.reset()
@@ -137,18 +195,55 @@ class BlockWorld(SceneEpisodes):
         """RGB image ``(H, W, 3)`` from the overview camera, Tiny renderer."""
         if camera != "overview":
             raise ValueError(f"unknown camera {camera!r}; block tasks have 'overview'")
-        import pybullet as p
-
         c = self.camera
         client = self.sim.physics_client
         view = client.computeViewMatrixFromYawPitchRoll(
             c.target, c.distance, c.yaw, c.pitch, 0.0, 2
         )
-        proj = client.computeProjectionMatrixFOV(c.fov, c.width / c.height, 0.05, 5.0)
-        _, _, rgba, _, _ = client.getCameraImage(
-            c.width, c.height, view, proj, renderer=p.ER_TINY_RENDERER
+        return self._draw(view, c.fov, c.width, c.height)
+
+    def render_view(self, view: CameraView) -> NDArray[np.uint8]:
+        """RGB image ``(H, W, 3)`` from ``view``, Tiny renderer."""
+        matrix = self.sim.physics_client.computeViewMatrix(view.eye, view.target, (0, 0, 1))
+        return self._draw(matrix, view.fov, view.width, view.height)
+
+    def _draw(
+        self, view: Sequence[float], fov: float, width: int, height: int
+    ) -> NDArray[np.uint8]:
+        import pybullet as p
+
+        client = self.sim.physics_client
+        proj = client.computeProjectionMatrixFOV(fov, width / height, 0.05, 5.0)
+        _, _, rgba, _, segmentation = client.getCameraImage(
+            width, height, view, proj, renderer=p.ER_TINY_RENDERER
         )
-        return np.asarray(rgba, dtype=np.uint8).reshape(c.height, c.width, 4)[..., :3].copy()
+        rgb = np.asarray(rgba, dtype=np.uint8).reshape(height, width, 4)[..., :3].copy()
+        rgb[np.asarray(segmentation).reshape(height, width) < 0] = FLOOR_RGB
+        return rgb
+
+    def pose_snapshot(self) -> BodyPoses:
+        """Pose and velocity of every body and joint."""
+        client = self.sim.physics_client
+        snapshot = []
+        for index in range(client.getNumBodies()):
+            body = client.getBodyUniqueId(index)
+            base = (
+                body,
+                *client.getBasePositionAndOrientation(body),
+                *client.getBaseVelocity(body),
+            )
+            joints = client.getJointStates(body, range(client.getNumJoints(body))) or ()
+            snapshot.append((base, tuple((j[0], j[1]) for j in joints)))
+        return tuple(snapshot)
+
+    def show_snapshot(self, snapshot: object) -> None:
+        """Pose every body as ``snapshot`` (of :meth:`pose_snapshot`) says."""
+        client = self.sim.physics_client
+        for (body, position, orientation, linear, angular), joints in cast(BodyPoses, snapshot):
+            client.resetBasePositionAndOrientation(body, position, orientation)
+            client.resetBaseVelocity(body, linear, angular)
+            for joint, (angle, speed) in enumerate(joints):
+                client.resetJointState(body, joint, angle, speed)
 
     def close(self) -> None:
         """Disconnect from pybullet."""

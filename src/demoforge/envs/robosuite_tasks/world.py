@@ -19,13 +19,14 @@ from abc import abstractmethod
 from collections import OrderedDict
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import Any, ClassVar
+from typing import Any, ClassVar, cast
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.spatial.transform import Rotation
 
 from demoforge.core import Observation, Pose, Scene
+from demoforge.core.camera import CameraView, check_image_size
 from demoforge.core.demo import ACTION_DIM
 from demoforge.envs.base import SceneEpisodes, TaskSpec
 from demoforge.envs.quiet import c_output_silenced
@@ -59,6 +60,9 @@ class CameraConfig:
     width: int = 128
     height: int = 128
     name: str = "overview"
+
+    def __post_init__(self) -> None:
+        check_image_size(self.width, self.height)
 
 
 def yaw_pose(x: float, y: float, z: float, yaw: float) -> Pose:
@@ -197,6 +201,10 @@ class SuiteTask(SceneEpisodes):
         position = self.spec.workspace.clip(goal[:3])
         rotvec = Rotation.from_quat(goal[3:7]).as_rotvec()
         self._env.step(np.concatenate([position, rotvec, [np.clip(goal[7], -1.0, 1.0)]]))
+        # mj_step leaves body poses one physics step behind the joints; a forward pass makes the
+        # observation and the image those of the state reached (the dynamics are unchanged, and
+        # a frame drawn later from the joints alone is the same, pixel for pixel)
+        self.sim.forward()
         self.after_step()
         self._step += 1
         return self.observe(render=self.render_every_step)
@@ -212,6 +220,43 @@ class SuiteTask(SceneEpisodes):
         c = self.camera
         image = self.sim.render(width=c.width, height=c.height, camera_name=c.name)
         return np.ascontiguousarray(image[::-1], dtype=np.uint8)  # OpenGL rows run bottom-up
+
+    def render_view(self, view: CameraView) -> NDArray[np.uint8]:
+        """RGB image ``(H, W, 3)`` from ``view``: the overview camera, moved there for the frame."""
+        model = self.sim.model
+        camera = model.camera_name2id(self.camera.name)
+        kept = (model.cam_pos[camera].copy(), model.cam_quat[camera].copy(), model.cam_fovy[camera])
+        # the overview camera hangs from the world body: its pose is in the world frame
+        model.cam_pos[camera] = view.eye
+        model.cam_quat[camera] = view.rotation().as_quat(scalar_first=True)
+        model.cam_fovy[camera] = view.fov
+        try:
+            self.sim.forward()
+            image = self.sim.render(
+                width=view.width, height=view.height, camera_name=self.camera.name
+            )
+        finally:
+            model.cam_pos[camera], model.cam_quat[camera], model.cam_fovy[camera] = kept
+            self.sim.forward()
+        return np.ascontiguousarray(image[::-1], dtype=np.uint8)
+
+    def pose_snapshot(self) -> tuple[NDArray[np.float64], ...]:
+        """Joint positions, mocap poses and geom colours (a task may colour a geom by state)."""
+        data, model = self.sim.data, self.sim.model
+        return (
+            data.qpos.copy(),
+            data.mocap_pos.copy(),
+            data.mocap_quat.copy(),
+            model.geom_rgba.copy(),
+        )
+
+    def show_snapshot(self, snapshot: object) -> None:
+        """Set the state of ``snapshot`` (of :meth:`pose_snapshot`) and recompute the poses."""
+        qpos, mocap_pos, mocap_quat, geom_rgba = cast(tuple[NDArray[np.float64], ...], snapshot)
+        data, model = self.sim.data, self.sim.model
+        data.qpos[:], data.mocap_pos[:], data.mocap_quat[:] = qpos, mocap_pos, mocap_quat
+        model.geom_rgba[:] = geom_rgba
+        self.sim.forward()
 
     def close(self) -> None:
         """Release the simulator and its renderer."""
