@@ -839,6 +839,73 @@ def export(
 
 
 @command()
+def render(
+    path: Annotated[Path, typer.Argument(help="HDF5 dataset, e.g. a run's demos.hdf5.")],
+    output: Annotated[
+        Path, typer.Option("--out", "-o", help="HDF5 file to write (DATASET is only read).")
+    ],
+    camera: Annotated[
+        str,
+        typer.Option(
+            "--camera",
+            "-c",
+            help="A camera of the task (see `demoforge tasks`), or with --camera-pose the name "
+            "of the new one. Its images are added, or replaced where the dataset has them.",
+        ),
+    ] = "overview",
+    camera_pose: Annotated[
+        str | None,
+        typer.Option(
+            "--camera-pose",
+            metavar="EX,EY,EZ,TX,TY,TZ",
+            help="A new viewpoint: the camera's eye and the point it looks at, world frame [m].",
+        ),
+    ] = None,
+    fov: Annotated[
+        float,
+        typer.Option(
+            "--fov", min=1, max=170, help="Vertical field of view of --camera-pose [deg]."
+        ),
+    ] = 60.0,
+    size: Annotated[
+        int, typer.Option("--size", min=1, help="Image width and height [px], at most 1024.")
+    ] = 128,
+    workers: Annotated[
+        int, typer.Option("--workers", "-w", min=1, help="Processes drawing demos in parallel.")
+    ] = 1,
+) -> None:
+    """Draw a camera's images into a copy of a dataset, by replaying each demo.
+
+    Each demo's stored actions are replayed from its stored scene; a demo whose replay strays
+    from its stored states is an error, and nothing is written. Train on a new viewpoint
+    without generating again.
+    """
+    from demoforge.core.camera import CameraView, check_image_size
+    from demoforge.data.render import render_dataset
+
+    view: str | CameraView = camera
+    try:
+        check_image_size(size, size)
+        if camera_pose is not None:
+            view = CameraView.parse(camera, camera_pose, fov=fov, width=size, height=size)
+    except ValueError as exc:
+        raise DemoforgeError(f"invalid settings: {exc}") from None
+    with _progress() as progress:
+        bar = progress.add_task(f"drawing {camera} for {path.name}", total=None)
+        n_demos = render_dataset(
+            path,
+            output,
+            view,
+            size=(size, size),
+            workers=workers,
+            on_demo=lambda done, total: progress.update(bar, completed=done, total=total),
+        )
+    out.print(
+        f"drew {camera} ({size}x{size}) for {counted(n_demos, 'demo')} -> {output}", markup=False
+    )
+
+
+@command()
 def report(
     run_dir: Annotated[Path, typer.Argument(help="Run folder (the --out of `generate`).")],
 ) -> None:

@@ -82,6 +82,7 @@ LIBRARY_ERRORS: dict[str, tuple[list[str], str]] = {
     "generate": (["-t", "stack", "-s", MISSING, "-n", "1", "-o", "r"], "not found"),
     "llm-check": (["--llm-base-url", "http://127.0.0.1:9/v1", "--llm-timeout", "1"], "reach"),
     "export": ([MISSING, "--format", "robomimic", "--out", "o"], "not found"),
+    "render": ([MISSING, "--out", "o.hdf5"], "not found"),
     "report": (["no-such-run"], "not found"),
     "video": ([MISSING, "--demo", "0"], "not found"),
     "train": (["--data", MISSING, "--out", "p"], "not found"),

@@ -4,10 +4,13 @@ from __future__ import annotations
 
 import re
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.spatial.transform import Rotation
+
+if TYPE_CHECKING:
+    from scipy.spatial.transform import Rotation
 
 CAMERA_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_-]{0,63}")  # it names a dataset key and folders
 MAX_IMAGE_SIDE = 1024  # [px] a frame is kept per step: 1024 x 1024 is 3 MB of it already
@@ -69,6 +72,8 @@ class CameraView:
 
     def rotation(self) -> Rotation:
         """The camera frame in the world: x right, y up, looking along -z (OpenGL, MuJoCo)."""
+        from scipy.spatial.transform import Rotation  # not at import: the CLI reads this module
+
         back = np.asarray(self.eye, float) - np.asarray(self.target, float)
         z = back / np.linalg.norm(back)
         x = np.cross([0.0, 0.0, 1.0], z)

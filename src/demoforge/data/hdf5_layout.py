@@ -139,6 +139,27 @@ def _iter_demos(path: str | os.PathLike[str], names: list[str], env_name: str) -
             yield _read(data, name, env_name, path)
 
 
+@dataclass(frozen=True)
+class DatasetHeader:
+    """What a dataset says of itself beside its demos: ``env_args`` and the filter keys."""
+
+    env_args: dict[str, Any]
+    masks: dict[str, tuple[str, ...]]
+
+
+def dataset_header(path: str | os.PathLike[str]) -> DatasetHeader:
+    """The ``env_args`` attribute and the ``mask`` filter keys of the dataset at ``path``."""
+    with _open_data(path) as data, _as_dataset_error(f"dataset {path}"):
+        env_args = _env_args(data, path)
+        mask = data.file.get("mask")
+        masks = {}
+        if isinstance(mask, h5py.Group):
+            for key, names in mask.items():
+                if isinstance(names, h5py.Dataset) and names.ndim == 1:
+                    masks[key] = tuple(bytes(n).decode("utf-8") for n in names[()])
+        return DatasetHeader(env_args, masks)
+
+
 @contextmanager
 def stored_demo(path: str | os.PathLike[str]) -> Iterator[tuple[h5py.Group, str, int, bool]]:
     """The group of the one demo in the file at ``path``, its task, length and success flag."""

@@ -11,7 +11,7 @@ from __future__ import annotations
 import contextlib
 import json
 import os
-from collections.abc import Iterable, Mapping
+from collections.abc import Collection, Iterable, Mapping
 from pathlib import Path
 from types import TracebackType
 from typing import Any, NamedTuple
@@ -39,7 +39,8 @@ class DatasetWriter:
     Use as a context manager. Each demo is written to disk as soon as it is added (only
     names and flags stay in memory). On a clean exit the masks and totals are written and
     the temporary file is renamed onto ``path``; on an exception it is deleted and any
-    existing file at ``path`` is left untouched. ``rng`` draws the train/valid split.
+    existing file at ``path`` is left untouched. ``rng`` draws the train/valid split, unless
+    ``valid`` names the validation demos (a copy of a dataset keeps the split of the original).
     """
 
     def __init__(
@@ -50,6 +51,7 @@ class DatasetWriter:
         *,
         env_name: str | None = None,
         valid_fraction: float = 0.1,
+        valid: Collection[str] | None = None,
     ) -> None:
         if not 0.0 <= valid_fraction < 1.0:
             raise ValueError(f"valid_fraction must be in [0, 1), got {valid_fraction}")
@@ -61,6 +63,7 @@ class DatasetWriter:
         self.env_name = env_name
         self._rng = rng
         self._valid_fraction = valid_fraction
+        self._valid = None if valid is None else frozenset(valid)
         self._records: list[_Record] = []
         self._output: AtomicOutput | None = None
         self._file: h5py.File | None = None
@@ -167,9 +170,11 @@ class DatasetWriter:
 
     def _write_masks(self, mask: h5py.Group) -> None:
         names = [record.name for record in self._records]
-        order = self._rng.permutation(len(names))
-        n_valid = int(self._valid_fraction * len(names))
-        valid = {names[i] for i in order[:n_valid]}
+        if self._valid is None:
+            order = self._rng.permutation(len(names))
+            valid = {names[i] for i in order[: int(self._valid_fraction * len(names))]}
+        else:
+            valid = set(self._valid)
         masks = {
             "successful": [r.name for r in self._records if r.success],
             "train": [name for name in names if name not in valid],

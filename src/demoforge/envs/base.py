@@ -82,7 +82,8 @@ class TaskEnv(Protocol):
     gripper command in [-1, 1], -1 open); each env turns them into its own controller's
     command. ``reset`` samples a scene from ``seed``; ``reset_to`` restores a stored one exactly.
     Constructors take ``render_on_reset`` (default true): whether the first observation of an
-    episode carries the camera images (planning that doesn't look at them can skip them).
+    episode carries the camera images (planning that doesn't look at them can skip them), and
+    a simulated task's take ``image_size``: ``(width, height)`` of its cameras' images [px].
     """
 
     spec: TaskSpec

@@ -6,6 +6,7 @@ base at x = -0.6 m, panda-gym's end-effector IK with the gripper pointing down.
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import os
 import re
@@ -109,9 +110,14 @@ class BlockWorld(SceneEpisodes):
         camera: CameraConfig | None = None,
         render_every_step: bool = False,
         render_on_reset: bool = True,
+        image_size: tuple[int, int] | None = None,
     ) -> None:
         self.gains = gains or PGainConfig()
         self.camera = camera or CameraConfig()
+        if image_size is not None:  # (width, height) [px] of the named cameras' images
+            self.camera = dataclasses.replace(
+                self.camera, width=image_size[0], height=image_size[1]
+            )
         self.render_every_step = render_every_step
         self.render_on_reset = render_on_reset
         self._build_world()

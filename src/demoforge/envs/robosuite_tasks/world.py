@@ -12,6 +12,7 @@ MuJoCo's quaternions are ``wxyz``; converted here, at the boundary.
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 import os
 import xml.etree.ElementTree as ET
@@ -126,12 +127,17 @@ class SuiteTask(SceneEpisodes):
         camera: CameraConfig | None = None,
         render_every_step: bool = False,
         render_on_reset: bool = True,
+        image_size: tuple[int, int] | None = None,
     ) -> None:
         if self.distribution not in DISTRIBUTIONS:
             raise ValueError(
                 f"distribution must be one of {DISTRIBUTIONS}, got {self.distribution!r}"
             )
         self.camera = camera or CameraConfig()
+        if image_size is not None:  # (width, height) [px] of the named cameras' images
+            self.camera = dataclasses.replace(
+                self.camera, width=image_size[0], height=image_size[1]
+            )
         self.render_every_step = render_every_step
         self.render_on_reset = render_on_reset
         self._pending: Scene | None = None
