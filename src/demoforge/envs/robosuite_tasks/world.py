@@ -61,6 +61,9 @@ class CameraConfig:
     width: int = 128
     height: int = 128
     name: str = "overview"
+    # The table's mirror finish makes MuJoCo draw the scene twice (59 ms a 128 x 128 frame on
+    # llvmpipe, 37 ms without); at these sizes it shows as nothing (results/rendering.md)
+    reflections: bool = False
 
     def __post_init__(self) -> None:
         check_image_size(self.width, self.height)
@@ -160,6 +163,8 @@ class SuiteTask(SceneEpisodes):
             )
         self.sim = self._env.sim
         self._robot = self._env.robots[0]
+        if not self.camera.reflections:
+            self.sim.model.mat_reflectance[:] = 0.0
 
     # -- subclass hooks -----------------------------------------------------------------------
     @abstractmethod
