@@ -2,9 +2,16 @@
 
 from __future__ import annotations
 
+import signal
 import subprocess
 import sys
 from pathlib import Path
+
+
+def with_ctrl_c() -> None:
+    """``preexec_fn`` of a child that must see SIGINT: a shell's background job (``cmd &``,
+    ``nohup``) ignores it, and the child would inherit that from the test run."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
 
 
 def run_cli(*args: str | Path, cwd: Path | None = None) -> subprocess.CompletedProcess[str]:

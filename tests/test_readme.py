@@ -14,6 +14,7 @@ import sys
 import textwrap
 from pathlib import Path
 
+import h5py
 import pytest
 
 README = Path(__file__).resolve().parents[1] / "README.md"
@@ -73,7 +74,7 @@ def exported(clone: Path) -> Path:
 
 def test_the_readme_has_the_examples_this_file_runs() -> None:
     assert len(blocks("Quick start", "bash")) == 2
-    assert len(blocks("Export, report, video", "bash")) == 3
+    assert len(blocks("Export, report, video", "bash")) == 4
     assert len(blocks("Export, report, video", "python")) == 2
 
 
@@ -87,6 +88,10 @@ def test_export_report_and_video_run_as_written(exported: Path) -> None:
     assert (exported / "export" / "stack-lerobot" / "meta" / "info.json").is_file()
     assert (exported / "runs" / "stack" / "report.html").is_file()
     assert (exported / "runs" / "stack-images" / "videos" / "demo_2.mp4").stat().st_size > 0
+    with h5py.File(exported / "runs" / "stack-images" / "demos-side.hdf5", "r") as f:
+        assert {"overview_image", "side_image"} <= set(f["data/demo_0/obs"])
+    with h5py.File(exported / "runs" / "stack-images" / "demos-256.hdf5", "r") as f:
+        assert f["data/demo_0/obs/overview_image"].shape[1:] == (256, 256, 3)
 
 
 def _snippet(word: str) -> str:

@@ -10,7 +10,7 @@ import time
 from collections.abc import Callable
 from pathlib import Path
 
-from clitools import run_cli
+from clitools import run_cli, with_ctrl_c
 
 
 def interrupt_when(args: list[str | Path], ready: Callable[[], bool], cwd: Path) -> tuple[int, str]:
@@ -21,6 +21,7 @@ def interrupt_when(args: list[str | Path], ready: Callable[[], bool], cwd: Path)
         stdout=subprocess.DEVNULL,
         stderr=subprocess.PIPE,
         text=True,
+        preexec_fn=with_ctrl_c,
     )
     deadline = time.monotonic() + 240
     while not ready() and process.poll() is None and time.monotonic() < deadline:

@@ -109,3 +109,22 @@ def test_the_dataset_itself_is_never_the_output(runs: dict[str, Path]) -> None:
     before = _bytes(runs["plain"])
     assert_one_error_line(run_cli("render", runs["plain"], "--out", runs["plain"]), "new file")
     assert _bytes(runs["plain"]) == before
+
+
+def test_images_change_no_decision_of_the_run(runs: dict[str, Path]) -> None:
+    """The same seed with and without --images: the same attempts, outcomes and actions."""
+    from demoforge.data.hdf5_layout import iter_demos
+    from demoforge.generate.store import RunStore
+
+    def journal(run: Path) -> list[tuple[object, ...]]:
+        records = RunStore(run.parent).records()
+        arms: dict[str, int] = {}  # ids hash an annotation's creation time: number them instead
+        return [
+            (r.attempt, r.kind, arms.setdefault(r.annotation_id, len(arms)), r.scene_seed,
+             r.success, r.failure)
+            for r in records
+        ]  # fmt: skip
+
+    assert journal(runs["images"]) == journal(runs["plain"])
+    for a, b in zip(iter_demos(runs["images"]), iter_demos(runs["plain"]), strict=True):
+        assert np.array_equal(a.actions, b.actions) and np.array_equal(a.eef_poses, b.eef_poses)

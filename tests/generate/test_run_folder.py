@@ -17,7 +17,7 @@ from pathlib import Path
 
 import pytest
 
-from clitools import assert_one_error_line, run_cli
+from clitools import assert_one_error_line, run_cli, with_ctrl_c
 from demoforge.data import dataset_summary, iter_demos
 from demoforge.data.hdf5_layout import read_demo
 from demoforge.generate.store import AttemptRecord, RunStore, RunStoreError
@@ -75,7 +75,8 @@ def test_a_second_process_on_a_running_run_is_refused(
 ) -> None:
     out = tmp_path / "run"
     first = subprocess.Popen(_generate(source_file("stack", 0), out), stderr=subprocess.PIPE,
-                             stdout=subprocess.DEVNULL, text=True)  # fmt: skip
+                             stdout=subprocess.DEVNULL, text=True,
+                             preexec_fn=with_ctrl_c)  # fmt: skip
     try:
         _wait_for(lambda: _successes(out) >= 1, first, 120)
         second = run_cli(*_generate(source_file("stack", 0), out, "--resume")[3:])
