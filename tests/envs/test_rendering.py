@@ -23,7 +23,7 @@ def _states(demo: object) -> np.ndarray:
     )
 
 
-def test_the_simply_drawn_panda_moves_exactly_as_panda_gyms(
+def test_the_world_as_drawn_moves_exactly_as_panda_gyms(
     source_file: Callable[[str, int], Path], monkeypatch: pytest.MonkeyPatch
 ) -> None:
     source = next(iter(iter_demos(source_file("stack", 0))))
@@ -34,6 +34,7 @@ def test_the_simply_drawn_panda_moves_exactly_as_panda_gyms(
     from panda_gym.envs.robots.panda import Panda
 
     monkeypatch.setattr(world, "_simply_drawn_panda", lambda: Panda)
+    monkeypatch.setattr(world.BlockWorld, "_draw_fewer_triangles", lambda self: None)
     env = make_env("stack", render_on_reset=False)
     theirs = execute_actions(env, source.scene, source.actions)
     env.close()

@@ -31,6 +31,17 @@ BLOCK_SIZE = 0.04  # [m] edge of every cube
 GREEN = (0.1, 0.9, 0.1)
 BLUE = (0.1, 0.1, 0.9)
 GHOST_ALPHA = 0.3
+TABLE = (1.1, 0.7, 0.4)  # [m] length (x), width (y), height: panda-gym's table, top at z = 0
+TABLE_RGB = (0.95, 0.95, 0.95)  # panda-gym's table colour
+# The table's faces as (outward normal, corners counter-clockwise seen from outside), in units
+# of its half extents; the bottom is left out
+_BOX_FACES_BUT_THE_BOTTOM = (
+    ((0, 0, 1), ((-1, -1, 1), (1, -1, 1), (1, 1, 1), (-1, 1, 1))),
+    ((1, 0, 0), ((1, -1, -1), (1, 1, -1), (1, 1, 1), (1, -1, 1))),
+    ((-1, 0, 0), ((-1, 1, -1), (-1, -1, -1), (-1, -1, 1), (-1, 1, 1))),
+    ((0, 1, 0), ((1, 1, -1), (-1, 1, -1), (-1, 1, 1), (1, 1, 1))),
+    ((0, -1, 0), ((-1, -1, -1), (1, -1, -1), (1, -1, 1), (-1, -1, 1))),
+)
 # The floor as the Tiny renderer draws panda-gym's dark plane (rgba 0.15) under its light. The
 # plane itself is not drawn: a 6 m box costs the renderer more than the whole arm, and the
 # pixels nothing covers (segmentation -1) get this colour instead, which looks the same.
@@ -144,13 +155,39 @@ class BlockWorld(SceneEpisodes):
         )
         with self.sim.no_rendering():
             self.sim.create_plane(z_offset=-0.4)
-            self.sim.physics_client.changeVisualShape(
-                self.sim._bodies_idx["plane"], -1, rgbaColor=[0.0, 0.0, 0.0, 0.0]
-            )
-            self.sim.create_table(length=1.1, width=0.7, height=0.4, x_offset=-0.3)
+            self.sim.create_table(length=TABLE[0], width=TABLE[1], height=TABLE[2], x_offset=-0.3)
             self._build_bodies()
+            self._draw_fewer_triangles()
         self.robot.reset()
         self._fresh = True
+
+    def _draw_fewer_triangles(self) -> None:
+        """Draw the floor as background and the table without its bottom.
+
+        No camera above the floor sees the bottom, but the Tiny renderer culls no faces: it
+        cost 0.5 ms a frame. The table drawn is a body with no collision shape, and the box
+        that collides is hidden: the physics is as built.
+        """
+        import pybullet as p
+
+        client = self.sim.physics_client
+        for body in ("plane", "table"):
+            client.changeVisualShape(self.sim._bodies_idx[body], -1, rgbaColor=[0.0, 0.0, 0.0, 0.0])
+        half = np.asarray(TABLE) / 2
+        vertices, normals, indices = [], [], []
+        for normal, corners in _BOX_FACES_BUT_THE_BOTTOM:
+            indices += [len(vertices) + i for i in (0, 1, 2, 0, 2, 3)]
+            vertices += [list(np.asarray(corner) * half) for corner in corners]
+            normals += [list(normal)] * 4
+        shape = client.createVisualShape(
+            p.GEOM_MESH,
+            vertices=vertices,
+            indices=indices,
+            normals=normals,
+            rgbaColor=[*TABLE_RGB, 1.0],
+            specularColor=[0.0, 0.0, 0.0],
+        )
+        client.createMultiBody(0.0, -1, shape, [-0.3, 0.0, -TABLE[2] / 2])
 
     # -- subclass hooks -----------------------------------------------------------------------
     @abstractmethod
