@@ -2,11 +2,12 @@
 
     python benchmarks/rendering.py
 
-Block tasks (pybullet): the Tiny renderer with panda-gym's own Panda meshes, with and without
-shadows and the segmentation mask; with the Panda drawn by its collision meshes (what
-demoforge draws), with the floor drawn or filled in as background (demoforge's default); and
-pybullet's EGL plugin on Mesa's llvmpipe. robosuite tasks (MuJoCo): EGL and OSMesa (both on
-llvmpipe), with the table's reflection (robosuite's look) and without (demoforge's).
+Block tasks (pybullet): the Tiny renderer on panda-gym's world as it builds it, with and
+without shadows and the segmentation mask; with the Panda drawn by its collision meshes, then
+the floor filled in as background, then the table drawn without its bottom (demoforge's
+default, all three); and pybullet's EGL plugin on Mesa's llvmpipe. robosuite tasks (MuJoCo):
+EGL and OSMesa (both on llvmpipe), with the table's reflection (robosuite's look) and without
+(demoforge's).
 
 Each case draws the same mid-episode state of the stack (or coffee) expert demo; a frame of
 each at 128 px is saved beside the table, to check by eye. Run it on an otherwise idle machine.
@@ -30,13 +31,14 @@ import numpy as np
 
 SIZES = (84, 128, 256)
 BLOCK_CASES = (
-    "tiny, panda-gym meshes",
-    "tiny, panda-gym meshes, no shadows",
-    "tiny, panda-gym meshes, no segmentation mask",
-    "tiny, collision meshes, floor drawn",
-    "tiny, collision meshes, floor as background (default)",
-    "EGL plugin, panda-gym meshes",
-    "EGL plugin, collision meshes",
+    "tiny, panda-gym's world",
+    "tiny, panda-gym's world, no shadows",
+    "tiny, panda-gym's world, no segmentation mask",
+    "tiny, Panda by its collision meshes",
+    "tiny, Panda by its collision meshes, floor as background",
+    "tiny, Panda by its collision meshes, floor as background, table without its bottom (default)",
+    "EGL plugin, panda-gym's world",
+    "EGL plugin, Panda by its collision meshes",
 )
 MUJOCO_CASES = ("reflection", "no reflection (default)")
 
@@ -57,6 +59,11 @@ def _load_egl_plugin_on_connect() -> None:
     PyBullet.__init__ = connect_with_egl  # type: ignore[method-assign]
 
 
+def _hide_floor(env: object) -> None:
+    client = env.sim.physics_client  # type: ignore[attr-defined]
+    client.changeVisualShape(env.sim._bodies_idx["plane"], -1, rgbaColor=[0, 0, 0, 0])  # type: ignore[attr-defined]
+
+
 def _time_ms(draw: Callable[[], np.ndarray], frames: int) -> tuple[float, np.ndarray]:
     image = draw()  # warm: the first frame builds caches
     start = time.perf_counter()
@@ -73,10 +80,15 @@ def block_case(case: str, frames: int) -> dict[str, object]:
     from demoforge.envs import make_env
     from demoforge.envs.blocks import world
 
-    if "panda-gym meshes" in case:
+    if "panda-gym's world" in case:
         from panda_gym.envs.robots.panda import Panda
 
         world._simply_drawn_panda = lambda: Panda  # type: ignore[assignment]
+    if "(default)" not in case:  # the world as panda-gym builds it, but for the Panda
+        hide_floor = "floor as background" in case
+        world.BlockWorld._draw_fewer_triangles = (  # type: ignore[method-assign]
+            lambda self: _hide_floor(self) if hide_floor else None
+        )
     if case.startswith("EGL"):
         _load_egl_plugin_on_connect()
     env = make_env("stack", render_on_reset=False)
@@ -85,9 +97,6 @@ def block_case(case: str, frames: int) -> dict[str, object]:
     for action in demo.actions[:60]:
         env.step(action)
     client = env.sim.physics_client  # type: ignore[attr-defined]
-    if "floor as background" not in case:
-        plane = env.sim._bodies_idx["plane"]  # type: ignore[attr-defined]
-        client.changeVisualShape(plane, -1, rgbaColor=[0.15, 0.15, 0.15, 1.0])
     renderer = p.ER_BULLET_HARDWARE_OPENGL if case.startswith("EGL") else p.ER_TINY_RENDERER
     c = env.camera  # type: ignore[attr-defined]
     view = client.computeViewMatrixFromYawPitchRoll(c.target, c.distance, c.yaw, c.pitch, 0, 2)
@@ -99,7 +108,7 @@ def block_case(case: str, frames: int) -> dict[str, object]:
     ms, frame = {}, None
     for size in SIZES:
         proj = client.computeProjectionMatrixFOV(c.fov, 1.0, 0.05, 5.0)
-        if "floor as background" in case:
+        if case.startswith("tiny") and not options:  # the env's own render (its floor fill)
             env.camera = dataclasses.replace(c, width=size, height=size)  # type: ignore[attr-defined]
             draw = env.render
         else:
