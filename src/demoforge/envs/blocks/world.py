@@ -174,10 +174,12 @@ class BlockWorld(SceneEpisodes):
         for body in ("plane", "table"):
             client.changeVisualShape(self.sim._bodies_idx[body], -1, rgbaColor=[0.0, 0.0, 0.0, 0.0])
         half = np.asarray(TABLE) / 2
-        vertices, normals, indices = [], [], []
+        vertices: list[list[float]] = []
+        normals: list[list[int]] = []
+        indices: list[int] = []
         for normal, corners in _BOX_FACES_BUT_THE_BOTTOM:
             indices += [len(vertices) + i for i in (0, 1, 2, 0, 2, 3)]
-            vertices += [list(np.asarray(corner) * half) for corner in corners]
+            vertices += [(np.asarray(corner) * half).tolist() for corner in corners]
             normals += [list(normal)] * 4
         shape = client.createVisualShape(
             p.GEOM_MESH,
