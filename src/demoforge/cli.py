@@ -186,7 +186,7 @@ def record(
         Path | None,
         typer.Option(
             "--scene",
-            help='JSON {"objects": {NAME: [x,y,z] or [x,y,z,qx,qy,qz,qw]}} placing the '
+            help='JSON {"objects": {NAME: \\[x,y,z] or \\[x,y,z,qx,qy,qz,qw]}} placing the '
             "task's objects; required with --from-trajectory. With --from-rgbd: fixed poses of "
             "the objects perception does not look for (e.g. a goal marker).",
         ),
@@ -195,7 +195,7 @@ def record(
         bool,
         typer.Option(
             "--gripper-width",
-            help="Read the CSV's gripper column as finger width [m], not a command in [-1, 1].",
+            help="Read the CSV's gripper column as finger width (m), not a command in [-1, 1].",
         ),
     ] = False,
     from_rgbd: Annotated[
@@ -840,7 +840,7 @@ def export(
 
 @command()
 def render(
-    path: Annotated[Path, typer.Argument(help="HDF5 dataset, e.g. a run's demos.hdf5.")],
+    dataset: Annotated[Path, typer.Argument(help="HDF5 dataset, e.g. a run's demos.hdf5.")],
     output: Annotated[
         Path, typer.Option("--out", "-o", help="HDF5 file to write (DATASET is only read).")
     ],
@@ -858,17 +858,17 @@ def render(
         typer.Option(
             "--camera-pose",
             metavar="EX,EY,EZ,TX,TY,TZ",
-            help="A new viewpoint: the camera's eye and the point it looks at, world frame [m].",
+            help="A new viewpoint: the camera's eye and the point it looks at, world frame (m).",
         ),
     ] = None,
     fov: Annotated[
         float,
         typer.Option(
-            "--fov", min=1, max=170, help="Vertical field of view of --camera-pose [deg]."
+            "--fov", min=1, max=170, help="Vertical field of view of --camera-pose (degrees)."
         ),
     ] = 60.0,
     size: Annotated[
-        int, typer.Option("--size", min=1, help="Image width and height [px], at most 1024.")
+        int, typer.Option("--size", min=1, help="Image width and height (px), at most 1024.")
     ] = 128,
     workers: Annotated[
         int, typer.Option("--workers", "-w", min=1, help="Processes drawing demos in parallel.")
@@ -891,9 +891,9 @@ def render(
     except ValueError as exc:
         raise DemoforgeError(f"invalid settings: {exc}") from None
     with _progress() as progress:
-        bar = progress.add_task(f"drawing {camera} for {path.name}", total=None)
+        bar = progress.add_task(f"drawing {camera} for {dataset.name}", total=None)
         n_demos = render_dataset(
-            path,
+            dataset,
             output,
             view,
             size=(size, size),
@@ -1003,7 +1003,7 @@ def train(
         typer.Option(
             "--eef-shift",
             min=0.0,
-            help="Std [m] of the corrective shift of the observed end effector, goals kept "
+            help="Std (m) of the corrective shift of the observed end effector, goals kept "
             "(default 0.01; 0 turns it off).",
         ),
     ] = None,

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 import pytest
@@ -119,3 +120,12 @@ def test_help_names_arguments_as_click_does(
     arguments = [p.name.upper() for p in COMMANDS[name].params if p.param_type_name == "argument"]
     assert code == 0 and "<bool>" not in page
     assert "{" not in usage and all(a in usage for a in arguments), usage
+
+
+@pytest.mark.parametrize("name", sorted(COMMANDS))
+def test_no_help_text_is_eaten_as_rich_markup(name: str) -> None:
+    """Rich reads ``[m]`` or ``[x,y,z]`` as a style tag and drops it: write ``(m)``, ``\\[``."""
+    texts = [COMMANDS[name].help or ""] + [
+        getattr(p, "help", None) or "" for p in COMMANDS[name].params
+    ]
+    assert not [t for t in texts if re.search(r"(?<!\\)\[[a-z]", t)]
