@@ -6,10 +6,12 @@ errors become one line on stderr and exit code 2 (Ctrl-C: 130); nothing else is 
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import json
 import signal
 import sys
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Annotated, Any
 
@@ -247,15 +249,15 @@ def record(
             successes.append(bool(demo.success))
             progress.advance(bar)
 
-        try:
+        with _ctrl_c_says(  # the file is written whole or not at all
+            lambda: (
+                f"interrupted after {len(successes)} of {counted(num, 'demo')}; nothing "
+                f"written to {output}"
+            )
+        ):
             count = sources.write_source_dataset(
                 output, task, sources.record_expert_demos(task, num, seed), seed, on_demo=advance
             )
-        except KeyboardInterrupt:  # the file is written whole or not at all
-            raise Interrupted(
-                f"interrupted after {len(successes)} of {counted(num, 'demo')}; nothing written "
-                f"to {output}"
-            ) from None
     out.print(
         f"recorded {counted(count, f'{task} demo')} ({sum(successes)} successful) -> {output}",
         markup=False,
@@ -723,13 +725,13 @@ def generate(
                 description=f"generating {task}: {stats['attempts']} attempts, {rate:.0%} success",
             )
 
-        try:
-            result = run_generation(config, resume=resume, on_progress=show)
-        except KeyboardInterrupt:
-            raise Interrupted(
+        with _ctrl_c_says(
+            lambda: (
                 f"interrupted after {saved[0]} of {counted(num_demos, 'demo')}; "
-                f"rerun with --resume to continue"
-            ) from None
+                "rerun with --resume to continue"
+            )
+        ):
+            result = run_generation(config, resume=resume, on_progress=show)
     if result.aborted:
         raise DemoforgeError(result.message)
     _report_generation(result)
@@ -1208,6 +1210,26 @@ def _config(config_class: Any, /, **fields: Any) -> Any:
 def _fail(message: str, code: int = 2) -> None:
     err.print(f"[red]error:[/] {escape(message)}", highlight=False, soft_wrap=True)
     sys.exit(code)
+
+
+@contextlib.contextmanager
+def _ctrl_c_says(message: Callable[[], str]) -> Iterator[None]:
+    """Turn Ctrl-C (or SIGTERM) into :class:`Interrupted` with ``message()``.
+
+    Also when a C extension wrapped it: a KeyboardInterrupt raised while numba loads its cached
+    kernel comes out as a SystemError caused by it.
+    """
+    try:
+        yield
+    except BaseException as exc:
+        chain: list[BaseException] = []
+        link: BaseException | None = exc
+        while link is not None and link not in chain:
+            chain.append(link)
+            link = link.__cause__ or link.__context__
+        if not any(isinstance(link, KeyboardInterrupt) for link in chain):
+            raise
+        raise Interrupted(message()) from None
 
 
 def _terminate(signum: int, frame: Any) -> None:

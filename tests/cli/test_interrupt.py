@@ -61,3 +61,19 @@ def test_ctrl_c_in_record_writes_nothing(tmp_path: Path) -> None:
     assert code == 130 and stderr.strip().startswith("interrupted"), stderr
     assert stderr.strip().endswith("nothing written to s.hdf5") and len(stderr.splitlines()) == 1
     assert not (tmp_path / "s.hdf5").exists()
+
+
+def test_ctrl_c_wrapped_by_a_c_extension_is_still_an_interruption() -> None:
+    """numba, loading a cached kernel when Ctrl-C comes, raises a SystemError caused by it."""
+    import pytest
+
+    from demoforge.cli import _ctrl_c_says
+    from demoforge.errors import Interrupted
+
+    with pytest.raises(Interrupted, match="stopped"), _ctrl_c_says(lambda: "stopped"):
+        try:
+            raise KeyboardInterrupt
+        except KeyboardInterrupt as exc:
+            raise SystemError("returned a result with an exception set") from exc
+    with pytest.raises(ValueError), _ctrl_c_says(lambda: "stopped"):
+        raise ValueError("not an interruption")
