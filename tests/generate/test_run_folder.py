@@ -189,14 +189,17 @@ def test_an_annotation_that_could_not_be_made_is_no_rollout() -> None:
     from demoforge.generate.loop import RunState
     from demoforge.generate.stats import run_stats
 
-    made = AttemptRecord(0, "new", "a", 0, True, shard="shards/attempt_000000.hdf5")
-    unmade = AttemptRecord(1, "new", "b", 1, False, failure="annotation: no usable reply")
+    made = AttemptRecord(0, "new", "a", 0, True, shard="shards/attempt_000000.hdf5", llm_s=1.5)
+    unmade = AttemptRecord(
+        1, "new", "b", 1, False, failure="annotation: no usable reply", llm_s=2.0
+    )
     state = RunState.from_records([made, unmade])
     assert state.bandit == RunState.from_records([made]).bandit  # P_add untouched
     stats = run_stats(state.records, state.arms, state.bandit, 1.0, 0.1, 1)
     assert stats["attempts"] == 1 and stats["annotation_failures"] == 1
     assert stats["success_rate"] == 1.0 and stats["first_try"]["success_rate"] == 1.0
     assert stats["failures"] == {"annotation": 1}
+    assert stats["time_s"]["llm"] == 3.5  # the failed annotation's LLM calls took time too
 
 
 def test_the_local_ray_instance_asks_a_token_of_whoever_connects(

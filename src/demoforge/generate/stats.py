@@ -79,9 +79,10 @@ def run_stats(
         means = state.posterior_means()
         best_id = arms[int(means.argmax())]
         best = {"annotation_id": best_id, "posterior_mean": float(means.max()), **table[best_id]}
-    sim = sum(r.sim_s for r in rollouts)
-    plan = sum(r.plan_s for r in rollouts)
-    llm = sum(r.llm_s for r in rollouts)
+    # times over every attempt: an annotation that could not be made still spent LLM seconds
+    sim = sum(r.sim_s for r in records)
+    plan = sum(r.plan_s for r in records)
+    llm = sum(r.llm_s for r in records)
     return {
         "attempts": len(rollouts),
         "annotation_failures": len(records) - len(rollouts),
