@@ -87,13 +87,7 @@ class DatasetWriter:
         """Write ``demo`` as the next ``data/demo_<i>`` group; return that name."""
         if self._file is None:
             raise RuntimeError("DatasetWriter.add() called outside its `with` block")
-        if self.env_name is None:
-            self.env_name = demo.task
-        if demo.task != self.env_name:
-            raise DatasetError(
-                f"demo for task {demo.task!r} cannot go into {self.path}, a dataset for "
-                f"task {self.env_name!r}"
-            )
+        self._check_task(demo.task, "demo")
         name = f"demo_{len(self._records)}"
         data = self._file["data"]
         try:
@@ -121,13 +115,7 @@ class DatasetWriter:
             raise RuntimeError("DatasetWriter.add_copy() called outside its `with` block")
         name = f"demo_{len(self._records)}"
         with stored_demo(path) as (group, env_name, num_samples, success):
-            if self.env_name is None:
-                self.env_name = env_name
-            if env_name != self.env_name:
-                raise DatasetError(
-                    f"{path} holds a demo of task {env_name!r}; it cannot go into {self.path}, "
-                    f"a dataset for task {self.env_name!r}"
-                )
+            self._check_task(env_name, f"the demo of {path}")
             try:
                 self._file.copy(group, self._file["data"], name=name)
             except (OSError, KeyError, ValueError) as exc:
@@ -136,6 +124,16 @@ class DatasetWriter:
                 ) from exc
         self._records.append(_Record(name, num_samples, success))
         return name
+
+    def _check_task(self, task: str, what: str) -> None:
+        """Take the task of the first demo as the dataset's; refuse ``what`` of another."""
+        if self.env_name is None:
+            self.env_name = task
+        if task != self.env_name:
+            raise DatasetError(
+                f"{what} for task {task!r} cannot go into {self.path}, a dataset for "
+                f"task {self.env_name!r}"
+            )
 
     def __exit__(
         self,

@@ -235,19 +235,23 @@ class RunStore:
         """Replace ``stats.json`` atomically."""
         write_text_atomic(self.stats_path, json.dumps(dict(stats), indent=2, sort_keys=True))
 
-    def successful_demos(self) -> Iterator[Demo]:
-        """The journal's successful demos, in attempt order, one at a time."""
+    def successful_shards(self) -> Iterator[Path]:
+        """The shards of the journal's successful demos, in attempt order."""
         for record in sorted(self.records(), key=lambda r: r.attempt):
             if record.success and record.shard:
-                yield read_demo(self.root / record.shard, 0)
+                yield self.root / record.shard
+
+    def successful_demos(self) -> Iterator[Demo]:
+        """The journal's successful demos, in attempt order, one at a time."""
+        for shard in self.successful_shards():
+            yield read_demo(shard, 0)
 
     def assemble_dataset(self, env_name: str, env_kwargs: Mapping[str, Any], seed: int) -> int:
         """Write ``demos.hdf5`` from the shards (atomically); return how many demos."""
         rng = np.random.default_rng(np.random.SeedSequence([seed, 3]))
         with DatasetWriter(self.dataset_path, env_kwargs, rng, env_name=env_name) as writer:
-            for record in sorted(self.records(), key=lambda r: r.attempt):
-                if record.success and record.shard:
-                    writer.add_copy(self.root / record.shard)
+            for shard in self.successful_shards():
+                writer.add_copy(shard)
         return writer.n_demos
 
 
