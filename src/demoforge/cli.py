@@ -170,6 +170,14 @@ SegmenterModel = Annotated[
 ]
 
 
+@contextlib.contextmanager
+def _counting(description: str) -> Iterator[Callable[[int, int], None]]:
+    """A progress bar, and the ``(done, total)`` callback that moves it."""
+    with _progress() as progress:
+        bar = progress.add_task(description, total=None)
+        yield lambda done, total: progress.update(bar, completed=done, total=total)
+
+
 @command()
 def record(
     task: Annotated[str, typer.Option("--task", "-t", help="Task name (see `demoforge tasks`).")],
@@ -819,8 +827,7 @@ def export(
     """Export a dataset for training elsewhere: robomimic HDF5 or a LeRobot dataset."""
     from demoforge.data.export_common import export_dataset
 
-    with _progress() as progress:
-        bar = progress.add_task(f"exporting {path.name} as {fmt}", total=None)
+    with _counting(f"exporting {path.name} as {fmt}") as on_progress:
         result = export_dataset(
             path,
             output,
@@ -830,7 +837,7 @@ def export(
             repo_id=repo_id,
             seed=seed,
             next_obs=not no_next_obs,
-            on_progress=lambda done, total: progress.update(bar, completed=done, total=total),
+            on_progress=on_progress,
         )
     kind = " (camera video)" if result.video else ""
     out.print(
@@ -892,15 +899,9 @@ def render(
             view = CameraView.parse(camera, camera_pose, fov=fov, width=size, height=size)
     except ValueError as exc:
         raise DemoforgeError(f"invalid settings: {exc}") from None
-    with _progress() as progress:
-        bar = progress.add_task(f"drawing {camera} for {dataset.name}", total=None)
+    with _counting(f"drawing {camera} for {dataset.name}") as on_demo:
         n_demos = render_dataset(
-            dataset,
-            output,
-            view,
-            size=(size, size),
-            workers=workers,
-            on_demo=lambda done, total: progress.update(bar, completed=done, total=total),
+            dataset, output, view, size=(size, size), workers=workers, on_demo=on_demo
         )
     out.print(
         f"drew {camera} ({size}x{size}) for {counted(n_demos, 'demo')} -> {output}", markup=False
