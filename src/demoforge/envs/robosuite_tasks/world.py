@@ -61,8 +61,8 @@ class CameraConfig:
     width: int = 128
     height: int = 128
     name: str = "overview"
-    # The table's mirror finish makes MuJoCo draw the scene twice (59 ms a 128 x 128 frame on
-    # llvmpipe, 37 ms without); at these sizes it shows as nothing (results/rendering.md)
+    # The table's mirror finish makes MuJoCo draw the scene twice (55 ms a 128 x 128 frame on
+    # llvmpipe, 35 ms without); at these sizes it shows as nothing (results/rendering.md)
     reflections: bool = False
 
     def __post_init__(self) -> None:
@@ -228,9 +228,7 @@ class SuiteTask(SceneEpisodes):
         """RGB image ``(H, W, 3)`` from the overview camera."""
         if camera != "overview":
             raise ValueError(f"unknown camera {camera!r}; the robosuite tasks have 'overview'")
-        c = self.camera
-        image = self.sim.render(width=c.width, height=c.height, camera_name=c.name)
-        return np.ascontiguousarray(image[::-1], dtype=np.uint8)  # OpenGL rows run bottom-up
+        return self._read_camera(self.camera.width, self.camera.height)
 
     def render_view(self, view: CameraView) -> NDArray[np.uint8]:
         """RGB image ``(H, W, 3)`` from ``view``: the overview camera, moved there for the frame."""
@@ -243,13 +241,14 @@ class SuiteTask(SceneEpisodes):
         model.cam_fovy[camera] = view.fov
         try:
             self.sim.forward()
-            image = self.sim.render(
-                width=view.width, height=view.height, camera_name=self.camera.name
-            )
+            return self._read_camera(view.width, view.height)
         finally:
             model.cam_pos[camera], model.cam_quat[camera], model.cam_fovy[camera] = kept
             self.sim.forward()
-        return np.ascontiguousarray(image[::-1], dtype=np.uint8)
+
+    def _read_camera(self, width: int, height: int) -> NDArray[np.uint8]:
+        image = self.sim.render(width=width, height=height, camera_name=self.camera.name)
+        return np.ascontiguousarray(image[::-1], dtype=np.uint8)  # OpenGL rows run bottom-up
 
     def pose_snapshot(self) -> tuple[NDArray[np.float64], ...]:
         """Joint positions, mocap poses and geom colours (a task may colour a geom by state)."""
