@@ -30,6 +30,7 @@ class EpisodeRecorder:
         self.env = env
         self.images = images
         self.images_of_failures = images_of_failures
+        self._redrawable = isinstance(env, Redrawable)  # a protocol check costs 7 us: once
         self._obs: list[Observation] = []
         self._snapshots: dict[int, object] = {}  # step -> the state to draw its frame from
         self._actions: list[NDArray[np.float64]] = []
@@ -39,8 +40,8 @@ class EpisodeRecorder:
         """Record the current observation with ``action``, apply it, return the next one."""
         obs = self._next
         if self.images and CAMERA not in obs.images:
-            if isinstance(self.env, Redrawable):
-                self._snapshots[len(self._obs)] = self.env.pose_snapshot()
+            if self._redrawable:
+                self._snapshots[len(self._obs)] = cast(Redrawable, self.env).pose_snapshot()
             else:
                 obs = _with_image(obs, self.env.render(CAMERA))
         self._obs.append(obs)
