@@ -24,10 +24,10 @@ import subprocess
 import sys
 import time
 from collections.abc import Callable
-from datetime import date
 from pathlib import Path
 
 import numpy as np
+from provenance import commit_and_date
 
 SIZES = (84, 128, 256)
 BLOCK_CASES = (
@@ -207,16 +207,12 @@ def main() -> None:
 
 
 def _write(out: Path, rows: list[tuple[str, str, dict[str, object], str]], frames: int) -> None:
-    commit = subprocess.run(
-        ["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True, check=False
-    ).stdout.strip()
     lines = [
         "# Rendering speed",
         "",
         f"Command: `python benchmarks/rendering.py --frames {frames}`  ",
         f"Machine: {os.cpu_count()} CPUs, {platform.machine()}, Python "
-        f"{platform.python_version()}, no GPU (Mesa llvmpipe); commit {commit}, "
-        f"{date.today().isoformat()}.",
+        f"{platform.python_version()}, no GPU (Mesa llvmpipe); {commit_and_date()}.",
         "",
         "Milliseconds per RGB frame, one mid-episode state of an expert demo (stack for the "
         "block tasks, coffee for the robosuite tasks), one process drawing at a time. The "

@@ -31,6 +31,7 @@ from pathlib import Path
 from typing import Any
 
 from expert_success import measure
+from provenance import commit_and_date
 
 from demoforge.core import Demo
 from demoforge.data.sources import record_expert_demo, write_source_dataset
@@ -124,7 +125,8 @@ def main() -> None:
         "",
         f"Command: `{command.strip()}`  ",
         f"Machine: {platform.machine()}, Python {platform.python_version()}, 2 shared CPU "
-        "cores, no GPU; MuJoCo renders offscreen with EGL (images off in these runs).",
+        f"cores, no GPU; MuJoCo renders offscreen with EGL (images off in these runs); "
+        f"{commit_and_date()}.",
         "",
         "## Scripted experts",
         "",

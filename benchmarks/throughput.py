@@ -20,11 +20,11 @@ import subprocess
 import sys
 import tempfile
 import time
-from datetime import date
 from pathlib import Path
 
 import numpy as np
 import psutil
+from provenance import commit_and_date
 
 from demoforge.data.sources import record_expert_demos, write_source_dataset
 from demoforge.generate.bandit import BanditConfig, BanditState, decide
@@ -177,8 +177,7 @@ def main() -> None:
         "# Generation throughput",
         "",
         f"Command: `{command}`  ",
-        f"Machine: {machine}; task {args.task}, heuristic annotator, seed 0; commit "
-        f"{_commit()}, {date.today().isoformat()}.",
+        f"Machine: {machine}; task {args.task}, heuristic annotator, seed 0; {commit_and_date()}.",
         "",
         "| repeat | workers | images | successes | attempts | wall [s] | successes / min "
         "| engine overhead | start-up [s] |",
@@ -221,12 +220,6 @@ def main() -> None:
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
-
-
-def _commit() -> str:
-    return subprocess.run(
-        ["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True, check=False
-    ).stdout.strip()
 
 
 if __name__ == "__main__":
