@@ -48,7 +48,7 @@ import shutil
 import sys
 import tempfile
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
@@ -56,6 +56,7 @@ from typing import Any
 
 import numpy as np
 
+from demoforge.core import Demo
 from demoforge.data.hdf5_layout import dataset_summary
 from demoforge.data.sources import record_expert_demos, write_source_dataset
 from demoforge.generate.config import GenerateConfig
@@ -141,33 +142,45 @@ STUDY_DEMOS = 400
 """Demos of each study run (the largest cell); the other benchmarks share these runs."""
 
 
-def ensure_run(task: str, study: Study) -> Path:
+def ensure_run(
+    task: str,
+    study: Study,
+    *,
+    annotator: str = "heuristic",
+    name: str | None = None,
+    sources: Callable[[], list[Demo]] | None = None,
+) -> Path:
     """A generation run of ``max(sizes)`` demos of ``task`` in ``--work``.
 
-    A run cut short, or made for fewer demos, is resumed. Its records (:data:`RUN_RECORDS`)
-    are copied to ``--results/TASK/run``.
+    The run is named ``name`` (default: the task). Its source, ``--results/TASK/source.hdf5``,
+    is made by ``sources`` (default: the expert demo of seed 0) when missing; runs of one task
+    share it. A run cut short, or made for fewer demos, is resumed. Its records
+    (:data:`RUN_RECORDS`) are copied to ``--results/NAME/run``.
     """
-    root = study.results / task
-    source = root / "source.hdf5"
+    name = name or task
+    source = study.results / task / "source.hdf5"
     if not source.exists():
-        root.mkdir(parents=True, exist_ok=True)
-        write_source_dataset(source, task, record_expert_demos(task, 1, 0), 0)
-    run = study.work / task / "run"
+        source.parent.mkdir(parents=True, exist_ok=True)
+        demos = sources() if sources else list(record_expert_demos(task, 1, 0))
+        write_source_dataset(source, task, demos, 0)
+    run = study.work / name / "run"
     wanted = max(study.sizes)
-    demos = run / "demos.hdf5"
-    if not demos.exists() or len(dataset_summary(demos).demos) < wanted:
-        _log(f"generating {wanted} {task} demos")
-        config = GenerateConfig(task=task, source=source, out=run, num_demos=wanted)
+    demos_file = run / "demos.hdf5"
+    if not demos_file.exists() or len(dataset_summary(demos_file).demos) < wanted:
+        _log(f"generating {wanted} {task} demos ({annotator})")
+        config = GenerateConfig(
+            task=task, source=source, out=run, num_demos=wanted, annotator=annotator
+        )
         result = generate(config, resume=(run / "run.json").exists())
         if not result.complete:
-            raise SystemExit(f"generation of {task} did not complete: {result.message}")
-    kept = root / "run"
-    for name in RUN_RECORDS:
-        if (run / name).is_dir():
-            shutil.copytree(run / name, kept / name, dirs_exist_ok=True)
-        elif (run / name).exists():
+            raise SystemExit(f"generation of {name} did not complete: {result.message}")
+    kept = study.results / name / "run"
+    for record in RUN_RECORDS:
+        if (run / record).is_dir():
+            shutil.copytree(run / record, kept / record, dirs_exist_ok=True)
+        elif (run / record).exists():
             kept.mkdir(parents=True, exist_ok=True)
-            shutil.copy2(run / name, kept / name)
+            shutil.copy2(run / record, kept / record)
     return run
 
 
@@ -226,6 +239,12 @@ def ensure_eval(name: str, config: EvaluateConfig, study: Study) -> dict[str, An
             "success_rates": list(report.success_rates),
             "seconds": time.perf_counter() - start,
             "mean_switches": float(np.mean(switches)) if switches else 0.0,
+            # per episode: outcome, steps, steps under IL (ensemble), why it could not start
+            "episodes": [
+                {"scene_seed": e.scene_seed, "success": e.success, "steps": e.steps}
+                | {k: e.log[k] for k in ("il_steps", "failure", "plan_error") if e.log.get(k)}
+                for e in report.episodes
+            ],
         },
     )
 
