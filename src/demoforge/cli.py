@@ -754,7 +754,11 @@ def _report_generation(result: Any) -> None:
         f"{(stats['success_rate'] or 0):.1%}; stats in {result.store.stats_path}",
         markup=False,
     )
-    usage = stats.get("llm") or {}
+    _report_llm_usage(stats.get("llm") or {})
+
+
+def _report_llm_usage(usage: dict[str, Any]) -> None:
+    """One line of LLM calls, tokens and cost; nothing when no LLM was asked."""
     if usage:
         cost = usage.get("cost_usd")
         out.print(
@@ -1136,6 +1140,23 @@ def evaluate(
     max_steps: Annotated[
         int | None, typer.Option("--max-steps", min=1, help="Steps per episode (default: budget).")
     ] = None,
+    retarget: Annotated[
+        str,
+        typer.Option(
+            "--retarget",
+            help="How the ff plan (ff, ensemble) reaches each scene: compiled (the "
+            "annotation's object rules applied geometrically, no LLM call) or llm (the "
+            "paper's feed-forward agent: G, one LLM call per episode, reading the scene's "
+            "image; needs a source demo with images).",
+        ),
+    ] = "compiled",
+    description: Description = None,
+    llm: LLMModel = "gpt-4o",
+    llm_base_url: LLMBaseURL = None,
+    llm_key_over_http: LLMKeyOverHTTP = False,
+    no_cache: NoCache = False,
+    llm_timeout: LLMTimeout = 60.0,
+    prompt_dir: PromptDir = None,
     as_json: JsonFlag = False,
 ) -> None:
     """Evaluate an agent: success rate, mean ± std over seeds, on scenes unseen in generation."""
@@ -1164,6 +1185,14 @@ def evaluate(
         temporal=temporal_config,
         ensemble=ensemble_config,
         max_steps=max_steps,
+        retarget=retarget,
+        llm=(
+            _llm_config(llm, llm_base_url, no_cache, llm_timeout, llm_key_over_http)
+            if retarget == "llm"
+            else None
+        ),
+        description=description,
+        prompt_dir=prompt_dir,
     )
     with _progress() as progress:
         total = config.episodes * len(config.seeds)
@@ -1193,6 +1222,7 @@ def evaluate(
         f"{counted(report.episodes_per_seed, 'episode')}",
         markup=False,
     )
+    _report_llm_usage(report.llm_usage)
 
 
 def _config(config_class: Any, /, **fields: Any) -> Any:

@@ -412,3 +412,59 @@ def test_llm_check_against_an_unreachable_url() -> None:
     lines = [line for line in result.stderr.splitlines() if line.strip()]
     assert len(lines) == 1 and "error:" in lines[0] and f"127.0.0.1:{port}" in lines[0]
     assert "Traceback" not in result.stderr
+
+
+def test_the_feed_forward_agent_on_g_asks_once_per_episode(
+    solving: FakeOpenAIServer, source_file: SourceFile, tmp_path: Path
+) -> None:
+    """``evaluate --agent ff --retarget llm``: the paper's feed-forward agent, G per scene."""
+    from demoforge.generate.config import GenerateConfig
+    from demoforge.generate.loop import generate
+
+    run = tmp_path / "run"
+    generate(GenerateConfig(task="stack", source=source_file("stack", 0), out=run, num_demos=2))
+    episodes = 3
+    cmd = [sys.executable, "-m", "demoforge", "evaluate", "--task", "stack", "--agent", "ff",
+           "--annotations", str(run), "--episodes", str(episodes), "--retarget", "llm",
+           "--llm-base-url", solving.base_url, "--json"]  # fmt: skip
+    result = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
+    assert result.returncode == 0, result.stderr
+    report = json.loads(result.stdout)
+    retargets = [
+        r
+        for r in solving.chat_requests
+        if r.body["response_format"]["json_schema"]["name"] == "retarget"
+    ]
+    assert len(retargets) == len(solving.chat_requests) == episodes  # G alone, once a scene
+    assert report["llm_usage"]["calls"] == episodes
+    assert [e["log"]["retarget"] for e in report["episodes"]] == ["llm"] * episodes
+    assert report["mean"] == 1.0  # the solver's G places the blocks right
+    shown = {_images(r.body)[0].tobytes() for r in retargets}
+    assert len(shown) == episodes  # each call shows its own scene's first image
+
+
+def test_retargeting_by_g_needs_a_plan_and_images(
+    solving: FakeOpenAIServer, source_file: SourceFile, tmp_path: Path
+) -> None:
+    from dataclasses import replace
+
+    from demoforge.data.hdf5_layout import iter_demos
+    from demoforge.data.sources import write_source_dataset
+    from demoforge.generate.config import GenerateConfig
+    from demoforge.generate.loop import generate
+
+    blind = tmp_path / "blind.hdf5"
+    demos = [replace(d, images={}) for d in iter_demos(source_file("stack", 0))]
+    write_source_dataset(blind, "stack", demos, 0)
+    run = tmp_path / "run"
+    generate(GenerateConfig(task="stack", source=blind, out=run, num_demos=1))
+    base = [sys.executable, "-m", "demoforge", "evaluate", "--task", "stack", "--episodes", "1",
+            "--retarget", "llm", "--llm-base-url", solving.base_url]  # fmt: skip
+    for extra, message in [
+        (["--agent", "il", "--policy", str(tmp_path)], "--retarget llm is for --agent ff"),
+        (["--agent", "ff", "--annotations", str(run)], "has none: record the source with"),
+    ]:
+        result = subprocess.run([*base, *extra], capture_output=True, text=True, timeout=300)
+        assert result.returncode == 2 and message in result.stderr, result.stderr
+        assert len(result.stderr.strip().splitlines()) == 1
+    assert not solving.chat_requests

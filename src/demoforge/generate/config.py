@@ -13,6 +13,7 @@ from pydantic import BaseModel, ConfigDict, Field, model_validator
 from demoforge.annotate.llm import DEFAULT_MAX_IMAGES
 from demoforge.envs.registry import task_spec
 from demoforge.llm.config import LLMConfig
+from demoforge.retarget.base import RetargetMode
 
 
 class AnnotatorKind(StrEnum):
@@ -32,17 +33,6 @@ class AnnotatorKind(StrEnum):
     def uses_bandit(self) -> bool:
         """Whether annotations are made and chosen among by the bandit."""
         return self in (AnnotatorKind.LLM, AnnotatorKind.HEURISTIC)
-
-
-class RetargetMode(StrEnum):
-    """How LLM annotations reach a new scene.
-
-    ``llm``: the paper's G, one LLM call per scene (it can read the image, e.g. a flipped
-    goal); ``compiled``: the annotation's object rules applied geometrically, no call.
-    """
-
-    LLM = "llm"
-    COMPILED = "compiled"
 
 
 class BackendKind(StrEnum):

@@ -33,10 +33,10 @@ from demoforge.envs import make_env
 from demoforge.envs.base import TaskEnv
 from demoforge.envs.rollout import execute_actions
 from demoforge.errors import DemoforgeError
-from demoforge.generate.config import AnnotatorKind, RetargetMode
+from demoforge.generate.config import AnnotatorKind
 from demoforge.generate.plan import plan_actions
 from demoforge.generate.store import ANNOTATION_FAILURE
-from demoforge.retarget.base import Retargeter, validate_key_poses
+from demoforge.retarget.base import Retargeter, RetargetMode, validate_key_poses
 from demoforge.retarget.geometric import GeometricRetargeter
 from demoforge.retarget.mimicgen import plan_mimicgen
 from demoforge.robot.errors import UnsafeCommandError

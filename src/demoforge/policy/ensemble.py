@@ -21,13 +21,11 @@ import numpy as np
 from numpy.typing import NDArray
 
 from demoforge.core import Observation
-from demoforge.core.annotation import AnnotationError
 from demoforge.policy.agent import Agent
 from demoforge.policy.features import delta_action, delta_actions
-from demoforge.policy.feedforward import FeedForwardAgent, FeedForwardPlan
+from demoforge.policy.feedforward import PLAN_FAILURES, FeedForwardAgent, FeedForwardPlan
 from demoforge.policy.normalize import DeltaScale
 from demoforge.policy.similarity import choose_reattach, similarity
-from demoforge.retarget.base import RetargetError
 
 
 @dataclass(frozen=True)
@@ -113,7 +111,7 @@ class EnsembleAgent(Agent):
         self.il.reset(first)
         try:
             self.ff.reset(first)
-        except (RetargetError, AnnotationError) as exc:
+        except PLAN_FAILURES as exc:
             self.plan_error = str(exc)
             self.mode = Mode.IL
             return

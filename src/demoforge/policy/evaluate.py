@@ -8,6 +8,12 @@ the source demo) is skipped, so no evaluation scene is one the data was made in.
 
 An episode ends at the first step the task reports success, or after the step budget.
 Agents draw no random numbers: the policy runs with its latent at the prior's mean.
+
+The feed-forward plan (``ff``, ``ensemble``) places the annotation's key poses in each scene
+by its compiled geometric rules (``retarget=compiled``, the default: no LLM call), or, as
+the paper's feed-forward agent does, by the LLM's G (``retarget=llm``): one call per
+episode, which sees the scene's first image, so it can read what only the image shows,
+such as the flipped goal order of ``stack-flipped``.
 """
 
 from __future__ import annotations
@@ -23,12 +29,19 @@ from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from demoforge.envs import TaskEnv, make_env
 from demoforge.envs.registry import task_spec
+from demoforge.llm.config import LLMConfig
 from demoforge.policy.agent import Agent
 from demoforge.policy.deps import require_torch
 from demoforge.policy.ensemble import EnsembleConfig
 from demoforge.policy.errors import PolicyError
+from demoforge.policy.feedforward import (
+    PLAN_FAILURES,
+    BestAnnotation,
+    FeedForwardAgent,
+    load_best_annotation,
+)
 from demoforge.policy.temporal import TemporalConfig
-from demoforge.retarget.base import RetargetError
+from demoforge.retarget.base import Retargeter, RetargetMode
 
 EVAL_STREAM = 20  # generation draws its scenes from stream 11 (generate.loop.SCENE_STREAM)
 
@@ -56,6 +69,8 @@ class EvaluateConfig(BaseModel):
 
     ``threads``: torch's CPU threads. One is fastest for a single observation per step (a
     second thread only adds synchronisation, and stalls badly when the CPU is shared).
+    ``retarget``: how the feed-forward plan reaches each scene; ``llm`` needs ``llm`` (the
+    server and model of G), and shows G ``description`` (default: the task's own).
     """
 
     model_config = ConfigDict(frozen=True, extra="forbid", arbitrary_types_allowed=True)
@@ -70,6 +85,10 @@ class EvaluateConfig(BaseModel):
     ensemble: EnsembleConfig = Field(default_factory=EnsembleConfig)
     max_steps: int | None = Field(default=None, ge=1)
     threads: int = Field(default=1, ge=1)
+    retarget: RetargetMode = RetargetMode.COMPILED
+    llm: LLMConfig | None = None
+    description: str | None = None
+    prompt_dir: Path | None = None
 
     @model_validator(mode="after")
     def _check(self) -> EvaluateConfig:
@@ -82,6 +101,11 @@ class EvaluateConfig(BaseModel):
             raise ValueError(
                 f"--agent {self.agent.value} needs --annotations (a generation run folder)"
             )
+        if self.retarget is RetargetMode.LLM:
+            if not self.agent.needs_annotations:
+                raise ValueError("--retarget llm is for --agent ff or ensemble: IL has no plan")
+            if self.llm is None:
+                raise ValueError("--retarget llm needs an LLM to ask (--llm, --llm-base-url)")
         return self
 
 
@@ -99,7 +123,10 @@ class EpisodeResult:
 
 @dataclass(frozen=True)
 class EvaluationReport:
-    """Success rate per seed (a fraction), their mean and std (``ddof=0``), every episode."""
+    """Success rate per seed (a fraction), their mean and std (``ddof=0``), every episode.
+
+    ``llm_usage``: G's calls, tokens and cost (``retarget=llm``; empty otherwise).
+    """
 
     task: str
     agent: AgentKind
@@ -107,6 +134,7 @@ class EvaluationReport:
     seeds: tuple[int, ...]
     success_rates: tuple[float, ...]
     episodes: tuple[EpisodeResult, ...]
+    llm_usage: dict[str, float] = field(default_factory=dict)
 
     @property
     def mean(self) -> float:
@@ -129,6 +157,7 @@ class EvaluationReport:
             "mean": self.mean,
             "std": self.std,
             "episodes": [asdict(e) for e in self.episodes],
+            "llm_usage": self.llm_usage,
         }
 
 
@@ -147,11 +176,16 @@ def evaluation_scene_seeds(seed: int, n: int, exclude: Iterable[int] = ()) -> li
 
 @dataclass(frozen=True)
 class BuiltAgent:
-    """An agent ready to run, the scene seeds its data used, and whether it reads images."""
+    """An agent ready to run, the scene seeds its data used, and which images it reads.
+
+    ``client``: G's LLM client, whose usage the report sums (``None`` without G).
+    """
 
     agent: Agent
     used_seeds: frozenset[int]
     render_every_step: bool
+    render_on_reset: bool
+    client: Any = None
 
 
 def build_agent(config: EvaluateConfig) -> BuiltAgent:
@@ -172,22 +206,47 @@ def build_agent(config: EvaluateConfig) -> BuiltAgent:
         scale = policy.stats.delta_scale
     if config.agent is AgentKind.IL:
         assert il is not None
-        return BuiltAgent(il, frozenset(used), images)
-    from demoforge.policy.feedforward import FeedForwardAgent, load_best_annotation
-
+        return BuiltAgent(il, frozenset(used), images, images)
     assert config.annotations is not None
     best = load_best_annotation(config.annotations)
     _check_run_task(best.annotation.task, config.task, config.annotations)
     used.update(best.scene_seeds)
     if best.source.scene.seed is not None:
         used.add(int(best.source.scene.seed))
-    ff = FeedForwardAgent(best.annotation, best.source, task_spec(config.task).workspace)
+    retargeter, client = _retargeter(config, best)
+    looks = client is not None  # G reads the first image of each scene
+    ff = FeedForwardAgent(
+        best.annotation, best.source, task_spec(config.task).workspace, retargeter
+    )
     if config.agent is AgentKind.FF:
-        return BuiltAgent(ff, frozenset(used), False)
+        return BuiltAgent(ff, frozenset(used), False, looks, client)
     from demoforge.policy.ensemble import EnsembleAgent
 
     assert il is not None and scale is not None
-    return BuiltAgent(EnsembleAgent(il, ff, scale, config.ensemble), frozenset(used), images)
+    agent = EnsembleAgent(il, ff, scale, config.ensemble)
+    return BuiltAgent(agent, frozenset(used), images, images or looks, client)
+
+
+def _retargeter(config: EvaluateConfig, best: BestAnnotation) -> tuple[Retargeter | None, Any]:
+    """G and its client for ``retarget=llm``; ``(None, None)`` for the geometric rules."""
+    if config.retarget is RetargetMode.COMPILED:
+        return None, None
+    from demoforge.llm.client import LLMClient
+    from demoforge.retarget.llm import LLMRetargeter
+
+    assert config.llm is not None
+    retargeter = LLMRetargeter(
+        LLMClient(config.llm),
+        config.description or task_spec(config.task).description,
+        best.source.eef_pose(0).rotation,
+        config.prompt_dir,
+    )
+    if retargeter.camera not in best.source.images:
+        raise PolicyError(
+            f"--retarget llm shows G the source demo's {retargeter.camera!r} images, and the "
+            f"source demo of {best.run_dir} has none: record the source with images"
+        )
+    return retargeter, retargeter.client
 
 
 def _check_run_task(run_task: str, task: str, where: Path) -> None:
@@ -206,7 +265,7 @@ def run_episode(
     obs = env.reset(scene_seed)
     try:
         agent.reset(obs)
-    except RetargetError as exc:  # the feed-forward agent cannot place this scene
+    except PLAN_FAILURES as exc:  # the feed-forward agent cannot place this scene
         return False, 0, {"failure": f"planning: {exc}"}
     for step in range(max_steps):
         obs = env.step(agent.act(obs))
@@ -225,7 +284,11 @@ def evaluate(config: EvaluateConfig, on_episode: EpisodeHook | None = None) -> E
         import torch
 
         torch.set_num_threads(config.threads)  # an entry point may set process-wide state
-    env = make_env(config.task, render_every_step=built.render_every_step)
+    env = make_env(
+        config.task,
+        render_every_step=built.render_every_step,
+        render_on_reset=built.render_on_reset,
+    )
     max_steps = config.max_steps or env.spec.step_budget
     results: list[EpisodeResult] = []
     rates: list[float] = []
@@ -243,6 +306,15 @@ def evaluate(config: EvaluateConfig, on_episode: EpisodeHook | None = None) -> E
             rates.append(successes / config.episodes)
     finally:
         env.close()
+        if built.client is not None:
+            built.client.close()
+    usage = dict(built.client.usage.to_dict()) if built.client is not None else {}
     return EvaluationReport(
-        config.task, config.agent, config.episodes, config.seeds, tuple(rates), tuple(results)
+        config.task,
+        config.agent,
+        config.episodes,
+        config.seeds,
+        tuple(rates),
+        tuple(results),
+        usage,
     )

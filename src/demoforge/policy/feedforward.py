@@ -1,10 +1,12 @@
 """The feed-forward agent: the run's best annotation retargeted to each scene, run open loop.
 
 For a new scene, the best annotation of a generation run (the arm with the highest
-posterior mean in the run's ``stats.json``) is retargeted with
-:class:`~demoforge.retarget.geometric.GeometricRetargeter`, checked, and the source demo
-is warped through the new key poses (:func:`~demoforge.generate.plan.plan_actions`): the
-goal trajectory is executed step by step, and its last goal is held once it runs out.
+posterior mean in the run's ``stats.json``) is retargeted (by default with
+:class:`~demoforge.retarget.geometric.GeometricRetargeter`, the annotation's rules applied
+geometrically; or, as the paper's feed-forward agent, by the LLM's G with one call per
+scene), checked, and the source demo is warped through the new key poses
+(:func:`~demoforge.generate.plan.plan_actions`): the goal trajectory is executed step by
+step, and its last goal is held once it runs out.
 
 The plan also warps the source demo's *end-effector* trajectory through the same key
 poses: where the plan expects the EE to be at each step, so that the ensemble can tell
@@ -24,17 +26,23 @@ from numpy.typing import NDArray
 
 from demoforge.annotate.store import load_annotation
 from demoforge.core import Demo, Observation
-from demoforge.core.annotation import Annotation, validate_against
+from demoforge.core.annotation import Annotation, AnnotationError, validate_against
 from demoforge.data.hdf5_layout import read_demo
 from demoforge.envs.base import Workspace
 from demoforge.generate.bandit import BanditState
 from demoforge.generate.plan import plan_actions
 from demoforge.generate.store import RunStore, recorded_source
 from demoforge.geometry.warp import warp_trajectory_segments
+from demoforge.llm.errors import LLMResponseError
 from demoforge.policy.agent import Agent
 from demoforge.policy.errors import PolicyError
-from demoforge.retarget.base import validate_key_poses
+from demoforge.retarget.base import Retargeter, RetargetError, validate_key_poses
 from demoforge.retarget.geometric import GeometricRetargeter
+
+PLAN_FAILURES = (RetargetError, AnnotationError, LLMResponseError)
+"""Why a scene gets no plan: the annotation does not place there, or G answered nonsense.
+
+Not an unreachable LLM server or a refused key: those end an evaluation."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -49,14 +57,18 @@ class FeedForwardPlan:
 
 
 def plan_feedforward(
-    annotation: Annotation, demo: Demo, first: Observation, workspace: Workspace
+    annotation: Annotation,
+    demo: Demo,
+    first: Observation,
+    workspace: Workspace,
+    retargeter: Retargeter | None = None,
 ) -> FeedForwardPlan:
     """The open-loop plan for the scene whose first observation is ``first``.
 
-    Raises :class:`~demoforge.retarget.base.RetargetError` (or an ``AnnotationError``) when
-    the annotation cannot be placed in this scene.
+    ``retargeter`` places the key poses (default: the geometric rules). Raises one of
+    :data:`PLAN_FAILURES` when the annotation cannot be placed in this scene.
     """
-    result = GeometricRetargeter().retarget(annotation, demo, first)
+    result = (retargeter or GeometricRetargeter()).retarget(annotation, demo, first)
     key_poses = validate_key_poses(result.key_poses, annotation, workspace)
     planned = plan_actions(demo, annotation, key_poses)
     eef = warp_trajectory_segments(demo.eef_poses, planned.timesteps, key_poses).poses
@@ -121,19 +133,31 @@ def load_best_annotation(path: str | os.PathLike[str]) -> BestAnnotation:
 
 
 class FeedForwardAgent(Agent):
-    """Executes the plan of :func:`plan_feedforward` open loop, holding its last goal."""
+    """Executes the plan of :func:`plan_feedforward` open loop, holding its last goal.
+
+    ``retargeter`` places the key poses in each scene (default: the geometric rules).
+    """
 
     name = "ff"
 
-    def __init__(self, annotation: Annotation, source: Demo, workspace: Workspace) -> None:
+    def __init__(
+        self,
+        annotation: Annotation,
+        source: Demo,
+        workspace: Workspace,
+        retargeter: Retargeter | None = None,
+    ) -> None:
         self.annotation, self.source, self.workspace = annotation, source, workspace
+        self.retargeter = retargeter or GeometricRetargeter()
         self.plan: FeedForwardPlan | None = None
         self.t = 0
 
     def reset(self, first: Observation) -> None:
-        """Plan the episode (raises ``RetargetError`` when the scene does not allow it)."""
+        """Plan the episode (raises one of :data:`PLAN_FAILURES` when it cannot)."""
         self.plan = None
-        self.plan = plan_feedforward(self.annotation, self.source, first, self.workspace)
+        self.plan = plan_feedforward(
+            self.annotation, self.source, first, self.workspace, self.retargeter
+        )
         self.t = 0
 
     def act(self, obs: Observation) -> NDArray[np.float64]:
@@ -145,8 +169,9 @@ class FeedForwardAgent(Agent):
         return goal.copy()
 
     def episode_log(self) -> dict[str, Any]:
-        """Which annotation ran, and how long its plan was."""
+        """Which annotation ran, how it was retargeted, and how long its plan was."""
         return {
             "annotation": self.annotation.annotation_id,
+            "retarget": self.retargeter.name,
             "plan_steps": len(self.plan) if self.plan is not None else 0,
         }

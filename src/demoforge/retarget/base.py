@@ -8,6 +8,7 @@ from __future__ import annotations
 
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
+from enum import StrEnum
 from typing import ClassVar
 
 import numpy as np
@@ -20,6 +21,17 @@ from demoforge.errors import DemoforgeError
 
 UNIT_QUAT_TOL = 1e-6  # | |q| - 1 | allowed in new key poses
 DEFAULT_MARGIN = 0.02  # [m] key poses may lie this far outside the workspace box
+
+
+class RetargetMode(StrEnum):
+    """How annotations reach a new scene.
+
+    ``llm``: the paper's G, one LLM call per scene (it can read the image, e.g. a flipped
+    goal); ``compiled``: the annotation's object rules applied geometrically, no call.
+    """
+
+    LLM = "llm"
+    COMPILED = "compiled"
 
 
 class RetargetError(DemoforgeError):
