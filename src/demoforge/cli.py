@@ -22,6 +22,7 @@ from rich.table import Table
 from typer.core import TyperCommand, TyperGroup
 
 from demoforge import __version__
+from demoforge.annotate.registry import annotators_help
 from demoforge.errors import DemoforgeError, Interrupted
 from demoforge.text import counted
 
@@ -105,10 +106,15 @@ def _progress(*, quiet: bool = False) -> Any:
 @command()
 def tasks(as_json: JsonFlag = False) -> None:
     """List the tasks: name, description, objects, step budget and simulator."""
-    from demoforge.envs import TASKS
-    from demoforge.envs.registry import SIMULATOR_INSTALL, simulator_installed
+    from demoforge.envs.registry import (
+        SIMULATOR_INSTALL,
+        simulator_installed,
+        task_names,
+        task_spec,
+    )
 
-    installed = {s.simulator: simulator_installed(s) for s in TASKS.values()}
+    specs = [task_spec(name) for name in task_names()]
+    installed = {s.simulator: simulator_installed(s) for s in specs}
     if as_json:
         rows = [
             {
@@ -120,12 +126,12 @@ def tasks(as_json: JsonFlag = False) -> None:
                 "simulator_installed": installed[s.simulator],
                 "notes": s.notes,
             }
-            for s in TASKS.values()
+            for s in specs
         ]
         out.print_json(json.dumps(rows))
         return
     table = Table("task", "description", "objects", "steps", "simulator")
-    for s in TASKS.values():
+    for s in specs:
         simulator = s.simulator if installed[s.simulator] else f"{s.simulator} (not installed)"
         table.add_row(
             s.name, s.description, ", ".join(s.object_names), str(s.step_budget), simulator
@@ -572,8 +578,7 @@ def annotate(
         str,
         typer.Option(
             "--annotator",
-            help="llm (the paper's F), heuristic (non-LLM key frames at gripper events and pauses) "
-            "or oneactplay (the task's hand-written anchors).",
+            help=f"Which annotator. {annotators_help()}.",
         ),
     ] = "heuristic",
     num: Annotated[int, typer.Option("--num", "-n", min=1, help="Annotations to make.")] = 1,
@@ -631,8 +636,7 @@ def generate(
         str,
         typer.Option(
             "--annotator",
-            help="llm (the paper's method) or heuristic (non-LLM annotations; both chosen among by "
-            "the bandit), or a baseline: mimicgen, oneactplay.",
+            help=f"How new scenes get their plans. {annotators_help()}.",
         ),
     ] = "heuristic",
     workers: Annotated[

@@ -18,7 +18,7 @@ from scipy.spatial.transform import Rotation
 pytest.importorskip("robosuite")
 
 from demoforge.annotate import HeuristicAnnotator, SourceRef  # noqa: E402
-from demoforge.annotate.expert_specs import expert_spec  # noqa: E402
+from demoforge.annotate.expert_specs import mimicgen_annotation  # noqa: E402
 from demoforge.annotate.keyframes import FrameReason, gripper_events  # noqa: E402
 from demoforge.core import Demo, Pose  # noqa: E402
 from demoforge.data.hdf5_layout import iter_demos  # noqa: E402
@@ -43,9 +43,9 @@ from demoforge.envs.robosuite_tasks.world import SuiteTask  # noqa: E402
 from demoforge.envs.rollout import execute_actions  # noqa: E402
 from demoforge.generate.config import GenerateConfig  # noqa: E402
 from demoforge.generate.loop import generate  # noqa: E402
-from demoforge.generate.plan import plan_actions  # noqa: E402
 from demoforge.retarget import GeometricRetargeter  # noqa: E402
 from demoforge.retarget.mimicgen import plan_mimicgen  # noqa: E402
+from demoforge.retarget.plan import plan_actions  # noqa: E402
 
 TURN = np.radians(35.0)
 MUG_TURN = np.radians(40.0)
@@ -104,7 +104,8 @@ def _heuristic_rollout(env: SuiteTask, source: Demo) -> Demo:
 def _mimicgen_rollout(env: SuiteTask, source: Demo) -> NDArray[np.float64]:
     """The MimicGen plan for ``env``'s scene, checked to succeed there; its actions."""
     first = env.observe(render=False)
-    actions = plan_mimicgen(source, expert_spec(source.task), first, np.random.default_rng(0))
+    annotation = mimicgen_annotation(source, SourceRef("memory", 0))
+    actions = plan_mimicgen(source, annotation, first, np.random.default_rng(0))
     demo = execute_actions(env, env.scene, actions, first=first)
     assert demo.success, env.success_report()
     return actions

@@ -4,18 +4,14 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from demoforge.annotate.base import Annotator, SourceRef
-from demoforge.annotate.expert_specs import OneActPlayAnnotator
-from demoforge.annotate.heuristic import HeuristicAnnotator, heuristic_variants
+from demoforge.annotate.base import SourceRef
 from demoforge.annotate.llm import DEFAULT_MAX_IMAGES
+from demoforge.annotate.registry import AnnotatorContext, annotator_entry
 from demoforge.annotate.store import save_annotation
-from demoforge.core.annotation import AnnotationError
 from demoforge.core.seeding import np_random
 from demoforge.data.hdf5_layout import iter_demos
 from demoforge.envs import task_spec
 from demoforge.llm.config import LLMConfig
-
-ANNOTATORS = ("llm", "heuristic", "oneactplay")
 
 
 def annotate_source(
@@ -36,34 +32,19 @@ def annotate_source(
     Heuristic annotations differ in their options (drawn from ``seed``), LLM ones in the
     sampled poses and the model's answers, so they are candidates for the bandit.
     """
-    if annotator not in ANNOTATORS:
-        raise AnnotationError(
-            f"unknown annotator {annotator!r}; choose one of {', '.join(ANNOTATORS)}"
-        )
+    entry = annotator_entry(annotator)
     demos = list(iter_demos(source))
-    rng = np_random(seed)
-    makers: list[Annotator]
-    if annotator == "llm":
-        if llm is None:
-            raise AnnotationError(
-                "the llm annotator needs an LLM configuration (--llm, --llm-base-url)"
-            )
-        from demoforge.annotate.llm import LLMAnnotator, LLMAnnotatorConfig
+    client = None
+    if entry.needs_llm and llm is not None:
         from demoforge.llm.client import LLMClient
 
-        text = description or task_spec(demos[0].task).description
-        maker: Annotator = LLMAnnotator(
-            LLMClient(llm),
-            text,
-            demos[0].eef_pose(0).rotation,
-            LLMAnnotatorConfig(max_attempts=max_attempts, max_images=max_images),
-            prompt_dir,
-        )
-        makers = [maker] * num
-    elif annotator == "heuristic":
-        makers = [HeuristicAnnotator(c) for c in heuristic_variants(rng, num)]
-    else:
-        makers = [OneActPlayAnnotator()] * num
+        client = LLMClient(llm)
+    text = description or task_spec(demos[0].task).description
+    context = AnnotatorContext(
+        demos[0].task, demos, text, client, prompt_dir, max_attempts, max_images
+    )
+    rng = np_random(seed)
+    makers = [entry.make(context, rng) for _ in range(num)]  # options first, as drawn
     paths = []
     for i, maker in enumerate(makers):
         index = i % len(demos)

@@ -25,6 +25,7 @@ import math
 from collections.abc import Callable
 from dataclasses import dataclass
 from datetime import UTC, datetime
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -47,6 +48,9 @@ from demoforge.core.annotation import (
     Provenance,
 )
 from demoforge.core.demo import Demo
+
+if TYPE_CHECKING:
+    from demoforge.annotate.registry import AnnotatorContext
 
 
 @dataclass(frozen=True)
@@ -186,3 +190,8 @@ class HeuristicAnnotator(Annotator):
             description=describe(key_poses, frames, demo.task),
             provenance=provenance,
         )
+
+
+def heuristic_annotator(context: AnnotatorContext, rng: np.random.Generator) -> HeuristicAnnotator:
+    """The registry's factory: a heuristic annotator with options drawn from ``rng``."""
+    return HeuristicAnnotator(heuristic_variants(rng, 1)[0])

@@ -11,6 +11,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from demoforge.core import Observation, Scene
 from demoforge.core.camera import CameraView
+from demoforge.core.hand_spec import ExpertSpec
 from demoforge.core.seeding import np_random
 from demoforge.errors import SceneError
 
@@ -45,10 +46,13 @@ class Workspace:
 
 @dataclass(frozen=True)
 class TaskSpec:
-    """What is known about a task without building its simulator.
+    """What is known about a task without building its simulator: the one record of a task.
 
     ``entry_point`` is ``"module:Class"``, imported only when an env is made, so listing tasks
-    loads no simulator.
+    loads no simulator. ``expert``: ``"module:function"`` of its scripted expert, a
+    ``(scene, first_obs, rng) -> ScriptedExpert`` (``None``: the task has none, record its
+    source from a trajectory or a robot). ``hand_spec``: the hand annotation the MimicGen
+    and One ACT Play baselines need (``None``: those baselines cannot run on it).
     """
 
     name: str
@@ -61,6 +65,8 @@ class TaskSpec:
     simulator: str = "pybullet"
     notes: str = ""
     extra: dict[str, str] = field(default_factory=dict)
+    expert: str | None = None
+    hand_spec: ExpertSpec | None = None
 
     def check_scene(self, scene: Scene) -> None:
         """Raise :class:`SceneError` unless ``scene`` is of this task and places every object."""

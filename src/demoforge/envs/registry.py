@@ -1,4 +1,11 @@
-"""The task registry: static specs listed without importing a simulator, envs made lazily."""
+"""The task registry: static specs listed without importing a simulator, envs made lazily.
+
+A task is one :class:`~demoforge.envs.base.TaskSpec`: its env, its scripted expert and its
+hand spec for the baselines. The built-in tasks are listed here; a task from another package
+registers through the ``demoforge.tasks`` entry-point group (see :mod:`demoforge.plugins`),
+by :func:`register_task`, or is named where a task is asked for as ``package.module:Name``
+(a ``TaskSpec``, or a ``TaskEnv`` class with one as its ``spec`` attribute).
+"""
 
 from __future__ import annotations
 
@@ -7,22 +14,31 @@ import importlib.util
 from dataclasses import replace
 from typing import Any
 
+from demoforge.envs import hand_specs
 from demoforge.envs.base import TaskEnv, TaskSpec, Workspace
-from demoforge.errors import UnknownTaskError
+from demoforge.errors import DemoforgeError, UnknownTaskError
 
 _BLOCK_WORKSPACE = Workspace(low=(-0.35, -0.3, 0.0), high=(0.3, 0.3, 0.45))
 _BLOCKS = "demoforge.envs.blocks.tasks"
 _SUITE_WORKSPACE = Workspace(low=(-0.4, -0.45, 0.8), high=(0.35, 0.45, 1.35))
 _SUITE = "demoforge.envs.robosuite_tasks"
+_EXPERTS = "demoforge.envs.experts"
+_BLOCK_EXPERT = f"{_EXPERTS}.blocks:block_expert"
 
 
 def _suite_specs(
-    name: str, description: str, objects: tuple[str, ...], budget: int, entry: str
+    name: str,
+    description: str,
+    objects: tuple[str, ...],
+    budget: int,
+    entry: str,
+    hand_spec: hand_specs.ExpertSpec,
 ) -> tuple[TaskSpec, TaskSpec]:
     """A robosuite task's two initial distributions: ``name`` (d0) and ``name-d1``.
 
     ``entry`` is ``"module:Class"`` of the d0 env, relative to the robosuite task package; the
-    d1 env is ``ClassD1`` beside it.
+    d1 env is ``ClassD1`` beside it. Both share the expert ``module_expert`` of
+    ``demoforge.envs.experts.module`` and the hand spec.
     """
     module, cls = entry.split(":")
     d0 = TaskSpec(
@@ -35,6 +51,8 @@ def _suite_specs(
         simulator="robosuite",
         notes="d0: fixtures fixed, small object ranges.",
         extra={"distribution": "d0"},
+        expert=f"{_EXPERTS}.{module}:{module}_expert",
+        hand_spec=hand_spec,
     )
     d1 = replace(
         d0,
@@ -57,6 +75,8 @@ TASKS: dict[str, TaskSpec] = {
             workspace=_BLOCK_WORKSPACE,
             entry_point=f"{_BLOCKS}:PickPlaceEnv",
             notes="The goal region may float up to 20 cm above the table, as in panda-gym.",
+            expert=_BLOCK_EXPERT,
+            hand_spec=hand_specs.PICK_PLACE,
         ),
         TaskSpec(
             name="stack",
@@ -66,6 +86,8 @@ TASKS: dict[str, TaskSpec] = {
             step_budget=300,
             workspace=_BLOCK_WORKSPACE,
             entry_point=f"{_BLOCKS}:StackEnv",
+            expert=_BLOCK_EXPERT,
+            hand_spec=hand_specs.STACK,
         ),
         TaskSpec(
             name="stack-flipped",
@@ -77,6 +99,8 @@ TASKS: dict[str, TaskSpec] = {
             entry_point=f"{_BLOCKS}:StackFlippedEnv",
             notes="In half of the episodes the goal ghosts swap colours and the order flips; "
             "only the image shows it.",
+            expert=_BLOCK_EXPERT,
+            hand_spec=hand_specs.STACK,
         ),
         TaskSpec(
             name="stack-walking",
@@ -88,6 +112,8 @@ TASKS: dict[str, TaskSpec] = {
             entry_point=f"{_BLOCKS}:StackWalkingEnv",
             notes="Blocks on the ground take a random 0.4 mm step every physics step (2 ms) until "
             "picked up.",
+            expert=_BLOCK_EXPERT,
+            hand_spec=hand_specs.STACK,
         ),
         *_suite_specs(
             "coffee",
@@ -96,6 +122,7 @@ TASKS: dict[str, TaskSpec] = {
             ("coffee_pod", "coffee_machine", "pod_holder", "lid"),
             300,
             "coffee:Coffee",
+            hand_specs.COFFEE,
         ),
         *_suite_specs(
             "mug-cleanup",
@@ -103,6 +130,7 @@ TASKS: dict[str, TaskSpec] = {
             ("mug", "cabinet", "drawer", "drawer_handle"),
             500,
             "mug_cleanup:MugCleanup",
+            hand_specs.MUG_CLEANUP,
         ),
         *_suite_specs(
             "kitchen",
@@ -111,17 +139,57 @@ TASKS: dict[str, TaskSpec] = {
             ("pot", "bread", "stove", "button", "serving_region"),
             900,
             "kitchen:Kitchen",
+            hand_specs.KITCHEN,
         ),
     )
 }
 
 
+def register_task(spec: TaskSpec) -> TaskSpec:
+    """Add ``spec`` to the registry (the same spec again is a no-op; another of its name is not)."""
+    known = TASKS.get(spec.name)
+    if known is not None and known != spec:
+        raise DemoforgeError(f"a different task named {spec.name!r} is registered already")
+    TASKS[spec.name] = spec
+    return spec
+
+
 def task_spec(name: str) -> TaskSpec:
-    """The spec of task ``name``; an unknown name lists the known ones."""
+    """The spec of task ``name`` (or ``package.module:Name``); an unknown name lists the known."""
+    if ":" in name:
+        return _import_task(name)
+    if name not in TASKS:
+        from demoforge.plugins import load_plugins
+
+        load_plugins("tasks")
     try:
         return TASKS[name]
     except KeyError:
         raise UnknownTaskError(name, TASKS) from None
+
+
+def task_names() -> list[str]:
+    """Every task: the built-in ones, then those of installed plugins."""
+    from demoforge.plugins import load_plugins
+
+    load_plugins("tasks")
+    return list(TASKS)
+
+
+def _import_task(target: str) -> TaskSpec:
+    """The task ``package.module:Name`` names: a ``TaskSpec``, or a ``TaskEnv`` class with one."""
+    from demoforge.plugins import load_object
+
+    found = load_object(target, "task")
+    if isinstance(found, TaskSpec):
+        return register_task(found)
+    spec = getattr(found, "spec", None)
+    if isinstance(found, type) and isinstance(spec, TaskSpec):
+        return register_task(spec)
+    raise DemoforgeError(
+        f"{target} is neither a TaskSpec nor a TaskEnv class with a TaskSpec as its `spec`; "
+        "see demoforge.envs.checker for what a task needs"
+    )
 
 
 # How to install each simulator a task may need (pybullet comes with the package).

@@ -8,31 +8,14 @@ from enum import StrEnum
 from pathlib import Path
 from typing import Any
 
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
 from demoforge.annotate.llm import DEFAULT_MAX_IMAGES
+from demoforge.annotate.registry import AnnotatorEntry, annotator_entry
+from demoforge.core.annotation import AnnotationError
 from demoforge.envs.registry import task_spec
 from demoforge.llm.config import LLMConfig
 from demoforge.retarget.base import RetargetMode
-
-
-class AnnotatorKind(StrEnum):
-    """How new scenes get their trajectories.
-
-    ``llm``: the paper's method (F and G on an LLM), optimised by the bandit;
-    ``heuristic``: the non-LLM stand-in annotator, also optimised by the bandit;
-    ``oneactplay`` and ``mimicgen``: the paper's baselines, from the hand-written task spec.
-    """
-
-    LLM = "llm"
-    HEURISTIC = "heuristic"
-    ONEACTPLAY = "oneactplay"
-    MIMICGEN = "mimicgen"
-
-    @property
-    def uses_bandit(self) -> bool:
-        """Whether annotations are made and chosen among by the bandit."""
-        return self in (AnnotatorKind.LLM, AnnotatorKind.HEURISTIC)
 
 
 class BackendKind(StrEnum):
@@ -58,7 +41,7 @@ class GenerateConfig(BaseModel):
     source: Path
     out: Path
     num_demos: int = Field(ge=1)
-    annotator: AnnotatorKind = AnnotatorKind.HEURISTIC
+    annotator: str = "heuristic"
     workers: int = Field(default=1, ge=1, le=256)
     backend: BackendKind = BackendKind.LOCAL
     ray_address: str | None = None
@@ -76,13 +59,28 @@ class GenerateConfig(BaseModel):
     max_annotation_failures: int = Field(default=10, ge=1)
     robot: Path | None = None
 
+    @field_validator("annotator")
+    @classmethod
+    def _known_annotator(cls, name: str) -> str:
+        try:
+            annotator_entry(name)
+        except AnnotationError as exc:
+            raise ValueError(str(exc)) from None
+        return name
+
     @model_validator(mode="after")
     def _llm_needs_a_model(self) -> GenerateConfig:
-        if self.annotator is AnnotatorKind.LLM and self.llm is None:
+        if self.annotator_entry.needs_llm and self.llm is None:
             raise ValueError(
-                "--annotator llm needs an LLM (--llm MODEL, and --llm-base-url for a local server)"
+                f"--annotator {self.annotator} needs an LLM (--llm MODEL, and --llm-base-url "
+                "for a local server)"
             )
         return self
+
+    @property
+    def annotator_entry(self) -> AnnotatorEntry:
+        """The registry's entry of ``annotator`` (an unknown name fails validation)."""
+        return annotator_entry(self.annotator)
 
     @model_validator(mode="after")
     def _hardware_runs_inline(self) -> GenerateConfig:
@@ -117,7 +115,7 @@ class GenerateConfig(BaseModel):
         return {
             "task": self.task,
             "source": path_from_run(self.source, self.out),
-            "annotator": self.annotator.value,
+            "annotator": self.annotator,
             "seed": self.seed,
             "images": self.images,
             "retarget": self.retarget.value,
@@ -137,7 +135,7 @@ def path_from_run(path: Path, run: Path) -> str:
         return str(path.resolve())
 
 
-# Settings only the LLM annotator reads: a run of another annotator records them, unused.
+# Settings only an LLM annotator reads: a run of another annotator records them, unused.
 LLM_SETTINGS = (
     "llm",
     "retarget",
@@ -150,7 +148,8 @@ LLM_SETTINGS = (
 
 def settings_in_use(record: Mapping[str, Any]) -> dict[str, Any]:
     """A ``run.json`` record without the settings its annotator does not read."""
-    if record.get("annotator") == AnnotatorKind.LLM.value:
+    name = record.get("annotator")
+    if not isinstance(name, str) or annotator_entry(name).needs_llm:
         return dict(record)
     return {key: value for key, value in record.items() if key not in LLM_SETTINGS}
 

@@ -18,7 +18,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from demoforge.annotate.base import SourceRef
-from demoforge.annotate.expert_specs import OneActPlayAnnotator
+from demoforge.annotate.registry import AnnotatorContext, JobKind
 from demoforge.annotate.store import load_annotations, save_annotation
 from demoforge.core.annotation import Annotation, AnnotationError, validate_against
 from demoforge.data.sources import env_kwargs_for
@@ -27,14 +27,13 @@ from demoforge.generate.backends import Backend, InlineBackend, ProcessBackend, 
 from demoforge.generate.config import (
     RESUME_KEYS,
     RESUME_PATHS,
-    AnnotatorKind,
     BackendKind,
     GenerateConfig,
 )
 from demoforge.generate.sources import load_checked_sources
 from demoforge.generate.stats import run_stats
 from demoforge.generate.store import AttemptRecord, RunStore, RunStoreError
-from demoforge.generate.worker import MIMICGEN, AttemptJob, AttemptOutcome, WorkerSettings
+from demoforge.generate.worker import AttemptJob, AttemptOutcome, WorkerSettings
 from demoforge.robot.errors import OperatorAbort
 from demoforge.text import counted
 
@@ -67,11 +66,11 @@ class RunState:
         self.records.append(record)
         if not record.rolled_out:  # as the paper does: the reply is discarded, ask again
             return
-        if record.kind == "new":
+        if record.kind == JobKind.NEW:
             self.bandit = bandit.record_new_annotation(self.bandit, record.success)
             if record.success:
                 self.arms.append(record.annotation_id)
-        elif record.kind == "pull":
+        elif record.kind == JobKind.PULL:
             self.bandit = bandit.update(
                 self.bandit, self.arms.index(record.annotation_id), record.success
             )
@@ -133,7 +132,7 @@ class Generator:
         self.previous_wall = float(previous.get("wall", 0.0))
         self.previous_coordinator = float(previous.get("coordinator", 0.0))
         self.previous_startup = float(previous.get("startup", 0.0))
-        if config.annotator in (AnnotatorKind.LLM, AnnotatorKind.HEURISTIC):
+        if config.annotator_entry.uses_bandit:
             bandit.warm_up(self.bandit_config)
 
     def _load_annotations(self) -> dict[str, Annotation]:
@@ -170,29 +169,18 @@ class Generator:
         rng = np.random.default_rng(attempt_seed(self.config.seed, DECISION_STREAM, attempt))
         scene = attempt_seed(self.config.seed, SCENE_STREAM, attempt)
         noise = attempt_seed(self.config.seed, NOISE_STREAM, attempt)
-        kind = self.config.annotator
-        if kind is AnnotatorKind.MIMICGEN:
-            return AttemptJob(
-                attempt,
-                "baseline",
-                MIMICGEN,
-                None,
-                int(rng.integers(len(self.sources))),
-                scene,
-                noise,
-            )
-        if kind is AnnotatorKind.ONEACTPLAY:
+        if not self.config.annotator_entry.uses_bandit:
             return self._baseline_annotation_job(attempt, rng, scene, noise)
         remaining = self.config.num_demos - self.state.successes
         decision = bandit.decide(self.state.bandit, remaining, rng, self.bandit_config)
         if decision.kind is bandit.DecisionKind.NEW_ANNOTATION:  # the worker makes it
             index = int(rng.integers(len(self.sources)))
-            return AttemptJob(attempt, "new", "", None, index, scene, noise)
+            return AttemptJob(attempt, JobKind.NEW, "", None, index, scene, noise)
         assert decision.arm is not None
         annotation = self.annotations[self.state.arms[decision.arm]]
         return AttemptJob(
             attempt,
-            "pull",
+            JobKind.PULL,
             annotation.annotation_id,
             annotation,
             annotation.provenance.source_demo,
@@ -203,18 +191,19 @@ class Generator:
     def _baseline_annotation_job(
         self, attempt: int, rng: np.random.Generator, scene: int, noise: int
     ) -> AttemptJob:
-        """One ACT Play: the fixed hand annotation of a source demo picked at random."""
+        """A baseline's fixed annotation of a source demo picked at random (made once)."""
         index = int(rng.integers(len(self.sources)))
         existing = [a for a in self.annotations.values() if a.provenance.source_demo == index]
         annotation = existing[0] if existing else self._new_annotation_of(index, rng)
         return AttemptJob(
-            attempt, "baseline", annotation.annotation_id, annotation, index, scene, noise
+            attempt, JobKind.BASELINE, annotation.annotation_id, annotation, index, scene, noise
         )
 
     def _new_annotation_of(self, index: int, rng: np.random.Generator) -> Annotation:
-        annotation = OneActPlayAnnotator().annotate(
-            self.sources[index], SourceRef(str(self.config.source), index), rng
-        )
+        c = self.config
+        context = AnnotatorContext(c.task, self.sources, c.task_description)
+        annotator = c.annotator_entry.make(context, rng)
+        annotation = annotator.annotate(self.sources[index], SourceRef(str(c.source), index), rng)
         save_annotation(annotation, self.store.annotations_dir)
         self.annotations[annotation.annotation_id] = annotation
         return annotation
@@ -249,7 +238,7 @@ class Generator:
 
     def annotator_gave_up(self) -> bool:
         """The last ``max_annotation_failures`` new annotations all failed to be made at all."""
-        news = [r for r in self.state.records if r.kind == "new"]
+        news = [r for r in self.state.records if r.kind == JobKind.NEW]
         tail = news[-self.config.max_annotation_failures :]
         return len(tail) == self.config.max_annotation_failures and not any(
             r.rolled_out for r in tail
@@ -269,7 +258,7 @@ class Generator:
         stats.update(
             num_demos=self.config.num_demos,
             task=self.config.task,
-            annotator=self.config.annotator.value,
+            annotator=self.config.annotator,
             workers=self.config.workers,
             backend=self.config.backend.value,
         )
@@ -399,7 +388,7 @@ def _summary(
             f"{run.store.root}"
         )
     elif run.annotator_gave_up():
-        last = next(r.failure for r in reversed(run.state.records) if r.kind == "new")
+        last = next(r.failure for r in reversed(run.state.records) if r.kind == JobKind.NEW)
         ended = (
             f"stopped: the annotator gave no usable annotation {config.max_annotation_failures} "
             f"times in a row (last: {last})"

@@ -5,6 +5,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from typing import Any
 
+from demoforge.annotate.registry import JobKind
 from demoforge.generate.bandit import BanditState
 from demoforge.generate.store import AttemptRecord
 
@@ -22,7 +23,7 @@ def per_annotation(records: Sequence[AttemptRecord]) -> dict[str, dict[str, Any]
         )
         row["attempts"] += 1
         row["successes"] += int(r.success)
-        if r.kind == "new":
+        if r.kind == JobKind.NEW:
             row["first_try_success"] = r.success
     for row in table.values():
         row["success_rate"] = _rate(row["successes"], row["attempts"])
@@ -72,7 +73,7 @@ def run_stats(
     """
     rollouts = [r for r in records if r.rolled_out]  # the rates count rollouts only
     successes = sum(r.success for r in rollouts)
-    firsts = [r for r in rollouts if r.kind == "new"]
+    firsts = [r for r in rollouts if r.kind == JobKind.NEW]
     table = per_annotation(rollouts)
     best: dict[str, Any] | None = None
     if arms:

@@ -23,9 +23,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from demoforge.annotate.base import Annotator, SourceRef
-from demoforge.annotate.expert_specs import OneActPlayAnnotator, expert_spec
-from demoforge.annotate.heuristic import HeuristicAnnotator, heuristic_variants
 from demoforge.annotate.llm import DEFAULT_MAX_IMAGES
+from demoforge.annotate.registry import AnnotatorContext, JobKind, annotator_entry
 from demoforge.core import Demo, Observation
 from demoforge.core.annotation import Annotation
 from demoforge.data.hdf5_layout import iter_demos
@@ -33,20 +32,16 @@ from demoforge.envs import make_env
 from demoforge.envs.base import TaskEnv
 from demoforge.envs.rollout import execute_actions
 from demoforge.errors import DemoforgeError
-from demoforge.generate.config import AnnotatorKind
-from demoforge.generate.plan import plan_actions
 from demoforge.generate.store import ANNOTATION_FAILURE
-from demoforge.retarget.base import Retargeter, RetargetMode, validate_key_poses
+from demoforge.retarget.base import Retargeter, RetargetMode
 from demoforge.retarget.geometric import GeometricRetargeter
-from demoforge.retarget.mimicgen import plan_mimicgen
+from demoforge.retarget.plan import PlanContext, planner
 from demoforge.robot.errors import UnsafeCommandError
 
 if TYPE_CHECKING:
     from demoforge.llm.config import LLMConfig
     from demoforge.robot.hardware_env import HardwareTaskEnv
     from demoforge.robot.operator import Operator
-
-MIMICGEN = "mimicgen"  # the job "annotation id" of MimicGen attempts, which have no annotation
 
 
 @dataclass(frozen=True)
@@ -56,7 +51,7 @@ class WorkerSettings:
     task: str
     source: Path
     images: bool
-    annotator: AnnotatorKind = AnnotatorKind.HEURISTIC
+    annotator: str = "heuristic"
     retarget: RetargetMode = RetargetMode.LLM
     description: str = ""
     llm: LLMConfig | None = None
@@ -71,13 +66,14 @@ class WorkerSettings:
 class AttemptJob:
     """One attempt to make.
 
-    ``kind`` is ``"pull"`` (an existing ``annotation``), ``"new"`` (make an annotation of
-    source demo ``source_index`` first, then try it) or ``"baseline"``. ``noise_seed``
-    seeds the attempt's own random choices (a new annotation's options, MimicGen's noise).
+    ``kind``: try an existing ``annotation`` (``pull``, ``baseline``), or make one of source
+    demo ``source_index`` first, then try it (``new``: ``annotation`` is ``None``).
+    ``noise_seed`` seeds the attempt's own random choices (a new annotation's options,
+    MimicGen's offsets and noise).
     """
 
     attempt: int
-    kind: str
+    kind: JobKind
     annotation_id: str
     annotation: Annotation | None
     source_index: int
@@ -116,6 +112,7 @@ class AttemptRunner:
 
     def __init__(self, settings: WorkerSettings, operator: Operator | None = None) -> None:
         self.settings = settings
+        self.entry = annotator_entry(settings.annotator)
         self.sources = list(iter_demos(settings.source))
         self.client: Any = None
         if settings.llm is not None:
@@ -133,10 +130,7 @@ class AttemptRunner:
             self.env = self.hardware
 
     def _retargeter(self) -> Retargeter:
-        if (
-            self.settings.annotator is AnnotatorKind.LLM
-            and self.settings.retarget is RetargetMode.LLM
-        ):
+        if self.entry.needs_llm and self.settings.retarget is RetargetMode.LLM:
             from demoforge.retarget.llm import LLMRetargeter
 
             return LLMRetargeter(
@@ -149,41 +143,28 @@ class AttemptRunner:
 
     def annotator(self, rng: np.random.Generator) -> Annotator:
         """The annotator of a new annotation (a heuristic one draws its options from ``rng``)."""
-        kind = self.settings.annotator
-        if kind is AnnotatorKind.ONEACTPLAY:
-            return OneActPlayAnnotator()
-        if kind is AnnotatorKind.LLM:
-            from demoforge.annotate.llm import LLMAnnotator, LLMAnnotatorConfig
-
-            return LLMAnnotator(
-                self.client,
-                self.settings.description,
-                self.sources[0].eef_pose(0).rotation,
-                LLMAnnotatorConfig(
-                    max_attempts=self.settings.llm_annotation_attempts,
-                    max_images=self.settings.llm_max_images,
-                ),
-                self.settings.prompt_dir,
-            )
-        return HeuristicAnnotator(heuristic_variants(rng, 1)[0])
+        s = self.settings
+        context = AnnotatorContext(
+            s.task, self.sources, s.description, self.client, s.prompt_dir,
+            s.llm_annotation_attempts, s.llm_max_images,
+        )  # fmt: skip
+        return self.entry.make(context, rng)
 
     def plan(
-        self, job: AttemptJob, annotation: Annotation | None, first: Observation
+        self, job: AttemptJob, annotation: Annotation, first: Observation
     ) -> NDArray[np.float64]:
         """The trajectory for the new scene whose first observation is ``first``."""
-        demo = self.sources[job.source_index]
-        if annotation is None:
-            spec = expert_spec(self.settings.task)
-            return plan_mimicgen(demo, spec, first, np.random.default_rng(job.noise_seed))
-        result = self.retargeter.retarget(annotation, demo, first)
-        key_poses = validate_key_poses(result.key_poses, annotation, self.env.spec.workspace)
-        return plan_actions(demo, annotation, key_poses).actions
+        context = PlanContext(
+            self.retargeter, self.env.spec.workspace, np.random.default_rng(job.noise_seed)
+        )
+        plan = planner(self.entry.planner)
+        return plan(annotation, self.sources[job.source_index], first, context)
 
     def run(self, job: AttemptJob) -> AttemptOutcome:
         """Roll out ``job``; an annotation or planning error is a failed attempt, not a crash."""
         usage_before = self._usage()
         annotation, llm_s = job.annotation, 0.0
-        if job.kind == "new":
+        if job.kind is JobKind.NEW:
             start = time.perf_counter()
             try:
                 rng = np.random.default_rng(job.noise_seed)
@@ -202,12 +183,14 @@ class AttemptRunner:
                     usage_before,
                 )
             llm_s = time.perf_counter() - start if self.client is not None else 0.0
+        if annotation is None:
+            raise ValueError(f"a {job.kind} job needs its annotation")
         return self._roll_out(job, annotation, llm_s, usage_before)
 
     def _roll_out(
         self,
         job: AttemptJob,
-        annotation: Annotation | None,
+        annotation: Annotation,
         llm_s: float,
         usage_before: dict[str, float],
     ) -> AttemptOutcome:
@@ -254,7 +237,7 @@ class AttemptRunner:
         )
 
     def _execute(
-        self, actions: NDArray[np.float64], first: Observation, annotation: Annotation | None
+        self, actions: NDArray[np.float64], first: Observation, annotation: Annotation
     ) -> Demo:
         """Roll ``actions`` out from ``first``; on a robot the whole plan is checked first."""
         if self.hardware is not None:
@@ -268,7 +251,7 @@ class AttemptRunner:
             actions,
             first=first,
             images=self.settings.images,
-            source=f"generated:{annotation.annotation_id if annotation else MIMICGEN}",
+            source=f"generated:{annotation.annotation_id}",
             # on a robot, success is the operator's verdict at the end, not a per-step read
             until_success=self.hardware is None,
             images_of_failures=False,
@@ -329,7 +312,7 @@ def _hardware_env(
 
 def _new(job: AttemptJob, annotation: Annotation | None) -> Annotation | None:
     """The annotation to report back: only one this attempt made."""
-    return annotation if job.kind == "new" else None
+    return annotation if job.kind is JobKind.NEW else None
 
 
 _RUNNER: AttemptRunner | None = None

@@ -2,7 +2,10 @@
 
 A new family is one folder (``config.py`` with a :class:`~demoforge.policy.config.PolicyConfig`
 subclass, ``model.py`` with a :class:`~demoforge.policy.network.PolicyNetwork` subclass)
-and one entry here. Everything else (``train --policy``, checkpoints, evaluation) asks this
+and one entry here, or, from another package, one :func:`register_family` call or a
+``demoforge.policies`` entry point (see :mod:`demoforge.plugins`).
+
+Everything else (``train --policy``, checkpoints, evaluation) asks this
 registry; configs are pure Python, networks import torch only when built.
 """
 
@@ -55,8 +58,20 @@ FAMILIES: dict[str, PolicyFamily] = {
 DEFAULT_FAMILY = "mlp"
 
 
+def register_family(family: PolicyFamily) -> PolicyFamily:
+    """Add ``family``; a name already taken is an error."""
+    if family.name in FAMILIES and FAMILIES[family.name] != family:
+        raise PolicyError(f"a policy family named {family.name!r} is registered already")
+    FAMILIES[family.name] = family
+    return family
+
+
 def policy_family(name: str) -> PolicyFamily:
     """The family called ``name``; an unknown name is a :class:`PolicyError` listing them."""
+    if name not in FAMILIES:
+        from demoforge.plugins import load_plugins
+
+        load_plugins("policies")
     try:
         return FAMILIES[name]
     except KeyError:

@@ -5,7 +5,7 @@ posterior mean in the run's ``stats.json``) is retargeted (by default with
 :class:`~demoforge.retarget.geometric.GeometricRetargeter`, the annotation's rules applied
 geometrically; or, as the paper's feed-forward agent, by the LLM's G with one call per
 scene), checked, and the source demo is warped through the new key poses
-(:func:`~demoforge.generate.plan.plan_actions`): the goal trajectory is executed step by
+(:func:`~demoforge.retarget.plan.plan_scene`): the goal trajectory is executed step by
 step, and its last goal is held once it runs out.
 
 The plan also warps the source demo's *end-effector* trajectory through the same key
@@ -30,14 +30,14 @@ from demoforge.core.annotation import Annotation, AnnotationError, validate_agai
 from demoforge.data.hdf5_layout import read_demo
 from demoforge.envs.base import Workspace
 from demoforge.generate.bandit import BanditState
-from demoforge.generate.plan import plan_actions
 from demoforge.generate.store import RunStore, recorded_source
 from demoforge.geometry.warp import warp_trajectory_segments
 from demoforge.llm.errors import LLMResponseError
 from demoforge.policy.agent import Agent
 from demoforge.policy.errors import PolicyError
-from demoforge.retarget.base import Retargeter, RetargetError, validate_key_poses
+from demoforge.retarget.base import Retargeter, RetargetError
 from demoforge.retarget.geometric import GeometricRetargeter
+from demoforge.retarget.plan import plan_scene
 
 PLAN_FAILURES = (RetargetError, AnnotationError, LLMResponseError)
 """Why a scene gets no plan: the annotation does not place there, or G answered nonsense.
@@ -68,10 +68,8 @@ def plan_feedforward(
     ``retargeter`` places the key poses (default: the geometric rules). Raises one of
     :data:`PLAN_FAILURES` when the annotation cannot be placed in this scene.
     """
-    result = (retargeter or GeometricRetargeter()).retarget(annotation, demo, first)
-    key_poses = validate_key_poses(result.key_poses, annotation, workspace)
-    planned = plan_actions(demo, annotation, key_poses)
-    eef = warp_trajectory_segments(demo.eef_poses, planned.timesteps, key_poses).poses
+    planned = plan_scene(annotation, demo, first, retargeter or GeometricRetargeter(), workspace)
+    eef = warp_trajectory_segments(demo.eef_poses, planned.timesteps, planned.key_poses).poses
     return FeedForwardPlan(np.array(planned.actions), np.asarray(eef))
 
 

@@ -13,6 +13,7 @@ from typing import Any
 
 from scipy.stats import beta as beta_distribution
 
+from demoforge.annotate.registry import JobKind
 from demoforge.generate.store import AttemptRecord
 
 CREDIBLE_MASS = 0.9  # the central posterior interval drawn around each mean
@@ -116,7 +117,7 @@ def new_annotation_markers(records: Sequence[AttemptRecord]) -> tuple[Annotation
     return tuple(
         AnnotationMarker(count, record.annotation_id, bool(record.success))
         for count, record in enumerate(ordered(records), start=1)
-        if record.kind == "new"
+        if record.kind == JobKind.NEW
     )
 
 

@@ -1,7 +1,9 @@
 """The MimicGen baseline (Mandlekar et al. 2023), re-implemented on our engine.
 
-Each source segment (the task's hand subtask spec, see
-:mod:`demoforge.annotate.expert_specs`) is moved rigidly with its object,
+Each source segment (a MimicGen annotation: the task's hand subtask spec placed on the demo,
+see :func:`demoforge.annotate.expert_specs.mimicgen_annotation`) ends at its key pose's
+timestep plus an offset drawn for this attempt from its range, and is moved rigidly with
+its key pose's object,
 ``T_obj_new · T_obj_src⁻¹``, where ``T_obj_src`` is the object's pose in the source demo at
 the segment's first step; consecutive segments are joined by ``interpolation_steps`` linear
 (position) / slerp (rotation) steps from the last goal; Gaussian action noise is added.
@@ -15,7 +17,8 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.spatial.transform import Rotation, Slerp
 
-from demoforge.annotate.expert_specs import ExpertSpec, resolve
+from demoforge.annotate.expert_specs import OFFSETS
+from demoforge.core.annotation import Annotation, AnnotationError
 from demoforge.core.demo import Demo, Observation
 from demoforge.geometry.poses import matrices_to_poses, poses_to_matrices
 from demoforge.retarget.base import RetargetError
@@ -49,27 +52,52 @@ def _interpolate(
     return np.hstack([positions, slerp(s).as_quat()])
 
 
+def subtask_ends(annotation: Annotation, demo: Demo, rng: np.random.Generator) -> list[int]:
+    """Each subtask's last step: its key pose's timestep, moved by an offset drawn from its range.
+
+    A range of ``None`` (the end of the demo) draws nothing.
+    """
+    offsets = annotation.provenance.options.get(OFFSETS)
+    subtasks = annotation.key_poses[1:]  # after the start pose
+    if not isinstance(offsets, list) or len(offsets) != len(subtasks):
+        raise AnnotationError(
+            f"annotation {annotation.annotation_id} is not a MimicGen subtask spec: its "
+            f"options need {OFFSETS!r}, one range per subtask"
+        )
+    ends = []
+    for key, offset in zip(subtasks, offsets, strict=True):
+        if offset is None:
+            ends.append(key.timestep)
+            continue
+        if not (isinstance(offset, list) and len(offset) == 2):
+            raise AnnotationError(f"{OFFSETS} of {annotation.annotation_id}: {offset!r}")
+        low, high = (int(v) for v in offset)  # type: ignore[arg-type]
+        ends.append(min(key.timestep + int(rng.integers(low, high + 1)), len(demo) - 1))
+    return ends
+
+
 def plan_mimicgen(
     demo: Demo,
-    spec: ExpertSpec,
+    annotation: Annotation,
     first_obs: Observation,
     rng: np.random.Generator,
     config: MimicGenConfig | None = None,
 ) -> NDArray[np.float64]:
     """The MimicGen trajectory (T', 8 absolute goals) for the new scene of ``first_obs``."""
     config = config or MimicGenConfig()
-    ends = [resolve(mark, demo, rng) for mark in spec.subtask_ends]
+    ends = subtask_ends(annotation, demo, rng)
+    objects = [key.rule.object or "" for key in annotation.key_poses[1:]]
     starts = [0, *[t + 1 for t in ends[:-1]]]
     goals = demo.actions[:, :7]
     current = first_obs.eef_pose.as_pos_quat()
     gripper = float(demo.actions[0, 7])
     rows: list[NDArray[np.float64]] = []
-    for start, end, mark in zip(starts, ends, spec.subtask_ends, strict=True):
+    for start, end, name in zip(starts, ends, objects, strict=True):
         if end < start:
-            raise RetargetError(f"subtask ending at {mark} is empty in the source demo")
-        if mark.object not in first_obs.object_poses:
-            raise RetargetError(f"subtask object {mark.object!r} is not in the new scene")
-        change = first_obs.object_poses[mark.object] @ demo.object_pose(mark.object, start).inv()
+            raise RetargetError(f"the subtask ending at step {end} is empty in the source demo")
+        if name not in first_obs.object_poses:
+            raise RetargetError(f"subtask object {name!r} is not in the new scene")
+        change = first_obs.object_poses[name] @ demo.object_pose(name, start).inv()
         segment = matrices_to_poses(change.as_matrix() @ poses_to_matrices(goals[start : end + 1]))
         bridge = _interpolate(current, segment[0], config.interpolation_steps)
         rows.append(np.hstack([bridge, np.full((len(bridge), 1), gripper)]))

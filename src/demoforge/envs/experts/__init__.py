@@ -9,22 +9,20 @@ import numpy as np
 from demoforge.core import Observation, Scene
 from demoforge.envs.experts.blocks import block_expert
 from demoforge.envs.experts.motion import HumanStyle, ScriptedExpert, Segment
-
-# The robosuite tasks' experts, imported only when asked (they import the task models).
-_SUITE_EXPERTS = {
-    "coffee": "coffee:coffee_expert",
-    "mug-cleanup": "mug_cleanup:mug_cleanup_expert",
-    "kitchen": "kitchen:kitchen_expert",
-}
+from demoforge.envs.registry import task_spec
+from demoforge.errors import DemoforgeError
 
 
 def make_expert(scene: Scene, first_obs: Observation, rng: np.random.Generator) -> ScriptedExpert:
-    """The scripted expert of ``scene``'s task (a robosuite task's d0 and d1 share one)."""
-    entry = _SUITE_EXPERTS.get(scene.task.removesuffix("-d1"))
-    if entry is None:
-        return block_expert(scene, first_obs, rng)
-    module, function = entry.split(":")
-    expert = getattr(importlib.import_module(f"demoforge.envs.experts.{module}"), function)
+    """The scripted expert of ``scene``'s task (its ``TaskSpec.expert``, imported now)."""
+    spec = task_spec(scene.task)
+    if spec.expert is None:
+        raise DemoforgeError(
+            f"task {scene.task!r} has no scripted expert (TaskSpec.expert): record its source "
+            "demo from a trajectory file (--from-trajectory) or from RGB-D (--from-rgbd)"
+        )
+    module, function = spec.expert.split(":")
+    expert = getattr(importlib.import_module(module), function)
     made: ScriptedExpert = expert(scene, first_obs, rng)
     return made
 

@@ -16,9 +16,9 @@ from demoforge.core.pose import Pose
 from demoforge.data.sources import record_expert_demo
 from demoforge.envs import make_env
 from demoforge.envs.rollout import execute_actions
-from demoforge.generate.plan import PlannedTrajectory, plan_actions
 from demoforge.geometry.segment_warp import WarpKind
 from demoforge.retarget import GeometricRetargeter, RetargetError, validate_key_poses
+from demoforge.retarget.plan import PlannedTrajectory, plan_actions
 
 KEYS = (0, 12, 25, 39)
 

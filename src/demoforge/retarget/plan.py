@@ -1,6 +1,10 @@
-"""Plan a generated trajectory: warp the demo's action goals through new key poses (§III-C).
+"""Plan a new scene: retarget the key poses, check them, warp the demo through them (§III-B,C).
 
-Pure: no simulator. The demo's actions are absolute EE goals, ``actions[:, :7]`` (position
+:func:`plan_scene` is the one place this is done, for generation and for the feed-forward
+agent alike; :func:`planner` names how an annotation kind is planned (``warp``: this;
+``segments``: MimicGen's, :mod:`demoforge.retarget.mimicgen`). Pure: no simulator.
+
+The demo's actions are absolute EE goals, ``actions[:, :7]`` (position
 [m] + quaternion ``xyzw``) and ``actions[:, 7]`` the gripper command. At key timestep
 ``t_i`` the new goal is ``(K'_i · K_i⁻¹) · A[t_i]``, with ``K_i`` the annotated (recorded EE)
 key pose, ``K'_i`` its retargeted pose and ``A[t_i]`` the demo's goal there: the world-frame
@@ -12,34 +16,38 @@ the gripper column is the demo's.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from demoforge.core.annotation import Annotation, validate_against
-from demoforge.core.demo import Demo
+from demoforge.core.demo import Demo, Observation
 from demoforge.core.pose import Pose
+from demoforge.envs.base import Workspace
 from demoforge.geometry.poses import apply_object_frame_change
 from demoforge.geometry.segment_warp import SegmentWarp, WarpKind
 from demoforge.geometry.warp import warp_trajectory_segments
-from demoforge.retarget.base import RetargetError
+from demoforge.retarget.base import Retargeter, RetargetError, validate_key_poses
 
 
 @dataclass(frozen=True, eq=False)
 class PlannedTrajectory:
     """Planned actions ``(T, 8)`` (absolute EE goals + gripper) and each segment's warp.
 
-    ``key_goals`` ``(K, 7)`` are the new action goals at the key timesteps ``timesteps``.
+    ``key_goals`` ``(K, 7)`` are the new action goals at the key timesteps ``timesteps``, and
+    ``key_poses`` ``(K, 7)`` the new EE key poses they were made from.
     """
 
     actions: NDArray[np.float64]
     warps: tuple[SegmentWarp, ...]
     key_goals: NDArray[np.float64]
     timesteps: NDArray[np.int64]
+    key_poses: NDArray[np.float64]
 
     def __post_init__(self) -> None:
-        for name in ("actions", "key_goals", "timesteps"):
+        for name in ("actions", "key_goals", "timesteps", "key_poses"):
             value = np.array(getattr(self, name), copy=True)
             value.setflags(write=False)
             object.__setattr__(self, name, value)
@@ -92,4 +100,63 @@ def plan_actions(demo: Demo, annotation: Annotation, new_key_poses: ArrayLike) -
     goals = key_goal_poses(demo, annotation, new)
     warped = warp_trajectory_segments(demo.actions[:, :7], timesteps, goals)
     actions = np.concatenate([warped.poses, demo.actions[:, 7:]], axis=1)
-    return PlannedTrajectory(actions, warped.warps, goals, timesteps)
+    return PlannedTrajectory(actions, warped.warps, goals, timesteps, new)
+
+
+def plan_scene(
+    annotation: Annotation,
+    demo: Demo,
+    first: Observation,
+    retargeter: Retargeter,
+    workspace: Workspace,
+) -> PlannedTrajectory:
+    """The plan of the new scene whose first observation is ``first``.
+
+    ``retargeter`` places the key poses (G, or the annotation's rules applied geometrically),
+    :func:`~demoforge.retarget.base.validate_key_poses` checks them before anything moves,
+    and the demo is warped through them. Raises ``RetargetError`` or ``AnnotationError``.
+    """
+    result = retargeter.retarget(annotation, demo, first)
+    key_poses = validate_key_poses(result.key_poses, annotation, workspace)
+    return plan_actions(demo, annotation, key_poses)
+
+
+@dataclass(frozen=True)
+class PlanContext:
+    """What a planner may use besides the annotation, the demo and the first observation.
+
+    ``rng`` is the attempt's own generator (MimicGen draws its offsets and noise from it).
+    """
+
+    retargeter: Retargeter
+    workspace: Workspace
+    rng: np.random.Generator
+
+
+Planner = Callable[[Annotation, Demo, Observation, PlanContext], NDArray[np.float64]]
+"""Actions ``(T, 8)`` for a new scene; raises ``RetargetError`` or ``AnnotationError``."""
+
+
+def _warp(
+    annotation: Annotation, demo: Demo, first: Observation, context: PlanContext
+) -> NDArray[np.float64]:
+    return plan_scene(annotation, demo, first, context.retargeter, context.workspace).actions
+
+
+def _segments(
+    annotation: Annotation, demo: Demo, first: Observation, context: PlanContext
+) -> NDArray[np.float64]:
+    from demoforge.retarget.mimicgen import plan_mimicgen
+
+    return plan_mimicgen(demo, annotation, first, context.rng)
+
+
+PLANNERS: dict[str, Planner] = {"warp": _warp, "segments": _segments}
+
+
+def planner(name: str) -> Planner:
+    """The planner an annotator entry names (``AnnotatorEntry.planner``)."""
+    try:
+        return PLANNERS[name]
+    except KeyError:
+        raise RetargetError(f"unknown planner {name!r}; planners: {', '.join(PLANNERS)}") from None
