@@ -12,6 +12,7 @@ torch = pytest.importorskip("torch")
 
 from demoforge.data.hdf5_layout import iter_demos  # noqa: E402
 from demoforge.envs import make_env  # noqa: E402
+from demoforge.generate.store import RunFolder, RunStoreError  # noqa: E402
 from demoforge.policy.act.config import ACTConfig  # noqa: E402
 from demoforge.policy.checkpoint import load_checkpoint  # noqa: E402
 from demoforge.policy.errors import PolicyError  # noqa: E402
@@ -21,7 +22,7 @@ from demoforge.policy.evaluate import (  # noqa: E402
     evaluate,
     evaluation_scene_seeds,
 )
-from demoforge.policy.feedforward import load_best_annotation, plan_feedforward  # noqa: E402
+from demoforge.policy.feedforward import plan_feedforward  # noqa: E402
 from demoforge.policy.training import (  # noqa: E402
     DEFAULT_EPOCHS,
     MIN_STEPS,
@@ -76,7 +77,7 @@ def test_same_seed_same_weights_and_no_silent_overwrite(
 
 
 def test_feedforward_plan_reproduces_the_generated_demo(stack_run: Path) -> None:
-    best = load_best_annotation(stack_run)
+    best = RunFolder(stack_run).best_annotation()
     demo = next(
         d for d in iter_demos(stack_run / "demos.hdf5")
         if d.source == f"generated:{best.annotation.annotation_id}"
@@ -112,7 +113,7 @@ def test_evaluate_each_agent(agent: AgentKind, stack_run: Path, trained: Path) -
     assert len(report.success_rates) == len(config.seeds)
     assert 0.0 <= report.mean <= 1.0 and report.std >= 0.0
     assert all(0 < e.steps <= 300 for e in report.episodes)
-    used = set(load_best_annotation(stack_run).scene_seeds)
+    used = set(RunFolder(stack_run).best_annotation().scene_seeds)
     used |= set(load_checkpoint(trained).stats.scene_seeds)
     assert not used & {e.scene_seed for e in report.episodes}
     data = report.to_dict()
@@ -141,8 +142,8 @@ def test_evaluate_config_needs_the_right_inputs(trained: Path) -> None:
 
 
 def test_ff_on_a_folder_that_is_no_run(tmp_path: Path) -> None:
-    with pytest.raises(PolicyError, match="is not a generation run folder: it has no stats.json"):
-        load_best_annotation(tmp_path)
+    with pytest.raises(RunStoreError, match="is not a generation run folder: it has no stats.json"):
+        RunFolder(tmp_path).best_annotation()
 
 
 def test_epochs_come_from_the_step_budget(stack_run: Path, tmp_path: Path) -> None:

@@ -201,9 +201,9 @@ def simulator_installed(spec: TaskSpec) -> bool:
     return importlib.util.find_spec(spec.simulator) is not None
 
 
-def make_env(name: str, **kwargs: Any) -> TaskEnv:
-    """Build the env of task ``name`` (imports its simulator now)."""
-    spec = task_spec(name)
+def make_env(task: str | TaskSpec, **kwargs: Any) -> TaskEnv:
+    """Build the env of ``task`` (a name or a spec; imports its simulator now)."""
+    spec = task if isinstance(task, TaskSpec) else task_spec(task)
     module_name, class_name = spec.entry_point.split(":")
     env_class = getattr(importlib.import_module(module_name), class_name)
     env: TaskEnv = env_class(**kwargs)

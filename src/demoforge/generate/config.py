@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import os
-from collections.abc import Mapping
 from enum import StrEnum
 from pathlib import Path
 from typing import Any
@@ -133,25 +132,6 @@ def path_from_run(path: Path, run: Path) -> str:
         return os.path.relpath(path.resolve(), run.resolve())
     except ValueError:  # on another drive (Windows): no relative path exists
         return str(path.resolve())
-
-
-# Settings only an LLM annotator reads: a run of another annotator records them, unused.
-LLM_SETTINGS = (
-    "llm",
-    "retarget",
-    "description",
-    "prompt_dir",
-    "llm_annotation_attempts",
-    "llm_max_images",
-)
-
-
-def settings_in_use(record: Mapping[str, Any]) -> dict[str, Any]:
-    """A ``run.json`` record without the settings its annotator does not read."""
-    name = record.get("annotator")
-    if not isinstance(name, str) or annotator_entry(name).needs_llm:
-        return dict(record)
-    return {key: value for key, value in record.items() if key not in LLM_SETTINGS}
 
 
 RESUME_KEYS = ("task", "source", "annotator", "seed", "images", "retarget", "robot")

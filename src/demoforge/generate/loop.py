@@ -32,7 +32,7 @@ from demoforge.generate.config import (
 )
 from demoforge.generate.sources import load_checked_sources
 from demoforge.generate.stats import run_stats
-from demoforge.generate.store import AttemptRecord, RunStore, RunStoreError
+from demoforge.generate.store import AttemptRecord, RunFolder, RunStore, RunStoreError
 from demoforge.generate.worker import AttemptJob, AttemptOutcome, WorkerSettings
 from demoforge.robot.errors import OperatorAbort
 from demoforge.text import counted
@@ -128,7 +128,7 @@ class Generator:
         self.bandit_config = bandit.BanditConfig(
             n_virtual_runs=config.bandit_virtual_runs, n_prior_samples=config.bandit_prior_samples
         )
-        previous = self._previous_stats().get("time_s", {})
+        previous = RunFolder(config.out).stats().get("time_s", {})
         self.previous_wall = float(previous.get("wall", 0.0))
         self.previous_coordinator = float(previous.get("coordinator", 0.0))
         self.previous_startup = float(previous.get("startup", 0.0))
@@ -153,13 +153,6 @@ class Generator:
                 f"{self.store.annotations_dir} lacks the annotations of arms {missing}"
             )
         return annotations
-
-    def _previous_stats(self) -> dict[str, Any]:
-        import json
-
-        if not self.store.stats_path.exists():
-            return {}
-        return dict(json.loads(self.store.stats_path.read_text()))
 
     # -- choosing the next attempt -------------------------------------------------------------
     def next_job(self) -> AttemptJob:

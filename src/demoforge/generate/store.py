@@ -30,7 +30,10 @@ from typing import IO, Any
 
 import numpy as np
 
+from demoforge.annotate.registry import annotator_entry
+from demoforge.annotate.store import load_annotation
 from demoforge.core import Demo
+from demoforge.core.annotation import Annotation, validate_against
 from demoforge.data.atomic import fsync_directory, write_text_atomic
 from demoforge.data.hdf5_layout import read_demo
 from demoforge.data.hdf5_writer import DatasetWriter, write_demos
@@ -255,6 +258,25 @@ class RunStore:
         return writer.n_demos
 
 
+# Settings only an LLM annotator reads: a run of another annotator records them, unused.
+LLM_SETTINGS = (
+    "llm",
+    "retarget",
+    "description",
+    "prompt_dir",
+    "llm_annotation_attempts",
+    "llm_max_images",
+)
+
+
+def settings_in_use(record: Mapping[str, Any]) -> dict[str, Any]:
+    """A ``run.json`` record without the settings its annotator does not read."""
+    name = record.get("annotator")
+    if not isinstance(name, str) or annotator_entry(name).needs_llm:
+        return dict(record)
+    return {key: value for key, value in record.items() if key not in LLM_SETTINGS}
+
+
 def recorded_source(root: Path, config: Mapping[str, Any]) -> Path | None:
     """The source dataset the run in ``root`` was generated from (``None``: none recorded).
 
@@ -264,3 +286,102 @@ def recorded_source(root: Path, config: Mapping[str, Any]) -> Path | None:
     if not config.get("source"):
         return None
     return root / str(config["source"])
+
+
+@dataclass(frozen=True, eq=False)
+class BestAnnotation:
+    """A run's best annotation, its source demo, and the scene seeds the run used."""
+
+    annotation: Annotation
+    source: Demo
+    posterior_mean: float
+    run_dir: Path
+    scene_seeds: tuple[int, ...]
+
+
+class RunFolder:
+    """A generation run folder, read only: the one reader of its files outside the loop.
+
+    ``config`` (``run.json``), ``stats`` (``stats.json``), ``records`` (the journal),
+    ``annotations``, ``source`` and :meth:`best_annotation`; every problem is a
+    :class:`RunStoreError` naming the file. ``root`` may also be the run's ``annotations/``.
+    """
+
+    def __init__(self, root: str | os.PathLike[str]) -> None:
+        path = Path(root)
+        if path.name == "annotations" and (path.parent / "run.json").exists():
+            path = path.parent
+        if not path.is_dir():
+            raise RunStoreError(f"run folder {path} not found (expected the --out of `generate`)")
+        self.root = path
+        self.store = RunStore(path)
+
+    def _json(self, path: Path, what: str, *, required: bool) -> dict[str, Any]:
+        if not path.exists():
+            if required:
+                raise RunStoreError(
+                    f"{self.root} is not a generation run folder: it has no {path.name} ({what})"
+                )
+            return {}
+        try:
+            value = json.loads(path.read_text())
+        except (OSError, ValueError) as exc:
+            raise RunStoreError(f"{path} is unreadable: {exc}") from None
+        if not isinstance(value, dict):
+            raise RunStoreError(f"{path} must hold a JSON object, got {type(value).__name__}")
+        return value
+
+    def config(self) -> dict[str, Any]:
+        """``run.json``: the run's settings."""
+        return self._json(self.store.config_path, "the run's settings", required=True)
+
+    def stats(self, *, required: bool = False) -> dict[str, Any]:
+        """``stats.json`` (``{}`` before the first is written, unless ``required``)."""
+        return self._json(self.store.stats_path, "written by demoforge generate", required=required)
+
+    def records(self) -> list[AttemptRecord]:
+        """The journal's attempts."""
+        return self.store.records()
+
+    def annotations(self) -> dict[str, Annotation]:
+        """Every annotation the run saved, by id."""
+        found: dict[str, Annotation] = {}
+        if self.store.annotations_dir.is_dir():
+            for path in sorted(self.store.annotations_dir.glob("*.json")):
+                annotation = load_annotation(path)
+                found[annotation.annotation_id] = annotation
+        return found
+
+    def settings(self) -> dict[str, Any]:
+        """``run.json`` without the settings its annotator does not read."""
+        return settings_in_use(self.config())
+
+    def source(self) -> Path | None:
+        """The source dataset the run was generated from (``None``: no ``run.json`` names one)."""
+        if not self.store.config_path.exists():
+            return None
+        return recorded_source(self.root, self.config())
+
+    def best_annotation(self) -> BestAnnotation:
+        """The arm with the highest posterior mean (``stats.json``'s ``best_annotation``).
+
+        The source demo is read from the run's recorded source file, else from the
+        annotation's provenance.
+        """
+        best = self.stats(required=True).get("best_annotation")
+        if best is None:
+            raise RunStoreError(
+                f"run {self.root} has no annotation that ever succeeded; nothing to replay"
+            )
+        try:
+            best_id, mean = str(best["annotation_id"]), float(best["posterior_mean"])
+        except (KeyError, TypeError, ValueError) as exc:
+            raise RunStoreError(
+                f"{self.store.stats_path} has no usable best annotation: {exc!r}"
+            ) from None
+        annotation = load_annotation(self.store.annotations_dir / f"{best_id}.json")
+        source = self.source() or Path(annotation.provenance.source_file)
+        demo = read_demo(source, annotation.provenance.source_demo)
+        validate_against(annotation, demo)
+        seeds = tuple(r.scene_seed for r in self.records())
+        return BestAnnotation(annotation, demo, mean, self.root, seeds)

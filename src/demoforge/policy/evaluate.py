@@ -29,17 +29,13 @@ from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from demoforge.envs import TaskEnv, make_env
 from demoforge.envs.registry import task_spec
+from demoforge.generate.store import BestAnnotation, RunFolder
 from demoforge.llm.config import LLMConfig
 from demoforge.policy.agent import Agent
 from demoforge.policy.deps import require_torch
 from demoforge.policy.ensemble import EnsembleConfig
 from demoforge.policy.errors import PolicyError
-from demoforge.policy.feedforward import (
-    PLAN_FAILURES,
-    BestAnnotation,
-    FeedForwardAgent,
-    load_best_annotation,
-)
+from demoforge.policy.feedforward import PLAN_FAILURES, FeedForwardAgent
 from demoforge.policy.temporal import TemporalConfig
 from demoforge.retarget.base import Retargeter, RetargetMode
 
@@ -208,7 +204,7 @@ def build_agent(config: EvaluateConfig) -> BuiltAgent:
         assert il is not None
         return BuiltAgent(il, frozenset(used), images, images)
     assert config.annotations is not None
-    best = load_best_annotation(config.annotations)
+    best = RunFolder(config.annotations).best_annotation()
     _check_run_task(best.annotation.task, config.task, config.annotations)
     used.update(best.scene_seeds)
     if best.source.scene.seed is not None:

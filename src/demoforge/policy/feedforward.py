@@ -1,7 +1,8 @@
 """The feed-forward agent: the run's best annotation retargeted to each scene, run open loop.
 
 For a new scene, the best annotation of a generation run (the arm with the highest
-posterior mean in the run's ``stats.json``) is retargeted (by default with
+posterior mean in the run's ``stats.json``, read by
+:meth:`~demoforge.generate.store.RunFolder.best_annotation`) is retargeted (by default with
 :class:`~demoforge.retarget.geometric.GeometricRetargeter`, the annotation's rules applied
 geometrically; or, as the paper's feed-forward agent, by the LLM's G with one call per
 scene), checked, and the source demo is warped through the new key poses
@@ -15,26 +16,18 @@ what the trajectory's own action is at a future point (``a_rec``).
 
 from __future__ import annotations
 
-import json
-import os
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
-from demoforge.annotate.store import load_annotation
 from demoforge.core import Demo, Observation
-from demoforge.core.annotation import Annotation, AnnotationError, validate_against
-from demoforge.data.hdf5_layout import read_demo
+from demoforge.core.annotation import Annotation, AnnotationError
 from demoforge.envs.base import Workspace
-from demoforge.generate.bandit import BanditState
-from demoforge.generate.store import RunStore, recorded_source
 from demoforge.geometry.warp import warp_trajectory_segments
 from demoforge.llm.errors import LLMResponseError
 from demoforge.policy.agent import Agent
-from demoforge.policy.errors import PolicyError
 from demoforge.retarget.base import Retargeter, RetargetError
 from demoforge.retarget.geometric import GeometricRetargeter
 from demoforge.retarget.plan import plan_scene
@@ -71,63 +64,6 @@ def plan_feedforward(
     planned = plan_scene(annotation, demo, first, retargeter or GeometricRetargeter(), workspace)
     eef = warp_trajectory_segments(demo.eef_poses, planned.timesteps, planned.key_poses).poses
     return FeedForwardPlan(np.array(planned.actions), np.asarray(eef))
-
-
-@dataclass(frozen=True, eq=False)
-class BestAnnotation:
-    """A run's best annotation, its source demo, and the scene seeds the run used."""
-
-    annotation: Annotation
-    source: Demo
-    posterior_mean: float
-    run_dir: Path
-    scene_seeds: tuple[int, ...]
-
-
-def _run_folder(path: Path) -> Path:
-    if path.name == "annotations" and (path.parent / "stats.json").exists():
-        return path.parent
-    return path
-
-
-def _read_json(path: Path, what: str) -> dict[str, Any]:
-    try:
-        value = json.loads(path.read_text())
-    except FileNotFoundError:
-        raise PolicyError(
-            f"{path.parent} is not a generation run folder: it has no {path.name} ({what})"
-        ) from None
-    except (OSError, ValueError) as exc:
-        raise PolicyError(f"{path} is unreadable: {exc}") from None
-    if not isinstance(value, dict):
-        raise PolicyError(f"{path} does not hold a JSON object")
-    return value
-
-
-def load_best_annotation(path: str | os.PathLike[str]) -> BestAnnotation:
-    """The annotation with the highest posterior mean in ``path/stats.json``.
-
-    ``path`` is a generation run folder (or its ``annotations/`` folder). The source demo is
-    read from the run's ``run.json`` source file, else from the annotation's provenance.
-    """
-    run = _run_folder(Path(path))
-    stats = _read_json(run / "stats.json", "written by demoforge generate")
-    try:
-        arms = [str(a) for a in stats["arms"]]
-        means = BanditState.from_dict(stats["bandit_state"]).posterior_means()
-    except (KeyError, TypeError, ValueError) as exc:
-        raise PolicyError(f"{run / 'stats.json'} has no usable bandit state: {exc}") from None
-    if not arms or len(arms) != len(means):
-        raise PolicyError(f"run {run} has no annotation that ever succeeded; nothing to replay")
-    best = int(np.argmax(means))
-    annotation = load_annotation(run / "annotations" / f"{arms[best]}.json")
-    source = Path(annotation.provenance.source_file)
-    if (run / "run.json").exists():
-        source = recorded_source(run, _read_json(run / "run.json", "the run's settings")) or source
-    demo = read_demo(source, annotation.provenance.source_demo)
-    validate_against(annotation, demo)
-    seeds = tuple(r.scene_seed for r in RunStore(run).records())
-    return BestAnnotation(annotation, demo, float(means[best]), run, seeds)
 
 
 class FeedForwardAgent(Agent):

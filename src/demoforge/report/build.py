@@ -13,8 +13,7 @@ from pathlib import Path
 from demoforge.core import Demo
 from demoforge.data.atomic import AtomicOutput, write_text_atomic
 from demoforge.errors import DemoforgeError
-from demoforge.generate.config import settings_in_use
-from demoforge.generate.store import recorded_source
+from demoforge.generate.store import recorded_source, settings_in_use
 from demoforge.report import plots
 from demoforge.report.html import Figure, Table, render_page
 from demoforge.report.run_data import (

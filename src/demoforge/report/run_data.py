@@ -8,7 +8,6 @@ demos and frames a report shows.
 
 from __future__ import annotations
 
-import json
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
@@ -19,14 +18,9 @@ from numpy.typing import NDArray
 
 from demoforge.core import Demo
 from demoforge.core.annotation import Annotation
-from demoforge.errors import DemoforgeError
-from demoforge.generate.store import AttemptRecord, RunStore
+from demoforge.generate.store import AttemptRecord, RunFolder, RunStore
 
 GENERATED_PREFIX = "generated:"  # a generated demo's ``source``: generated:<annotation_id>
-
-
-class ReportError(DemoforgeError):
-    """A run folder a report cannot be made from."""
 
 
 @dataclass(frozen=True)
@@ -64,37 +58,12 @@ class PosePath:
     key_steps: tuple[int, ...]
 
 
-def _json(path: Path, required: bool) -> dict[str, Any]:
-    if not path.exists():
-        if required:
-            raise ReportError(f"{path.parent} is not a run folder: it has no {path.name}")
-        return {}
-    try:
-        value = json.loads(path.read_text())
-    except (OSError, ValueError) as exc:
-        raise ReportError(f"{path} is unreadable: {exc}") from exc
-    if not isinstance(value, dict):
-        raise ReportError(f"{path} must hold a JSON object, got {type(value).__name__}")
-    return value
-
-
 def load_run(root: str | Path) -> RunData:
-    """Read the run folder at ``root``; :class:`ReportError` if it is not one."""
-    from demoforge.annotate.store import load_annotation
-
-    root = Path(root)
-    if not root.is_dir():
-        raise ReportError(f"run folder {root} not found (expected the --out of `generate`)")
-    store = RunStore(root)
-    config = _json(store.config_path, required=True)
-    stats = _json(store.stats_path, required=False)
-    records = tuple(store.records())
-    annotations: dict[str, Annotation] = {}
-    if store.annotations_dir.is_dir():
-        for path in sorted(store.annotations_dir.glob("*.json")):
-            annotation = load_annotation(path)
-            annotations[annotation.annotation_id] = annotation
-    return RunData(root, config, stats, records, annotations)
+    """Read the run folder at ``root``; ``RunStoreError`` if it is not one."""
+    folder = RunFolder(root)
+    return RunData(
+        folder.root, folder.config(), folder.stats(), tuple(folder.records()), folder.annotations()
+    )
 
 
 def generated_demos(run: RunData) -> Iterator[Demo]:
