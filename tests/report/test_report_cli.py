@@ -97,7 +97,9 @@ def test_video_of_a_demo_without_images(tmp_path: Path) -> None:
 
 
 def test_report_of_a_folder_that_is_no_run(tmp_path: Path) -> None:
-    assert_one_error_line(run_cli("report", tmp_path), "is not a generation run folder: it has no run.json")
+    assert_one_error_line(
+        run_cli("report", tmp_path), "is not a generation run folder: it has no run.json"
+    )
     assert_one_error_line(run_cli("report", tmp_path / "nope"), "not found")
 
 
