@@ -25,7 +25,7 @@ from demoforge.generate.bandit import (
     select_arms,
     update,
 )
-from demoforge.generate.bandit import _simulate as _simulate  # the virtual runs themselves
+from demoforge.generate.bandit.values import _simulate  # the virtual runs themselves
 
 FAST = BanditConfig(n_virtual_runs=200, n_prior_samples=100, max_simulated_steps=100)
 
@@ -321,7 +321,7 @@ def test_decision_latency_smoke() -> None:
 def test_virtual_runs_do_not_depend_on_the_thread_count() -> None:
     import numba
 
-    import demoforge.generate.virtual_runs  # noqa: F401 - picks numba's threading layer first
+    import demoforge.generate.bandit.virtual_runs  # noqa: F401 - picks numba's threading layer first
 
     state = BanditState((3, 9, 0), (5, 2, 4))
     threads = numba.get_num_threads()

@@ -1,0 +1,96 @@
+"""The decision: pull an arm, or make a new annotation iff ``E_add > E_T(P)``."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from enum import StrEnum
+
+import numpy as np
+
+from demoforge.generate.bandit.state import BanditConfig, BanditState, require_int
+from demoforge.generate.bandit.thompson import select_arm
+from demoforge.generate.bandit.values import estimate_values, planning_horizon
+
+
+class DecisionKind(StrEnum):
+    """What :func:`decide` tells the caller to do next."""
+
+    PULL = "pull"
+    NEW_ANNOTATION = "new_annotation"
+
+
+@dataclass(frozen=True)
+class Decision:
+    """The next action and the estimates it rests on (for logging).
+
+    ``arm`` is the arm to pull for ``PULL`` and ``None`` for ``NEW_ANNOTATION``. With no
+    arms there is nothing to estimate: the estimates are NaN and ``horizon`` is 0.
+    """
+
+    kind: DecisionKind
+    arm: int | None
+    e_add: float
+    e_t: float
+    e_t_minus_1: float
+    e_t_minus_1_with_new: float
+    p_add: float
+    horizon: int
+    simulated_steps: int
+    prior_alpha: float
+    prior_beta: float
+
+
+def decide(
+    state: BanditState,
+    n_remaining_successes: int,
+    rng: np.random.Generator,
+    config: BanditConfig | None = None,
+) -> Decision:
+    """Pull an arm or make a new annotation: new iff ``E_add > E_T(P)`` (paper §III-D).
+
+    With no arms the answer is always a new annotation. ``n_remaining_successes`` is
+    ``n_goal - n_done`` and sets the horizon ``T`` (:func:`planning_horizon`). A pull's arm
+    comes from :func:`select_arm` with the same ``rng``.
+    """
+    require_int("decide", "n_remaining_successes", n_remaining_successes, 1)
+    p_add = state.p_add
+    if state.n_arms == 0:
+        nan = math.nan
+        return Decision(
+            kind=DecisionKind.NEW_ANNOTATION,
+            arm=None,
+            e_add=nan,
+            e_t=nan,
+            e_t_minus_1=nan,
+            e_t_minus_1_with_new=nan,
+            p_add=p_add,
+            horizon=0,
+            simulated_steps=0,
+            prior_alpha=nan,
+            prior_beta=nan,
+        )
+    horizon = planning_horizon(state, n_remaining_successes)
+    est = estimate_values(state, horizon, rng, config)
+    e_add = est.e_add(p_add)
+    new = e_add > est.e_t
+    return Decision(
+        kind=DecisionKind.NEW_ANNOTATION if new else DecisionKind.PULL,
+        arm=None if new else select_arm(state, rng),
+        e_add=e_add,
+        e_t=est.e_t,
+        e_t_minus_1=est.e_t_minus_1,
+        e_t_minus_1_with_new=est.e_t_minus_1_with_new,
+        p_add=p_add,
+        horizon=est.horizon,
+        simulated_steps=est.simulated_steps,
+        prior_alpha=est.prior.alpha,
+        prior_beta=est.prior.beta,
+    )
+
+
+def warm_up(config: BanditConfig | None = None) -> None:
+    """Load now what a run's first real decision would load (scipy.stats, compiled code)."""
+    sampler = (config or BanditConfig()).sampler
+    tiny = BanditConfig(n_virtual_runs=2, n_prior_samples=2, max_simulated_steps=2, sampler=sampler)
+    decide(BanditState((1,), (1,)), 1, np.random.default_rng(0), tiny)
