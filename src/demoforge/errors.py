@@ -36,6 +36,10 @@ class DatasetError(DemoforgeError):
     """A dataset file that is missing, corrupt, or not in the expected layout."""
 
 
+class ExportError(DatasetError):
+    """An export that cannot be made (empty source, existing output, unusable options)."""
+
+
 class TrajectoryImportError(DemoforgeError):
     """An external trajectory or scene file that cannot be turned into a demo."""
 

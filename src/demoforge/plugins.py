@@ -47,38 +47,20 @@ def load_object(target: str, what: str) -> Any:
         raise PluginError(f"{what} {target!r}: {module_name} has no {attribute!r}") from None
 
 
-def load_plugins(group: Group) -> None:
-    """Register every entry point of ``demoforge.GROUP`` (once per process)."""
+def load_plugins(group: Group) -> list[tuple[str, Any]]:
+    """The objects of group ``demoforge.GROUP``'s entry points, as ``(where, object)``.
+
+    Loaded the first time a group is asked for; later calls return nothing, so each registry
+    registers a plugin once. ``where`` names the entry point, for the registry's errors.
+    """
     if group in _loaded:
-        return
+        return []
     _loaded.add(group)
+    found = []
     for point in entry_points(group=f"demoforge.{group}"):
         where = f"entry point {point.name!r} ({point.value}) of group demoforge.{group}"
         try:
-            found = point.load()
+            found.append((where, point.load()))
         except Exception as exc:  # a broken plugin must not look like a missing task
             raise PluginError(f"{where} failed to load: {exc}") from None
-        _register(group, found, where)
-
-
-def _register(group: Group, found: Any, where: str) -> None:
-    if group == "tasks":
-        from demoforge.envs.base import TaskSpec
-        from demoforge.envs.registry import register_task
-
-        spec = found if isinstance(found, TaskSpec) else getattr(found, "spec", None)
-        if not isinstance(spec, TaskSpec):
-            raise PluginError(f"{where} is not a TaskSpec or a TaskEnv class with a `spec`")
-        register_task(spec)
-    elif group == "annotators":
-        from demoforge.annotate.registry import AnnotatorEntry, register_annotator
-
-        if not isinstance(found, AnnotatorEntry):
-            raise PluginError(f"{where} is not an AnnotatorEntry")
-        register_annotator(found)
-    else:
-        from demoforge.policy.families import PolicyFamily, register_family
-
-        if not isinstance(found, PolicyFamily):
-            raise PluginError(f"{where} is not a PolicyFamily")
-        register_family(found)
+    return found

@@ -12,9 +12,9 @@ import pytest
 
 from demoforge.core.demo import Demo
 from demoforge.data import write_demos
-from demoforge.data.export_common import ExportError, export_dataset
+from demoforge.data.export_common import export_dataset
 from demoforge.data.export_lerobot import episode_frames, frame_layout
-from demoforge.errors import DependencyNotInstalled
+from demoforge.errors import DependencyNotInstalled, ExportError
 
 from .factories import make_demo
 

@@ -13,8 +13,8 @@ import pytest
 
 from demoforge.core.demo import Demo
 from demoforge.data import iter_demos, write_demos
-from demoforge.data.export_common import ExportError, export_dataset
-from demoforge.errors import DatasetError
+from demoforge.data.export_common import export_dataset
+from demoforge.errors import DatasetError, ExportError
 
 from .factories import make_demo, same_rotations
 

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from demoforge.perception.sim_blocks import RenderedEpisode, RigConfig
+from demoforge.perception.sim.blocks import RenderedEpisode, RigConfig
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
@@ -18,7 +18,7 @@ SMALL_RIG = RigConfig(width=160, height=120, distance=0.45)
 def mug_episode() -> RenderedEpisode:
     """Six frames of the mug path seen by three 160x120 depth cameras."""
     pytest.importorskip("mujoco")
-    from demoforge.perception.sim_mug import render_mug_episode
+    from demoforge.perception.sim.mug import render_mug_episode
 
     return render_mug_episode(6, rig=SMALL_RIG)
 

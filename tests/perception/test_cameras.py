@@ -14,7 +14,7 @@ from demoforge.perception.cameras import (
     masked_world_cloud,
 )
 from demoforge.perception.errors import PerceptionError
-from demoforge.perception.sim_blocks import look_at
+from demoforge.perception.sim.blocks import look_at
 
 K = CameraIntrinsics.from_fov(64, 48, 60.0)
 

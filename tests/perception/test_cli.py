@@ -12,7 +12,7 @@ from clitools import assert_one_error_line, run_cli
 from demoforge.data.hdf5_layout import dataset_summary, read_demo
 from demoforge.perception.frames import RGBDEpisode
 from demoforge.perception.rgbd_folder import write_rgbd_folder
-from demoforge.perception.sim_blocks import RenderedEpisode, render_block_episode
+from demoforge.perception.sim.blocks import RenderedEpisode, render_block_episode
 
 from .conftest import SMALL_RIG
 

@@ -14,8 +14,8 @@ import pytest
 from demoforge.perception.evaluate import CUBE_SYMMETRY, episode_errors, flips
 from demoforge.perception.masks import RecordedMasks
 from demoforge.perception.pipeline import perceive_episode
-from demoforge.perception.register import Backend, RegistrationConfig
-from demoforge.perception.sim_blocks import render_block_episode
+from demoforge.perception.registration.register import Backend, RegistrationConfig
+from demoforge.perception.sim.blocks import render_block_episode
 from demoforge.perception.track import PoseEstimate, TrackerConfig
 
 FLIP = np.radians(30.0)

@@ -10,16 +10,16 @@ import pytest
 
 from demoforge.perception.errors import PerceptionError
 from demoforge.perception.frames import RGBDEpisode
-from demoforge.perception.grounding_dino import (
+from demoforge.perception.masks import DetectAndSegment
+from demoforge.perception.models.grounding_dino import (
     caption,
     detections_from_outputs,
     prompt_words,
     token_spans,
 )
-from demoforge.perception.masks import DetectAndSegment
 from demoforge.perception.pipeline import perceive_episode
-from demoforge.perception.register import RegistrationConfig
-from demoforge.perception.sim_blocks import RenderedEpisode
+from demoforge.perception.registration.register import RegistrationConfig
+from demoforge.perception.sim.blocks import RenderedEpisode
 from demoforge.perception.track import PoseEstimate, PoseFailure, TrackerConfig
 
 
@@ -50,8 +50,8 @@ def test_each_box_takes_the_prompt_its_tokens_score_highest() -> None:
 
 def test_a_missing_model_folder_is_one_clear_error(tmp_path: Path) -> None:
     pytest.importorskip("transformers")
-    from demoforge.perception.grounding_dino import GroundingDinoDetector
-    from demoforge.perception.sam import SamSegmenter
+    from demoforge.perception.models.grounding_dino import GroundingDinoDetector
+    from demoforge.perception.models.sam import SamSegmenter
 
     with pytest.raises(PerceptionError, match="cannot load Grounding DINO from"):
         GroundingDinoDetector.load(str(tmp_path / "nothing"))
@@ -63,8 +63,8 @@ def test_tiny_random_models_run_the_pipeline_end_to_end(
     mug_episode: RenderedEpisode, tiny_model_dirs: tuple[Path, Path]
 ) -> None:
     """RGB-D frames -> tiny detector -> tiny segmenter -> clouds -> tracking (PLUMBING ONLY)."""
-    from demoforge.perception.grounding_dino import GroundingDinoDetector
-    from demoforge.perception.sam import SamSegmenter
+    from demoforge.perception.models.grounding_dino import GroundingDinoDetector
+    from demoforge.perception.models.sam import SamSegmenter
 
     detector_dir, segmenter_dir = tiny_model_dirs
     detector = GroundingDinoDetector.load(str(detector_dir), box_threshold=0.0)

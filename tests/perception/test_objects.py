@@ -16,7 +16,7 @@ from demoforge.perception.errors import PerceptionError
 from demoforge.perception.frames import RGBDEpisode, RGBDFrame
 from demoforge.perception.objects import detector_prompts, list_objects
 from demoforge.perception.rgbd_folder import write_rgbd_folder
-from demoforge.perception.sim_blocks import RenderedEpisode
+from demoforge.perception.sim.blocks import RenderedEpisode
 from llm.fake_openai import (
     FakeOpenAIServer,
     ok,

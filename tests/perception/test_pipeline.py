@@ -8,7 +8,7 @@ from demoforge.perception.evaluate import NO_SYMMETRY, episode_errors, flips
 from demoforge.perception.frames import RGBDEpisode, RGBDFrame
 from demoforge.perception.masks import RecordedMasks
 from demoforge.perception.pipeline import perceive_episode
-from demoforge.perception.sim_blocks import RenderedEpisode
+from demoforge.perception.sim.blocks import RenderedEpisode
 from demoforge.perception.track import FailureReason, PoseEstimate, PoseFailure, TrackerConfig
 
 

@@ -6,14 +6,14 @@ from scipy.spatial.transform import Rotation
 
 from demoforge.core import Pose
 from demoforge.perception.errors import PerceptionError
-from demoforge.perception.register import (
+from demoforge.perception.registration.numpy_backend import fit_rigid
+from demoforge.perception.registration.register import (
     Backend,
     RegistrationConfig,
     register,
     score,
     voxel_downsample,
 )
-from demoforge.perception.register_numpy import fit_rigid
 
 
 def mug_surface(rng: np.random.Generator, n: int = 2500) -> np.ndarray:

@@ -11,7 +11,7 @@ from demoforge.perception.frames import RGBDEpisode, RobotTrack
 from demoforge.perception.masks import RecordedMasks
 from demoforge.perception.pipeline import perceive_episode
 from demoforge.perception.rgbd_folder import frame_file, read_rgbd_folder, write_rgbd_folder
-from demoforge.perception.sim_blocks import RenderedEpisode
+from demoforge.perception.sim.blocks import RenderedEpisode
 from demoforge.perception.track import FailureReason, PoseEstimate, TrackerConfig
 
 

@@ -7,7 +7,7 @@ from scipy.spatial.transform import Rotation
 from demoforge.core import Pose
 from demoforge.perception.errors import PerceptionError
 from demoforge.perception.evaluate import CUBE_SYMMETRY, pose_error
-from demoforge.perception.register import Registration
+from demoforge.perception.registration.register import Registration
 from demoforge.perception.track import PoseEstimate, TrackerConfig, choose
 
 CONFIG = TrackerConfig()

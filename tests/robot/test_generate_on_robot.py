@@ -24,7 +24,7 @@ from demoforge.core import Pose, Scene
 from demoforge.data import sources
 from demoforge.data.hdf5_layout import dataset_summary
 from demoforge.generate.store import RunStore
-from demoforge.perception.sim_blocks import RigConfig, render_block_scenes
+from demoforge.perception.sim.blocks import RigConfig, render_block_scenes
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 

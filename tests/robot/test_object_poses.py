@@ -9,7 +9,7 @@ from numpy.typing import NDArray
 
 from demoforge.perception.errors import PerceptionError
 from demoforge.perception.frames import RGBDEpisode, RGBDFrame
-from demoforge.perception.sim_blocks import RenderedEpisode, RigConfig
+from demoforge.perception.sim.blocks import RenderedEpisode, RigConfig
 from demoforge.perception.track import TrackerConfig
 from demoforge.robot.object_poses import PerceivedPoses
 from demoforge.robot.protocol import Capture
@@ -20,7 +20,7 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 @pytest.fixture(scope="module")
 def mug() -> RenderedEpisode:
     pytest.importorskip("mujoco")
-    from demoforge.perception.sim_mug import render_mug_episode
+    from demoforge.perception.sim.mug import render_mug_episode
 
     return render_mug_episode(4, rig=RigConfig(width=160, height=120, distance=0.45))
 

@@ -21,6 +21,8 @@ from enum import StrEnum
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from demoforge.plugins import PluginError, load_plugins
+
 if TYPE_CHECKING:  # the table is read by the CLI at start-up: it imports nothing heavy
     import numpy as np
 
@@ -96,9 +98,7 @@ def register_annotator(entry: AnnotatorEntry) -> AnnotatorEntry:
 def annotator_entry(name: str) -> AnnotatorEntry:
     """The entry of ``name``; an unknown name gets the known ones and a "did you mean"."""
     if name not in _ANNOTATORS:
-        from demoforge.plugins import load_plugins
-
-        load_plugins("annotators")
+        _register_plugins()
     try:
         return _ANNOTATORS[name]
     except KeyError:
@@ -112,11 +112,17 @@ def annotator_entry(name: str) -> AnnotatorEntry:
 
 
 def annotator_names() -> tuple[str, ...]:
-    """Every registered kind, in registration order."""
-    from demoforge.plugins import load_plugins
-
-    load_plugins("annotators")
+    """Every registered kind, in registration order (installed plugins' included)."""
+    _register_plugins()
     return tuple(_ANNOTATORS)
+
+
+def _register_plugins() -> None:
+    """Register the annotators of the ``demoforge.annotators`` entry points (once)."""
+    for where, found in load_plugins("annotators"):
+        if not isinstance(found, AnnotatorEntry):
+            raise PluginError(f"{where} is not an AnnotatorEntry")
+        register_annotator(found)
 
 
 def annotators_help() -> str:

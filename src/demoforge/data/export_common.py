@@ -19,13 +19,9 @@ from enum import StrEnum
 from pathlib import Path
 
 from demoforge.data.hdf5_layout import DatasetSummary, dataset_summary
-from demoforge.errors import DatasetError
+from demoforge.errors import ExportError
 
 CONTROL_FPS = 25  # [Hz] the block tasks' control rate: one action every 40 ms
-
-
-class ExportError(DatasetError):
-    """An export that cannot be made (empty source, existing output, unusable options)."""
 
 
 class ExportFormat(StrEnum):

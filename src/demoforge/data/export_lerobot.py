@@ -37,9 +37,8 @@ from numpy.typing import NDArray
 
 from demoforge.compat import make_torchvision_importable
 from demoforge.core.demo import Demo
-from demoforge.data.export_common import ExportError
 from demoforge.data.hdf5_layout import DatasetSummary, iter_demos
-from demoforge.errors import DependencyNotInstalled
+from demoforge.errors import DependencyNotInstalled, ExportError
 
 ROBOT_TYPE = "panda"
 STATE_NAMES = (

@@ -14,9 +14,11 @@ import importlib.util
 from dataclasses import replace
 from typing import Any
 
-from demoforge.envs import hand_specs
+from demoforge.core.hand_spec import ExpertSpec
 from demoforge.envs.base import TaskEnv, TaskSpec, Workspace
+from demoforge.envs.hand_specs import COFFEE, KITCHEN, MUG_CLEANUP, PICK_PLACE, STACK
 from demoforge.errors import DemoforgeError, UnknownTaskError
+from demoforge.plugins import PluginError, load_object, load_plugins
 
 _BLOCK_WORKSPACE = Workspace(low=(-0.35, -0.3, 0.0), high=(0.3, 0.3, 0.45))
 _BLOCKS = "demoforge.envs.blocks.tasks"
@@ -32,7 +34,7 @@ def _suite_specs(
     objects: tuple[str, ...],
     budget: int,
     entry: str,
-    hand_spec: hand_specs.ExpertSpec,
+    hand_spec: ExpertSpec,
 ) -> tuple[TaskSpec, TaskSpec]:
     """A robosuite task's two initial distributions: ``name`` (d0) and ``name-d1``.
 
@@ -76,7 +78,7 @@ TASKS: dict[str, TaskSpec] = {
             entry_point=f"{_BLOCKS}:PickPlaceEnv",
             notes="The goal region may float up to 20 cm above the table, as in panda-gym.",
             expert=_BLOCK_EXPERT,
-            hand_spec=hand_specs.PICK_PLACE,
+            hand_spec=PICK_PLACE,
         ),
         TaskSpec(
             name="stack",
@@ -87,7 +89,7 @@ TASKS: dict[str, TaskSpec] = {
             workspace=_BLOCK_WORKSPACE,
             entry_point=f"{_BLOCKS}:StackEnv",
             expert=_BLOCK_EXPERT,
-            hand_spec=hand_specs.STACK,
+            hand_spec=STACK,
         ),
         TaskSpec(
             name="stack-flipped",
@@ -100,7 +102,7 @@ TASKS: dict[str, TaskSpec] = {
             notes="In half of the episodes the goal ghosts swap colours and the order flips; "
             "only the image shows it.",
             expert=_BLOCK_EXPERT,
-            hand_spec=hand_specs.STACK,
+            hand_spec=STACK,
         ),
         TaskSpec(
             name="stack-walking",
@@ -113,7 +115,7 @@ TASKS: dict[str, TaskSpec] = {
             notes="Blocks on the ground take a random 0.4 mm step every physics step (2 ms) until "
             "picked up.",
             expert=_BLOCK_EXPERT,
-            hand_spec=hand_specs.STACK,
+            hand_spec=STACK,
         ),
         *_suite_specs(
             "coffee",
@@ -122,7 +124,7 @@ TASKS: dict[str, TaskSpec] = {
             ("coffee_pod", "coffee_machine", "pod_holder", "lid"),
             300,
             "coffee:Coffee",
-            hand_specs.COFFEE,
+            COFFEE,
         ),
         *_suite_specs(
             "mug-cleanup",
@@ -130,7 +132,7 @@ TASKS: dict[str, TaskSpec] = {
             ("mug", "cabinet", "drawer", "drawer_handle"),
             500,
             "mug_cleanup:MugCleanup",
-            hand_specs.MUG_CLEANUP,
+            MUG_CLEANUP,
         ),
         *_suite_specs(
             "kitchen",
@@ -139,7 +141,7 @@ TASKS: dict[str, TaskSpec] = {
             ("pot", "bread", "stove", "button", "serving_region"),
             900,
             "kitchen:Kitchen",
-            hand_specs.KITCHEN,
+            KITCHEN,
         ),
     )
 }
@@ -159,9 +161,7 @@ def task_spec(name: str) -> TaskSpec:
     if ":" in name:
         return _import_task(name)
     if name not in TASKS:
-        from demoforge.plugins import load_plugins
-
-        load_plugins("tasks")
+        _register_plugins()
     try:
         return TASKS[name]
     except KeyError:
@@ -170,16 +170,21 @@ def task_spec(name: str) -> TaskSpec:
 
 def task_names() -> list[str]:
     """Every task: the built-in ones, then those of installed plugins."""
-    from demoforge.plugins import load_plugins
-
-    load_plugins("tasks")
+    _register_plugins()
     return list(TASKS)
+
+
+def _register_plugins() -> None:
+    """Register the tasks of the ``demoforge.tasks`` entry points (once)."""
+    for where, found in load_plugins("tasks"):
+        spec = found if isinstance(found, TaskSpec) else getattr(found, "spec", None)
+        if not isinstance(spec, TaskSpec):
+            raise PluginError(f"{where} is not a TaskSpec or a TaskEnv class with a `spec`")
+        register_task(spec)
 
 
 def _import_task(target: str) -> TaskSpec:
     """The task ``package.module:Name`` names: a ``TaskSpec``, or a ``TaskEnv`` class with one."""
-    from demoforge.plugins import load_object
-
     found = load_object(target, "task")
     if isinstance(found, TaskSpec):
         return register_task(found)

@@ -1,7 +1,7 @@
 """An RGB-D episode in memory: calibrated cameras, frames of images, and the robot's track.
 
 This is what :mod:`demoforge.perception.rgbd_folder` reads from disk, what the simulated
-renders (:mod:`demoforge.perception.sim_blocks`, :mod:`demoforge.perception.sim_mug`)
+renders (:mod:`demoforge.perception.sim.blocks`, :mod:`demoforge.perception.sim.mug`)
 produce, and what :func:`demoforge.perception.pipeline.perceive_episode` consumes.
 """
 

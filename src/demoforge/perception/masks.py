@@ -2,8 +2,8 @@
 
 - :class:`DetectAndSegment`: an open-vocabulary detector boxes each named object, a
   promptable segmenter masks each box (paper §III-F: Grounding DINO, then SAM); any
-  :class:`~demoforge.perception.detect.Detector` and
-  :class:`~demoforge.perception.detect.Segmenter` fit.
+  :class:`~demoforge.perception.models.detect.Detector` and
+  :class:`~demoforge.perception.models.detect.Segmenter` fit.
 - :class:`RecordedMasks`: masks stored with the frames (a simulator's segmentation). A
   stand-in for detection, for measuring the rest of the pipeline; never a command's default.
 """
@@ -16,9 +16,9 @@ from typing import Protocol
 import numpy as np
 from numpy.typing import NDArray
 
-from demoforge.perception.detect import Detector, Segmenter, best_per_prompt
 from demoforge.perception.errors import PerceptionError
 from demoforge.perception.frames import RGBDFrame
+from demoforge.perception.models.detect import Detector, Segmenter, best_per_prompt
 
 
 class ObjectMasker(Protocol):

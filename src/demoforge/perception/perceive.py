@@ -19,11 +19,11 @@ import numpy as np
 from demoforge.llm.config import LLMConfig
 from demoforge.perception.errors import PerceptionError
 from demoforge.perception.frames import RGBDEpisode
-from demoforge.perception.grounding_dino import DEFAULT_DETECTOR
 from demoforge.perception.masks import DetectAndSegment, ObjectMasker, RecordedMasks
+from demoforge.perception.models.grounding_dino import DEFAULT_DETECTOR
+from demoforge.perception.models.sam import DEFAULT_SEGMENTER
 from demoforge.perception.pipeline import EpisodePoses, perceive_episode
 from demoforge.perception.rgbd_folder import read_rgbd_folder
-from demoforge.perception.sam import DEFAULT_SEGMENTER
 from demoforge.perception.track import PoseEstimate, TrackerConfig
 
 
@@ -92,8 +92,8 @@ def build_masker(config: PerceiveConfig) -> ObjectMasker:
     """The masker ``config`` asks for (loads the models when it asks for them)."""
     if config.masks is MaskSource.RECORDED:
         return RecordedMasks()
-    from demoforge.perception.grounding_dino import GroundingDinoDetector
-    from demoforge.perception.sam import SamSegmenter
+    from demoforge.perception.models.grounding_dino import GroundingDinoDetector
+    from demoforge.perception.models.sam import SamSegmenter
 
     detector = GroundingDinoDetector.load(
         config.detector, box_threshold=config.box_threshold, device=config.device

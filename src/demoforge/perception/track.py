@@ -38,7 +38,7 @@ from scipy.spatial.transform import Rotation
 
 from demoforge.core import Pose
 from demoforge.perception.errors import PerceptionError
-from demoforge.perception.register import Registration, RegistrationConfig, register
+from demoforge.perception.registration.register import Registration, RegistrationConfig, register
 
 
 class FailureReason(StrEnum):

@@ -17,6 +17,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
+from demoforge.plugins import PluginError, load_plugins
 from demoforge.policy.act.config import ACTConfig
 from demoforge.policy.config import PolicyConfig
 from demoforge.policy.errors import PolicyError
@@ -69,9 +70,10 @@ def register_family(family: PolicyFamily) -> PolicyFamily:
 def policy_family(name: str) -> PolicyFamily:
     """The family called ``name``; an unknown name is a :class:`PolicyError` listing them."""
     if name not in FAMILIES:
-        from demoforge.plugins import load_plugins
-
-        load_plugins("policies")
+        for where, found in load_plugins("policies"):
+            if not isinstance(found, PolicyFamily):
+                raise PluginError(f"{where} is not a PolicyFamily")
+            register_family(found)
     try:
         return FAMILIES[name]
     except KeyError:

@@ -52,9 +52,9 @@ from pydantic import (
 )
 
 from demoforge.core import Pose
-from demoforge.perception.grounding_dino import DEFAULT_DETECTOR
+from demoforge.perception.models.grounding_dino import DEFAULT_DETECTOR
+from demoforge.perception.models.sam import DEFAULT_SEGMENTER
 from demoforge.perception.perceive import MaskSource
-from demoforge.perception.sam import DEFAULT_SEGMENTER
 from demoforge.robot.errors import RobotConfigError
 from demoforge.robot.franky import FrankaConfig, FrankaPanda
 from demoforge.robot.limits import SafetyLimits

@@ -1,4 +1,4 @@
-"""The open3d backend of :mod:`demoforge.perception.register`: FPFH features and ICP.
+"""The open3d backend of :mod:`demoforge.perception.registration.register`: FPFH features and ICP.
 
 Clouds arrive already downsampled. open3d computes normals, FPFH features and ICP; the
 RANSAC loop over the feature matches is :func:`ransac_on_features` (see its module for why).
@@ -12,8 +12,8 @@ import numpy as np
 
 from demoforge.core import Pose
 from demoforge.perception.deps import require
-from demoforge.perception.register import Points, RegistrationConfig
-from demoforge.perception.register_numpy import ransac_on_features
+from demoforge.perception.registration.base import Points, RegistrationConfig
+from demoforge.perception.registration.numpy_backend import ransac_on_features
 
 
 def _o3d() -> Any:

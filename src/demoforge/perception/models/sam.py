@@ -1,6 +1,6 @@
 """Box-prompted segmentation with SAM through transformers (paper §III-F).
 
-:class:`SamSegmenter` fills the :class:`~demoforge.perception.detect.Segmenter` interface:
+:class:`SamSegmenter` fills the :class:`~demoforge.perception.models.detect.Segmenter` interface:
 each box prompts one mask (SAM's single-mask output), upsampled to the image and cut at
 ``mask_threshold`` on the mask logits. Weights come from a model name on the Hugging Face
 Hub or a local folder written by ``save_pretrained``.
@@ -19,7 +19,7 @@ DEFAULT_SEGMENTER = "facebook/sam-vit-base"
 
 
 class SamSegmenter:
-    """SAM behind :class:`~demoforge.perception.detect.Segmenter`.
+    """SAM behind :class:`~demoforge.perception.models.detect.Segmenter`.
 
     ``model`` is a ``SamModel``, ``processor`` its ``SamProcessor``; :meth:`load` builds both.
     """

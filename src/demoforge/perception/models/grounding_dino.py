@@ -1,6 +1,6 @@
 """Open-vocabulary detection with Grounding DINO through transformers (paper §III-F).
 
-:class:`GroundingDinoDetector` fills the :class:`~demoforge.perception.detect.Detector`
+:class:`GroundingDinoDetector` fills the :class:`~demoforge.perception.models.detect.Detector`
 interface. The prompts go to the model as one caption, ``"green block. blue block."``; each
 query box scores each prompt by the largest token probability inside that prompt's tokens
 (:func:`token_spans`, :func:`detections_from_outputs`), takes its best prompt, and is kept
@@ -18,8 +18,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from demoforge.perception.deps import load_pretrained
-from demoforge.perception.detect import Detection
 from demoforge.perception.errors import PerceptionError
+from demoforge.perception.models.detect import Detection
 
 DEFAULT_DETECTOR = "IDEA-Research/grounding-dino-tiny"
 
@@ -76,7 +76,7 @@ def detections_from_outputs(
 
 
 class GroundingDinoDetector:
-    """Grounding DINO behind :class:`~demoforge.perception.detect.Detector`.
+    """Grounding DINO behind :class:`~demoforge.perception.models.detect.Detector`.
 
     ``model`` is a ``GroundingDinoForObjectDetection``, ``processor`` its
     ``GroundingDinoProcessor``; :meth:`load` builds both from a name or a folder.

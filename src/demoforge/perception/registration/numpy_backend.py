@@ -1,4 +1,4 @@
-"""The numpy/scipy backend of :mod:`demoforge.perception.register`, and its RANSAC loop.
+"""The numpy/scipy backend of registration (:mod:`.register`), and its RANSAC loop.
 
 Global registration: mutual nearest neighbours in FPFH space, RANSAC over triples that pass
 an edge-length check, the best hypothesis refitted on its inliers. Refinement: point-to-point
@@ -18,8 +18,8 @@ from scipy.spatial import cKDTree
 from scipy.spatial.transform import Rotation
 
 from demoforge.core import Pose
-from demoforge.perception.features import estimate_normals, fpfh
-from demoforge.perception.register import Points, RegistrationConfig
+from demoforge.perception.registration.base import Points, RegistrationConfig
+from demoforge.perception.registration.features import estimate_normals, fpfh
 
 EDGE_RATIO = 0.9  # a triple's edges must agree within this ratio (open3d's checker)
 SCORE_POINTS = 200  # source points each RANSAC hypothesis is scored on

@@ -1,8 +1,8 @@
 """The two model interfaces of perception: an open-vocabulary detector, a box-prompted segmenter.
 
 Any model fills them through these two methods; Grounding DINO
-(:mod:`~demoforge.perception.grounding_dino`) and SAM (:mod:`~demoforge.perception.sam`) over
-transformers do.
+(:mod:`~demoforge.perception.models.grounding_dino`) and SAM
+(:mod:`~demoforge.perception.models.sam`) over transformers do.
 
 Boxes are ``(x0, y0, x1, y1)`` in pixels of the image they were found in.
 """

@@ -2,7 +2,7 @@
 
 The scene is built from primitives: a mug (a closed cylinder and a box handle set towards the
 top, so no rotation maps it onto itself) and a table top, seen by the same ring of depth
-cameras as :mod:`demoforge.perception.sim_blocks`. The mug is moved kinematically along a
+cameras as :mod:`demoforge.perception.sim.blocks`. The mug is moved kinematically along a
 path that slides it, turns it about the vertical by 120 degrees, lifts and tips it by 30
 degrees and sets it down again. MuJoCo renders colour, metric depth and geom segmentation
 offscreen (``MUJOCO_GL=egl`` where there is no display).
@@ -20,7 +20,7 @@ from demoforge.core import Pose
 from demoforge.perception.cameras import Camera, RGBDImage
 from demoforge.perception.deps import require
 from demoforge.perception.frames import RGBDEpisode, RGBDFrame
-from demoforge.perception.sim_blocks import RenderedEpisode, RigConfig, ring_cameras
+from demoforge.perception.sim.blocks import RenderedEpisode, RigConfig, ring_cameras
 
 MUG_RADIUS = 0.04  # [m]
 MUG_HALF_HEIGHT = 0.05  # [m]
