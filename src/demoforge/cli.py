@@ -142,6 +142,86 @@ def tasks(as_json: JsonFlag = False) -> None:
         out.print(f"The {simulator} tasks need {simulator}: {how}", highlight=False, markup=False)
 
 
+def _config(make: Callable[..., Any], /, *args: Any, **fields: Any) -> Any:
+    """``make(*args, **fields)``, a bad setting one line: pydantic and dataclass configs alike.
+
+    A pydantic model lists each field's problem; anything else that refuses its settings
+    with a ``ValueError`` (a dataclass's checks, a parser) gives its message.
+    """
+    from pydantic import ValidationError
+
+    try:
+        return make(*args, **fields)
+    except ValidationError as exc:
+        problems = "; ".join(
+            f"{'.'.join(map(str, e['loc'])) or 'config'}: {e['msg']}" for e in exc.errors()
+        )
+        raise DemoforgeError(f"invalid settings: {problems}") from None
+    except ValueError as exc:
+        raise DemoforgeError(f"invalid settings: {exc}") from None
+
+
+LLMModel = Annotated[
+    str, typer.Option("--llm", help="Model name, e.g. gpt-4o, or what a local server serves.")
+]
+LLMBaseURL = Annotated[
+    str | None,
+    typer.Option(
+        "--llm-base-url",
+        help="OpenAI-compatible server, e.g. http://127.0.0.1:8000/v1 (vLLM, Ollama, llama.cpp); "
+        "default OpenAI. The key comes from DEMOFORGE_LLM_API_KEY or OPENAI_API_KEY.",
+    ),
+]
+LLMKeyOverHTTP = Annotated[
+    bool,
+    typer.Option(
+        "--llm-key-over-http",
+        help="Send the API key to a plain-http server on another machine (refused otherwise: "
+        "anyone on the way could read it).",
+    ),
+]
+LLMImages = Annotated[
+    int,
+    typer.Option(
+        "--llm-images",
+        min=1,
+        help="F's query 2 shows at most this many of the timesteps query 1 chose, as images: "
+        "more let the LLM see more of the demo, at more tokens per annotation.",
+    ),
+]
+NoCache = Annotated[
+    bool, typer.Option("--no-cache", help="Ask the LLM again instead of reusing cached replies.")
+]
+LLMTimeout = Annotated[
+    float, typer.Option("--llm-timeout", min=0.1, help="Seconds per LLM request.")
+]
+PromptDir = Annotated[
+    Path | None,
+    typer.Option(
+        "--prompt-dir", help="Folder with your own keyframes/annotation/retarget .md templates."
+    ),
+]
+Description = Annotated[
+    str | None,
+    typer.Option("--description", help="Task description for the LLM (default: the task's own)."),
+]
+
+
+def _llm_config(
+    model: str, base_url: str | None, no_cache: bool, timeout: float, key_over_http: bool
+) -> Any:
+    from demoforge.llm.config import LLMConfig
+
+    return _config(
+        LLMConfig,
+        model=model,
+        base_url=base_url,
+        use_cache=not no_cache,
+        timeout_s=timeout,
+        credentials_over_http=key_over_http,
+    )
+
+
 RGBDObjects = Annotated[
     str | None,
     typer.Option(
@@ -282,7 +362,7 @@ def _perceive_config(rgbd: Path, prompts: tuple[str, ...], **fields: Any) -> Any
     from demoforge.perception.perceive import PerceiveConfig
 
     chosen = {k: v for k, v in fields.items() if v is not None}
-    return PerceiveConfig(rgbd=rgbd, objects=prompts, **chosen)
+    return _config(PerceiveConfig, rgbd=rgbd, objects=prompts, **chosen)
 
 
 def _record_from_rgbd(
@@ -421,29 +501,7 @@ def inspect(
 
     s = dataset_summary(path)
     if as_json:
-        out.print_json(
-            json.dumps(
-                {
-                    "path": str(s.path),
-                    "task": s.env_name,
-                    "demos": s.n_demos,
-                    "total_steps": s.total_steps,
-                    "successful": s.n_successful,
-                    "obs_keys": list(s.obs_keys),
-                    "objects": list(s.object_names),
-                    "cameras": list(s.cameras),
-                    "per_demo": [
-                        {
-                            "name": d.name,
-                            "steps": d.num_samples,
-                            "success": d.success,
-                            "source": d.source,
-                        }
-                        for d in s.demos
-                    ],
-                }
-            )
-        )
+        out.print_json(json.dumps(s.to_dict()))
         return
     out.print(
         f"[bold]{s.path}[/]: task {s.env_name}, {s.n_demos} demos, {s.total_steps} steps, "
@@ -488,7 +546,7 @@ def replay(
                     "task": task,
                     "demos": len(results),
                     "replay_successes": ok,
-                    "per_demo": [r.__dict__ for r in results],
+                    "per_demo": [r.to_dict() for r in results],
                 }
             )
         )
@@ -505,67 +563,6 @@ def replay(
         out.print(f"{ok} of {counted(len(results), 'demo')} replay to success", markup=False)
     if ok < len(results):
         raise typer.Exit(1)
-
-
-LLMModel = Annotated[
-    str, typer.Option("--llm", help="Model name, e.g. gpt-4o, or what a local server serves.")
-]
-LLMBaseURL = Annotated[
-    str | None,
-    typer.Option(
-        "--llm-base-url",
-        help="OpenAI-compatible server, e.g. http://127.0.0.1:8000/v1 (vLLM, Ollama, llama.cpp); "
-        "default OpenAI. The key comes from DEMOFORGE_LLM_API_KEY or OPENAI_API_KEY.",
-    ),
-]
-LLMKeyOverHTTP = Annotated[
-    bool,
-    typer.Option(
-        "--llm-key-over-http",
-        help="Send the API key to a plain-http server on another machine (refused otherwise: "
-        "anyone on the way could read it).",
-    ),
-]
-LLMImages = Annotated[
-    int,
-    typer.Option(
-        "--llm-images",
-        min=1,
-        help="F's query 2 shows at most this many of the timesteps query 1 chose, as images: "
-        "more let the LLM see more of the demo, at more tokens per annotation.",
-    ),
-]
-NoCache = Annotated[
-    bool, typer.Option("--no-cache", help="Ask the LLM again instead of reusing cached replies.")
-]
-LLMTimeout = Annotated[
-    float, typer.Option("--llm-timeout", min=0.1, help="Seconds per LLM request.")
-]
-PromptDir = Annotated[
-    Path | None,
-    typer.Option(
-        "--prompt-dir", help="Folder with your own keyframes/annotation/retarget .md templates."
-    ),
-]
-Description = Annotated[
-    str | None,
-    typer.Option("--description", help="Task description for the LLM (default: the task's own)."),
-]
-
-
-def _llm_config(
-    model: str, base_url: str | None, no_cache: bool, timeout: float, key_over_http: bool
-) -> Any:
-    from demoforge.llm.config import LLMConfig
-
-    return _config(
-        LLMConfig,
-        model=model,
-        base_url=base_url,
-        use_cache=not no_cache,
-        timeout_s=timeout,
-        credentials_over_http=key_over_http,
-    )
 
 
 @command()
@@ -901,12 +898,9 @@ def render(
     from demoforge.data.render import render_dataset
 
     view: str | CameraView = camera
-    try:
-        check_image_size(size, size)
-        if camera_pose is not None:
-            view = CameraView.parse(camera, camera_pose, fov=fov, width=size, height=size)
-    except ValueError as exc:
-        raise DemoforgeError(f"invalid settings: {exc}") from None
+    _config(check_image_size, size, size)
+    if camera_pose is not None:
+        view = _config(CameraView.parse, camera, camera_pose, fov=fov, width=size, height=size)
     with _counting(f"drawing {camera} for {dataset.name}") as on_demo:
         n_demos = render_dataset(
             dataset, output, view, size=(size, size), workers=workers, on_demo=on_demo
@@ -1046,10 +1040,7 @@ def train(
         if family.name != "act":
             raise DemoforgeError(f"--kl-weight is a setting of --policy act, not {family.name}")
         settings["kl_weight"] = kl_weight
-    try:
-        policy = family.config(**settings)
-    except ValueError as exc:
-        raise DemoforgeError(f"invalid settings: {exc}") from None
+    policy = _config(family.config, **settings)
     given = (("epochs", epochs), ("steps", steps), ("eef_shift", eef_shift))
     optional = {k: v for k, v in given if v is not None}
     config = _config(
@@ -1169,15 +1160,13 @@ def evaluate(
     from demoforge.policy.evaluate import evaluate as run_evaluation
     from demoforge.policy.temporal import TemporalConfig
 
-    try:
-        temporal_config = TemporalConfig(kind=temporal)  # type: ignore[arg-type]
-        defaults = EnsembleConfig()
-        ensemble_config = EnsembleConfig(
-            tau=defaults.tau if tau is None else tau,
-            window=defaults.window if window is None else window,
-        )
-    except ValueError as exc:
-        raise DemoforgeError(f"invalid settings: {exc}") from None
+    temporal_config = _config(TemporalConfig, kind=temporal)
+    defaults = EnsembleConfig()
+    ensemble_config = _config(
+        EnsembleConfig,
+        tau=defaults.tau if tau is None else tau,
+        window=defaults.window if window is None else window,
+    )
     config = _config(
         EvaluateConfig,
         task=task,
@@ -1227,19 +1216,6 @@ def evaluate(
         markup=False,
     )
     _report_llm_usage(report.llm_usage)
-
-
-def _config(config_class: Any, /, **fields: Any) -> Any:
-    """Build a pydantic config, turning validation errors into one-line DemoforgeErrors."""
-    from pydantic import ValidationError
-
-    try:
-        return config_class(**fields)
-    except ValidationError as exc:
-        problems = "; ".join(
-            f"{'.'.join(map(str, e['loc'])) or 'config'}: {e['msg']}" for e in exc.errors()
-        )
-        raise DemoforgeError(f"invalid settings: {problems}") from None
 
 
 def _fail(message: str, code: int = 2) -> None:

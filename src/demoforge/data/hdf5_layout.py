@@ -197,6 +197,23 @@ class DatasetSummary:
         """How many demos are marked successful."""
         return sum(record.success is True for record in self.demos)
 
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready form (``demoforge inspect --json``)."""
+        return {
+            "path": str(self.path),
+            "task": self.env_name,
+            "demos": self.n_demos,
+            "total_steps": self.total_steps,
+            "successful": self.n_successful,
+            "obs_keys": list(self.obs_keys),
+            "objects": list(self.object_names),
+            "cameras": list(self.cameras),
+            "per_demo": [
+                {"name": d.name, "steps": d.num_samples, "success": d.success, "source": d.source}
+                for d in self.demos
+            ],
+        }
+
 
 def _num_samples(group: h5py.Group) -> int:
     if "num_samples" in group.attrs:

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Callable, Iterable, Iterator
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
@@ -90,6 +90,10 @@ class ReplayResult:
     num_samples: int
     stored_success: bool | None
     replay_success: bool
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready form (``demoforge replay --json``)."""
+        return asdict(self)
 
 
 def env_kwargs_for(task: str) -> dict[str, Any]:
