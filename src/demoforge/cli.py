@@ -23,7 +23,7 @@ from typer.core import TyperCommand, TyperGroup
 
 from demoforge import __version__
 from demoforge.annotate.registry import annotators_help
-from demoforge.errors import DemoforgeError, Interrupted
+from demoforge.errors import DemoforgeError, Interrupted, invalid_settings
 from demoforge.text import counted
 
 
@@ -148,17 +148,12 @@ def _config(make: Callable[..., Any], /, *args: Any, **fields: Any) -> Any:
     A pydantic model lists each field's problem; anything else that refuses its settings
     with a ``ValueError`` (a dataclass's checks, a parser) gives its message.
     """
-    from pydantic import ValidationError
-
     try:
         return make(*args, **fields)
-    except ValidationError as exc:
-        problems = "; ".join(
-            f"{'.'.join(map(str, e['loc'])) or 'config'}: {e['msg']}" for e in exc.errors()
-        )
-        raise DemoforgeError(f"invalid settings: {problems}") from None
-    except ValueError as exc:
-        raise DemoforgeError(f"invalid settings: {exc}") from None
+    except DemoforgeError:
+        raise
+    except ValueError as exc:  # pydantic's ValidationError is one
+        raise invalid_settings(exc) from None
 
 
 LLMModel = Annotated[
@@ -311,49 +306,42 @@ def record(
     ] = False,
 ) -> None:
     """Record source demos: scripted expert demos, an imported trajectory, or an RGB-D episode."""
-    from demoforge.data import sources
-    from demoforge.envs import task_spec
+    from demoforge.generate.sources import RGBDOrigin, SourceRequest, record_source
 
-    task_spec(task)
-    if output.exists() and not force:
-        raise DemoforgeError(f"{output} exists; pass --force to replace it")
+    chosen = {"masks": masks, "detector": detector, "segmenter": segmenter}
+    rgbd = None
     if from_rgbd is not None:
-        _record_from_rgbd(task, from_rgbd, output, seed, scene, objects, masks, detector, segmenter)
+        rgbd = RGBDOrigin(from_rgbd, objects, {k: v for k, v in chosen.items() if v is not None})
+    request = SourceRequest(task, output, num, seed, from_trajectory, scene, gripper_width, rgbd)
+    if rgbd is not None:
+        with _progress() as progress:
+            bar = progress.add_task(f"perceiving {rgbd.folder.name}", total=None)
+            made = record_source(request, force=force, on_frame=lambda _: progress.advance(bar))
+        out.print(
+            f"built 1 demo of {made.steps} steps from {rgbd.folder} ({made.perceived} objects, "
+            f"{made.unposed} object-frames without a pose held from a neighbour) -> {output}",
+            markup=False,
+        )
         return
     if from_trajectory is not None:
-        if scene is None:
-            raise DemoforgeError(
-                "--from-trajectory needs --scene FILE.json placing the task's objects"
-            )
-        demo = sources.import_trajectory_demo(
-            task, from_trajectory, scene, gripper_width=gripper_width
-        )
-        sources.write_source_dataset(output, task, [demo], seed)
-        verdict = "[green]succeeded[/]" if demo.success else "[yellow]did NOT succeed[/]"
+        made = record_source(request, force=force)
+        verdict = "[green]succeeded[/]" if made.successes else "[yellow]did NOT succeed[/]"
         out.print(
-            f"imported {escape(str(from_trajectory))} as 1 demo of {len(demo)} steps ({verdict}) "
-            f"-> {escape(str(output))}"
+            f"imported {escape(str(from_trajectory))} as 1 demo of {made.steps} steps "
+            f"({verdict}) -> {escape(str(output))}"
         )
         return
     with _progress() as progress:
         bar = progress.add_task(f"recording {task}", total=num)
-        successes = []
-
-        def advance(demo: Any) -> None:
-            successes.append(bool(demo.success))
-            progress.advance(bar)
-
         with _ctrl_c_says(  # the file is written whole or not at all
             lambda: (
-                f"interrupted after {len(successes)} of {counted(num, 'demo')}; nothing "
-                f"written to {output}"
+                f"interrupted after {int(progress.tasks[0].completed)} of "
+                f"{counted(num, 'demo')}; nothing written to {output}"
             )
         ):
-            count = sources.write_source_dataset(
-                output, task, sources.record_expert_demos(task, num, seed), seed, on_demo=advance
-            )
+            made = record_source(request, force=force, on_demo=lambda _: progress.advance(bar))
     out.print(
-        f"recorded {counted(count, f'{task} demo')} ({sum(successes)} successful) -> {output}",
+        f"recorded {counted(made.demos, f'{task} demo')} ({made.successes} successful) -> {output}",
         markup=False,
     )
 
@@ -363,47 +351,6 @@ def _perceive_config(rgbd: Path, prompts: tuple[str, ...], **fields: Any) -> Any
 
     chosen = {k: v for k, v in fields.items() if v is not None}
     return _config(PerceiveConfig, rgbd=rgbd, objects=prompts, **chosen)
-
-
-def _record_from_rgbd(
-    task: str,
-    folder: Path,
-    output: Path,
-    seed: int,
-    scene: Path | None,
-    objects: str | None,
-    masks: str,
-    detector: str | None,
-    segmenter: str | None,
-) -> None:
-    from demoforge.data import sources
-    from demoforge.data.scene_import import load_scene_objects
-    from demoforge.envs import task_spec
-    from demoforge.perception.rgbd_demo import object_prompts, rgbd_source_demo
-
-    names = task_spec(task).object_names
-    fixed = load_scene_objects(scene, names, subset=True) if scene is not None else {}
-    prompts = object_prompts(objects, [n for n in names if n not in fixed])
-    config = _perceive_config(
-        folder,
-        tuple(prompts.values()),
-        masks=masks,
-        detector=detector,
-        segmenter=segmenter,
-        seed=seed,
-    )
-    with _progress() as progress:
-        bar = progress.add_task(f"perceiving {folder.name}", total=None)
-        demo, run = rgbd_source_demo(
-            task, config, prompts, fixed=fixed, on_frame=lambda _: progress.advance(bar)
-        )
-    sources.write_source_dataset(output, task, [demo], seed)
-    unposed = len(run.poses.failures())
-    out.print(
-        f"built 1 demo of {len(demo)} steps from {folder} ({len(prompts)} objects, "
-        f"{unposed} object-frames without a pose held from a neighbour) -> {output}",
-        markup=False,
-    )
 
 
 @command()

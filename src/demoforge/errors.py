@@ -18,6 +18,22 @@ class Interrupted(DemoforgeError):
     exit_code = 130
 
 
+class InvalidSettings(DemoforgeError):
+    """Settings a config refused; :func:`invalid_settings` words the message."""
+
+
+def invalid_settings(exc: ValueError) -> InvalidSettings:
+    """One line for what a config refused: each field of a pydantic error, else the message."""
+    errors = getattr(exc, "errors", None)
+    if callable(errors):  # pydantic's ValidationError, without importing pydantic here
+        problems = "; ".join(
+            f"{'.'.join(map(str, e['loc'])) or 'config'}: {e['msg']}" for e in errors()
+        )
+    else:
+        problems = str(exc)
+    return InvalidSettings(f"invalid settings: {problems}")
+
+
 class UnknownTaskError(DemoforgeError, KeyError):
     """A task name that is not in the registry."""
 
