@@ -142,6 +142,24 @@ def tasks(as_json: JsonFlag = False) -> None:
         out.print(f"The {simulator} tasks need {simulator}: {how}", highlight=False, markup=False)
 
 
+def _task_name(name: str) -> str:
+    """A task's registered name, also when given as ``package.module:Name`` (a plugin's)."""
+    from demoforge.envs.registry import task_spec
+
+    return task_spec(name).name
+
+
+TaskName = Annotated[
+    str,
+    typer.Option(
+        "--task",
+        "-t",
+        help="Task name (see `demoforge tasks`), or package.module:Name of a task of yours.",
+        callback=_task_name,
+    ),
+]
+
+
 def _config(make: Callable[..., Any], /, *args: Any, **fields: Any) -> Any:
     """``make(*args, **fields)``, a bad setting one line: pydantic and dataclass configs alike.
 
@@ -261,7 +279,7 @@ def _counting(description: str) -> Iterator[Callable[[int, int], None]]:
 
 @command()
 def record(
-    task: Annotated[str, typer.Option("--task", "-t", help="Task name (see `demoforge tasks`).")],
+    task: TaskName,
     output: Annotated[Path, typer.Option("--out", "-o", help="HDF5 file to write.")],
     num: Annotated[int, typer.Option("--num", "-n", min=1, help="Scripted demos to record.")] = 1,
     seed: Annotated[int, typer.Option("--seed", min=0, help="Scene seed of the first demo.")] = 0,
@@ -468,7 +486,7 @@ def inspect(
 @command()
 def replay(
     path: Annotated[Path, typer.Argument(help="HDF5 dataset.")],
-    task: Annotated[str, typer.Option("--task", "-t", help="Task the demos belong to.")],
+    task: TaskName,
     as_json: JsonFlag = False,
 ) -> None:
     """Re-execute each demo's stored actions from its stored scene; report success per demo.
@@ -476,9 +494,7 @@ def replay(
     Exits 1 if any demo fails on replay: the stored demo is not faithful.
     """
     from demoforge.data.sources import replay_dataset
-    from demoforge.envs import task_spec
 
-    task_spec(task)
     with _progress() as progress:
         bar = progress.add_task(f"replaying {path.name}", total=None)
         results = replay_dataset(
@@ -568,7 +584,7 @@ def annotate(
 
 @command()
 def generate(
-    task: Annotated[str, typer.Option("--task", "-t", help="Task name (see `demoforge tasks`).")],
+    task: TaskName,
     source: Annotated[Path, typer.Option("--source", "-s", help="HDF5 file of source demos.")],
     num_demos: Annotated[
         int, typer.Option("--num-demos", "-n", min=1, help="Successful demos to make.")
@@ -1044,7 +1060,7 @@ def _parse_seeds(values: list[str] | None) -> tuple[int, ...]:
 
 @command()
 def evaluate(
-    task: Annotated[str, typer.Option("--task", "-t", help="Task name (see `demoforge tasks`).")],
+    task: TaskName,
     agent: Annotated[
         str,
         typer.Option(
