@@ -13,7 +13,6 @@ see :mod:`demoforge.plugins`).
 
 from __future__ import annotations
 
-import difflib
 import importlib
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, replace
@@ -22,6 +21,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from demoforge.plugins import PluginError, load_plugins
+from demoforge.text import did_you_mean
 
 if TYPE_CHECKING:  # the table is read by the CLI at start-up: it imports nothing heavy
     import numpy as np
@@ -104,10 +104,9 @@ def annotator_entry(name: str) -> AnnotatorEntry:
     except KeyError:
         from demoforge.core.annotation import AnnotationError
 
-        close = difflib.get_close_matches(name, list(_ANNOTATORS), n=1)
-        hint = f"; did you mean {close[0]!r}?" if close else ""
         raise AnnotationError(
-            f"unknown annotator {name!r}{hint} (annotators: {', '.join(_ANNOTATORS)})"
+            f"unknown annotator {name!r}{did_you_mean(name, _ANNOTATORS)} (annotators: "
+            f"{', '.join(_ANNOTATORS)})"
         ) from None
 
 

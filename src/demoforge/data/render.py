@@ -10,7 +10,6 @@ original's ``env_args`` and train/valid split.
 from __future__ import annotations
 
 import dataclasses
-import difflib
 import multiprocessing
 from collections import deque
 from collections.abc import Callable, Iterator
@@ -28,6 +27,7 @@ from demoforge.envs import make_env, task_spec
 from demoforge.envs.base import Redrawable, TaskEnv
 from demoforge.envs.rollout import draw
 from demoforge.errors import DatasetError, DemoforgeError
+from demoforge.text import did_you_mean
 
 REPLAY_TOLERANCE = 1e-6  # [m] how far a replayed position may stray from the stored one
 
@@ -54,8 +54,7 @@ def render_dataset(
     header = dataset_header(path)
     spec = task_spec(summary.env_name)
     if isinstance(camera, str) and camera not in spec.cameras:
-        close = difflib.get_close_matches(camera, spec.cameras, n=1)
-        hint = f"; did you mean {close[0]!r}?" if close else ""
+        hint = did_you_mean(camera, spec.cameras)
         raise DatasetError(
             f"task {spec.name!r} has no camera {camera!r} (it has {', '.join(spec.cameras)}){hint} "
             "A new viewpoint needs --camera-pose."

@@ -9,7 +9,6 @@ Every problem is a :class:`~demoforge.errors.SceneError` naming the file and the
 
 from __future__ import annotations
 
-import difflib
 import json
 import math
 import os
@@ -19,6 +18,7 @@ from typing import Any
 
 from demoforge.core.pose import Pose
 from demoforge.errors import SceneError
+from demoforge.text import did_you_mean
 
 _FORMAT = '{"objects": {NAME: [x, y, z] or [x, y, z, qx, qy, qz, qw]}}'
 
@@ -37,8 +37,7 @@ def load_scene_objects(
     expected = ", ".join(required) or "(none)"
     for name in objects:
         if name not in required:
-            close = difflib.get_close_matches(name, required, n=1)
-            hint = f" (did you mean {close[0]!r}?)" if close else ""
+            hint = did_you_mean(name, required, " ({})")
             raise SceneError(
                 f"{file}: unknown object {name!r}{hint}; the task's objects are: {expected}"
             )

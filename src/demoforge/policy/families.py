@@ -11,7 +11,6 @@ registry; configs are pure Python, networks import torch only when built.
 
 from __future__ import annotations
 
-import difflib
 import importlib
 from collections.abc import Mapping
 from dataclasses import dataclass
@@ -22,6 +21,7 @@ from demoforge.policy.act.config import ACTConfig
 from demoforge.policy.config import PolicyConfig
 from demoforge.policy.errors import PolicyError
 from demoforge.policy.mlp.config import MLPConfig
+from demoforge.text import did_you_mean
 
 if TYPE_CHECKING:
     import torch
@@ -77,10 +77,9 @@ def policy_family(name: str) -> PolicyFamily:
     try:
         return FAMILIES[name]
     except KeyError:
-        close = difflib.get_close_matches(name, list(FAMILIES), n=1)
-        hint = f"; did you mean {close[0]!r}?" if close else ""
         raise PolicyError(
-            f"unknown policy {name!r}{hint} (policies: {', '.join(FAMILIES)})"
+            f"unknown policy {name!r}{did_you_mean(name, FAMILIES)} (policies: "
+            f"{', '.join(FAMILIES)})"
         ) from None
 
 
