@@ -24,9 +24,9 @@ from scipy.spatial.transform import Rotation
 from demoforge.perception.evaluate import CUBE_SYMMETRY, NO_SYMMETRY, episode_errors, flips
 from demoforge.perception.masks import RecordedMasks
 from demoforge.perception.pipeline import perceive_episode
-from demoforge.perception.register import Backend, RegistrationConfig
-from demoforge.perception.sim_blocks import RenderedEpisode, render_block_episode
-from demoforge.perception.sim_mug import render_mug_episode
+from demoforge.perception.registration.register import Backend, RegistrationConfig
+from demoforge.perception.sim.blocks import RenderedEpisode, render_block_episode
+from demoforge.perception.sim.mug import render_mug_episode
 from demoforge.perception.track import TrackerConfig
 
 FLIP_THRESHOLD = np.radians(30.0)
