@@ -66,6 +66,17 @@ def _suite_specs(
     return d0, d1
 
 
+_STACK = TaskSpec(
+    name="stack",
+    description="Place the two blocks in the highlighted region, stacking the green block on "
+    "top of the blue block.",
+    object_names=("blue_block", "green_block", "goal_region"),
+    step_budget=300,
+    workspace=_BLOCK_WORKSPACE,
+    entry_point=f"{_BLOCKS}:StackEnv",
+    expert=_BLOCK_EXPERT,
+    hand_spec=STACK,  # written for the usual order: a hand spec cannot see a flip
+)
 TASKS: dict[str, TaskSpec] = {
     spec.name: spec
     for spec in (
@@ -80,42 +91,22 @@ TASKS: dict[str, TaskSpec] = {
             expert=_BLOCK_EXPERT,
             hand_spec=PICK_PLACE,
         ),
-        TaskSpec(
-            name="stack",
-            description="Place the two blocks in the highlighted region, stacking the green "
-            "block on top of the blue block.",
-            object_names=("blue_block", "green_block", "goal_region"),
-            step_budget=300,
-            workspace=_BLOCK_WORKSPACE,
-            entry_point=f"{_BLOCKS}:StackEnv",
-            expert=_BLOCK_EXPERT,
-            hand_spec=STACK,
-        ),
-        TaskSpec(
+        _STACK,
+        replace(
+            _STACK,
             name="stack-flipped",
             description="Place the two blocks in the highlighted region, stacking them on top "
             "of each other.",
-            object_names=("blue_block", "green_block", "goal_region"),
-            step_budget=300,
-            workspace=_BLOCK_WORKSPACE,
             entry_point=f"{_BLOCKS}:StackFlippedEnv",
             notes="In half of the episodes the goal ghosts swap colours and the order flips; "
             "only the image shows it.",
-            expert=_BLOCK_EXPERT,
-            hand_spec=STACK,
         ),
-        TaskSpec(
+        replace(
+            _STACK,
             name="stack-walking",
-            description="Place the two blocks in the highlighted region, stacking the green "
-            "block on top of the blue block.",
-            object_names=("blue_block", "green_block", "goal_region"),
-            step_budget=300,
-            workspace=_BLOCK_WORKSPACE,
             entry_point=f"{_BLOCKS}:StackWalkingEnv",
             notes="Blocks on the ground take a random 0.4 mm step every physics step (2 ms) until "
             "picked up.",
-            expert=_BLOCK_EXPERT,
-            hand_spec=STACK,
         ),
         *_suite_specs(
             "coffee",
