@@ -124,17 +124,23 @@ def tasks(as_json: JsonFlag = False) -> None:
                 "step_budget": s.step_budget,
                 "simulator": s.simulator,
                 "simulator_installed": installed[s.simulator],
+                "arms": list(s.arms),
                 "notes": s.notes,
             }
             for s in specs
         ]
         out.print_json(json.dumps(rows))
         return
-    table = Table("task", "description", "objects", "steps", "simulator")
+    table = Table("task", "description", "objects", "steps", "simulator", "arms")
     for s in specs:
         simulator = s.simulator if installed[s.simulator] else f"{s.simulator} (not installed)"
         table.add_row(
-            s.name, s.description, ", ".join(s.object_names), str(s.step_budget), simulator
+            s.name,
+            s.description,
+            ", ".join(s.object_names),
+            str(s.step_budget),
+            simulator,
+            ", ".join(s.arms),
         )
     out.print(table)
     for simulator in sorted(name for name, ok in installed.items() if not ok):
@@ -156,6 +162,16 @@ TaskName = Annotated[
         "-t",
         help="Task name (see `demoforge tasks`), or package.module:Name of a task of yours.",
         callback=_task_name,
+    ),
+]
+
+
+RobotArm = Annotated[
+    str | None,
+    typer.Option(
+        "--robot-arm",
+        help="The arm, for tasks that run on several (see `demoforge tasks`): e.g. Sawyer, "
+        "UR5e; default the task's own (Panda).",
     ),
 ]
 
@@ -322,6 +338,7 @@ def record(
     force: Annotated[
         bool, typer.Option("--force", help="Replace an existing output file.")
     ] = False,
+    robot_arm: RobotArm = None,
 ) -> None:
     """Record source demos: scripted expert demos, an imported trajectory, or an RGB-D episode."""
     from demoforge.generate.sources import RGBDOrigin, SourceRequest, record_source
@@ -330,7 +347,9 @@ def record(
     rgbd = None
     if from_rgbd is not None:
         rgbd = RGBDOrigin(from_rgbd, objects, {k: v for k, v in chosen.items() if v is not None})
-    request = SourceRequest(task, output, num, seed, from_trajectory, scene, gripper_width, rgbd)
+    request = SourceRequest(
+        task, output, num, seed, from_trajectory, scene, gripper_width, rgbd, robot_arm
+    )
     if rgbd is not None:
         with _progress() as progress:
             bar = progress.add_task(f"perceiving {rgbd.folder.name}", total=None)
@@ -487,6 +506,7 @@ def inspect(
 def replay(
     path: Annotated[Path, typer.Argument(help="HDF5 dataset.")],
     task: TaskName,
+    robot_arm: RobotArm = None,
     as_json: JsonFlag = False,
 ) -> None:
     """Re-execute each demo's stored actions from its stored scene; report success per demo.
@@ -498,7 +518,10 @@ def replay(
     with _progress() as progress:
         bar = progress.add_task(f"replaying {path.name}", total=None)
         results = replay_dataset(
-            path, task, on_result=lambda _, total: progress.update(bar, advance=1, total=total)
+            path,
+            task,
+            on_result=lambda _, total: progress.update(bar, advance=1, total=total),
+            arm=robot_arm,
         )
     ok = sum(r.replay_success for r in results)
     if as_json:
@@ -653,6 +676,7 @@ def generate(
             "attempt at a time; the terminal asks you to set up each scene and to judge it.",
         ),
     ] = None,
+    robot_arm: RobotArm = None,
 ) -> None:
     """Generate demos: retarget and warp the source demo to new scenes, keep the successes."""
     from demoforge.generate.config import GenerateConfig
@@ -683,6 +707,7 @@ def generate(
         llm_annotation_attempts=annotation_attempts,
         llm_max_images=llm_images,
         robot=robot,
+        robot_arm=robot_arm,
     )
     with _progress(quiet=robot is not None) as progress:  # a bar would redraw over the prompts
         bar = progress.add_task(f"generating {task}", total=num_demos)
@@ -1115,6 +1140,7 @@ def evaluate(
     no_cache: NoCache = False,
     llm_timeout: LLMTimeout = 60.0,
     prompt_dir: PromptDir = None,
+    robot_arm: RobotArm = None,
     as_json: JsonFlag = False,
 ) -> None:
     """Evaluate an agent: success rate, mean ± std over seeds, on scenes unseen in generation."""
@@ -1141,6 +1167,7 @@ def evaluate(
         temporal=temporal_config,
         ensemble=ensemble_config,
         max_steps=max_steps,
+        robot_arm=robot_arm,
         retarget=retarget,
         llm=(
             _llm_config(llm, llm_base_url, no_cache, llm_timeout, llm_key_over_http)

@@ -48,6 +48,10 @@ class UnknownTaskError(DemoforgeError, KeyError):
         return str(self.args[0])
 
 
+class UnknownArmError(DemoforgeError):
+    """A robot arm the task does not run on."""
+
+
 class DatasetError(DemoforgeError):
     """A dataset file that is missing, corrupt, or not in the expected layout."""
 

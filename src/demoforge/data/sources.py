@@ -10,7 +10,7 @@ from typing import Any
 from demoforge import __version__
 from demoforge.core import Demo, Scene
 from demoforge.core.seeding import derive_rng
-from demoforge.data.hdf5_layout import dataset_summary, iter_demos
+from demoforge.data.hdf5_layout import dataset_header, dataset_summary, iter_demos
 from demoforge.data.hdf5_writer import DatasetWriter
 from demoforge.data.scene_import import load_scene_objects
 from demoforge.data.trajectory_import import load_trajectory_csv, resample_to_steps
@@ -36,9 +36,9 @@ def record_expert_demo(env: TaskEnv, seed: int, *, images: bool = True) -> Demo:
     return recorder.finish("scripted-expert")
 
 
-def record_expert_demos(task: str, num: int, seed: int) -> Iterator[Demo]:
+def record_expert_demos(task: str, num: int, seed: int, arm: str | None = None) -> Iterator[Demo]:
     """``num`` scripted demos of ``task`` in the scenes of seeds ``seed .. seed+num-1``."""
-    env = make_env(task)
+    env = make_env(task, arm=arm)
     try:
         for i in range(num):
             yield record_expert_demo(env, seed + i)
@@ -96,14 +96,16 @@ class ReplayResult:
         return asdict(self)
 
 
-def env_kwargs_for(task: str) -> dict[str, Any]:
-    """The ``env_args.env_kwargs`` written with every dataset of ``task``.
+def env_kwargs_for(task: str, arm: str | None = None) -> dict[str, Any]:
+    """The ``env_args.env_kwargs`` written with every dataset of ``task``, made on ``arm``.
 
-    A task's ``extra`` settings (e.g. a robosuite task's initial ``distribution``) go in too.
+    A task's ``extra`` settings (e.g. a robosuite task's initial ``distribution``) go in too,
+    and the arm (default: the task's own), so that ``replay`` knows which arm made the demos.
     """
     spec = task_spec(task)
     return {
         "task": task,
+        "robot": spec.check_arm(arm or spec.arms[0]),
         "simulator": spec.simulator,
         "step_budget": spec.step_budget,
         "action": "absolute EE goal: position [m], quaternion xyzw, gripper (-1 open)",
@@ -118,10 +120,11 @@ def write_source_dataset(
     demos: Iterable[Demo],
     seed: int,
     on_demo: Callable[[Demo], None] | None = None,
+    arm: str | None = None,
 ) -> int:
-    """Stream ``demos`` into a new dataset at ``out`` (atomically); return how many."""
+    """Stream ``demos`` (made on ``arm``) into a new dataset at ``out`` (atomically)."""
     with DatasetWriter(
-        out, env_kwargs_for(task), derive_rng(seed, SPLIT_STREAM), env_name=task
+        out, env_kwargs_for(task, arm), derive_rng(seed, SPLIT_STREAM), env_name=task
     ) as writer:
         for demo in demos:
             writer.add(demo)
@@ -130,18 +133,36 @@ def write_source_dataset(
     return writer.n_demos
 
 
-def replay_dataset(
-    path: Path, task: str, on_result: Callable[[ReplayResult, int], None] | None = None
-) -> list[ReplayResult]:
-    """Re-execute every demo of ``path`` in ``task`` from its stored scene.
+def dataset_arm(path: Path, task: str) -> str:
+    """The arm the demos of ``path`` were made on (datasets from before arms: the task's own)."""
+    kwargs = dataset_header(path).env_args.get("env_kwargs")
+    arm = kwargs.get("robot") if isinstance(kwargs, dict) else None
+    return str(arm) if arm else task_spec(task).arms[0]
 
+
+def replay_dataset(
+    path: Path,
+    task: str,
+    on_result: Callable[[ReplayResult, int], None] | None = None,
+    *,
+    arm: str | None = None,
+) -> list[ReplayResult]:
+    """Re-execute every demo of ``path`` in ``task`` from its stored scene, on ``arm``.
+
+    ``arm`` (default: the task's own) must be the arm the demos were made on.
     ``on_result(result, total)`` is called after each demo, with the number of demos.
     """
     summary = dataset_summary(path)
     if summary.env_name != task:
         raise DatasetError(f"{path} holds demos of task {summary.env_name!r}, not {task!r}")
+    asked, made = task_spec(task).check_arm(arm or task_spec(task).arms[0]), dataset_arm(path, task)
+    if asked != made:
+        raise DatasetError(
+            f"{path} was recorded on {made}, not {asked}: a replay re-executes the stored "
+            f"actions on the arm that made them (--robot-arm {made})"
+        )
     results = []
-    env = make_env(task)
+    env = make_env(task, arm=arm)
     try:
         for record, demo in zip(summary.demos, iter_demos(path), strict=True):
             replayed = replay_demo(env, demo)

@@ -13,7 +13,8 @@ from demoforge.core import Observation, Scene
 from demoforge.core.camera import CameraView
 from demoforge.core.hand_spec import ExpertSpec
 from demoforge.core.seeding import np_random
-from demoforge.errors import SceneError
+from demoforge.errors import SceneError, UnknownArmError
+from demoforge.text import did_you_mean
 
 
 @dataclass(frozen=True)
@@ -49,7 +50,8 @@ class TaskSpec:
     """What is known about a task without building its simulator: the one record of a task.
 
     ``entry_point`` is ``"module:Class"``, imported only when an env is made, so listing tasks
-    loads no simulator. ``expert``: ``"module:function"`` of its scripted expert, a
+    loads no simulator. ``arms``: the robot arms it runs on (the first is its default).
+    ``expert``: ``"module:function"`` of its scripted expert, a
     ``(scene, first_obs, rng) -> ScriptedExpert`` (``None``: the task has none, record its
     source from a trajectory or a robot). ``hand_spec``: the hand annotation the MimicGen
     and One ACT Play baselines need (``None``: those baselines cannot run on it).
@@ -67,6 +69,16 @@ class TaskSpec:
     extra: dict[str, str] = field(default_factory=dict)
     expert: str | None = None
     hand_spec: ExpertSpec | None = None
+    arms: tuple[str, ...] = ("Panda",)
+
+    def check_arm(self, arm: str) -> str:
+        """``arm`` if the task runs on it; else a :class:`SceneError`-like one-line error."""
+        if arm not in self.arms:
+            raise UnknownArmError(
+                f"task {self.name!r} does not run on arm {arm!r}"
+                f"{did_you_mean(arm, self.arms, ' ({})')}; it runs on {', '.join(self.arms)}"
+            )
+        return arm
 
     def check_scene(self, scene: Scene) -> None:
         """Raise :class:`SceneError` unless ``scene`` is of this task and places every object."""

@@ -17,6 +17,7 @@ from typing import Any
 from demoforge.core.hand_spec import ExpertSpec
 from demoforge.envs.base import TaskEnv, TaskSpec, Workspace
 from demoforge.envs.hand_specs import COFFEE, KITCHEN, MUG_CLEANUP, PICK_PLACE, STACK
+from demoforge.envs.robosuite_tasks.arms import ARMS
 from demoforge.errors import DemoforgeError, UnknownTaskError
 from demoforge.plugins import PluginError, load_object, load_plugins
 
@@ -55,6 +56,7 @@ def _suite_specs(
         extra={"distribution": "d0"},
         expert=f"{_EXPERTS}.{module}:{module}_expert",
         hand_spec=hand_spec,
+        arms=ARMS,
     )
     d1 = replace(
         d0,
@@ -197,9 +199,14 @@ def simulator_installed(spec: TaskSpec) -> bool:
     return importlib.util.find_spec(spec.simulator) is not None
 
 
-def make_env(task: str | TaskSpec, **kwargs: Any) -> TaskEnv:
-    """Build the env of ``task`` (a name or a spec; imports its simulator now)."""
+def make_env(task: str | TaskSpec, *, arm: str | None = None, **kwargs: Any) -> TaskEnv:
+    """Build the env of ``task`` (a name or a spec; imports its simulator now).
+
+    ``arm``: one of ``spec.arms`` (default: the first, the task's own).
+    """
     spec = task if isinstance(task, TaskSpec) else task_spec(task)
+    if arm is not None and spec.check_arm(arm) != spec.arms[0]:
+        kwargs["robot"] = arm
     module_name, class_name = spec.entry_point.split(":")
     env_class = getattr(importlib.import_module(module_name), class_name)
     env: TaskEnv = env_class(**kwargs)

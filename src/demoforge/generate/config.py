@@ -13,6 +13,7 @@ from demoforge.annotate.llm import DEFAULT_MAX_IMAGES
 from demoforge.annotate.registry import AnnotatorEntry, annotator_entry
 from demoforge.core.annotation import AnnotationError
 from demoforge.envs.registry import task_spec
+from demoforge.errors import DemoforgeError
 from demoforge.llm.config import LLMConfig
 from demoforge.retarget.base import RetargetMode
 
@@ -57,6 +58,7 @@ class GenerateConfig(BaseModel):
     llm_max_images: int = Field(default=DEFAULT_MAX_IMAGES, ge=1)
     max_annotation_failures: int = Field(default=10, ge=1)
     robot: Path | None = None
+    robot_arm: str | None = None
 
     @field_validator("annotator")
     @classmethod
@@ -97,7 +99,12 @@ class GenerateConfig(BaseModel):
 
     @model_validator(mode="after")
     def _known_task(self) -> GenerateConfig:
-        task_spec(self.task)  # raises UnknownTaskError with the known tasks
+        spec = task_spec(self.task)  # raises UnknownTaskError with the known tasks
+        if self.robot_arm is not None:
+            try:
+                spec.check_arm(self.robot_arm)
+            except DemoforgeError as exc:
+                raise ValueError(str(exc)) from None
         return self
 
     @property
@@ -119,6 +126,7 @@ class GenerateConfig(BaseModel):
             "images": self.images,
             "retarget": self.retarget.value,
             "robot": path_from_run(self.robot, self.out) if self.robot is not None else None,
+            "robot_arm": self.robot_arm,
         }
 
     def to_record(self) -> dict[str, Any]:
@@ -134,5 +142,5 @@ def path_from_run(path: Path, run: Path) -> str:
         return str(path.resolve())
 
 
-RESUME_KEYS = ("task", "source", "annotator", "seed", "images", "retarget", "robot")
+RESUME_KEYS = ("task", "source", "annotator", "seed", "images", "retarget", "robot", "robot_arm")
 RESUME_PATHS = ("source", "robot")  # named relative to the run folder

@@ -211,7 +211,7 @@ class Generator:
         shard = None
         if outcome.success and outcome.demo is not None:
             shard = self.store.save_success(
-                job.attempt, outcome.demo, env_kwargs_for(self.config.task)
+                job.attempt, outcome.demo, env_kwargs_for(self.config.task, self.config.robot_arm)
             )
         record = AttemptRecord(
             attempt=job.attempt,
@@ -273,6 +273,7 @@ class Generator:
             c.robot,
             c.seed,
             llm_max_images=c.llm_max_images,
+            robot_arm=c.robot_arm,
         )
         if c.robot is not None:  # GenerateConfig allows a robot only with one local worker
             return InlineBackend(settings, self.operator)
@@ -358,7 +359,9 @@ def _run(
     complete = run.state.successes >= config.num_demos
     count = 0
     if run.state.successes:
-        count = run.store.assemble_dataset(config.task, env_kwargs_for(config.task), config.seed)
+        count = run.store.assemble_dataset(
+            config.task, env_kwargs_for(config.task, config.robot_arm), config.seed
+        )
     run.store.write_stats(stats)
     message = _summary(run, config, complete, count, stopped)
     return GenerateResult(run.store, stats, complete, message, stopped is not None)

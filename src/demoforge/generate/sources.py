@@ -49,6 +49,7 @@ class SourceRequest:
     scene: Path | None = None
     gripper_width: bool = False
     rgbd: RGBDOrigin | None = None
+    arm: str | None = None  # the expert's arm (default: the task's own)
 
 
 @dataclass(frozen=True)
@@ -79,7 +80,11 @@ def record_source(
     ``on_demo`` is called after each expert demo, ``on_frame`` after each perceived frame.
     """
     r = request
-    names = task_spec(r.task).object_names
+    spec = task_spec(r.task)
+    names = spec.object_names
+    if r.arm is not None and (r.trajectory is not None or r.rgbd is not None):
+        if spec.check_arm(r.arm) != spec.arms[0]:
+            raise DemoforgeError("--robot-arm applies to scripted expert demos only")
     if r.out.exists() and not force:
         raise DemoforgeError(f"{r.out} exists; pass --force to replace it")
     if r.rgbd is not None:
@@ -101,9 +106,8 @@ def record_source(
         if on_demo is not None:
             on_demo(demo)
 
-    written = sources.write_source_dataset(
-        r.out, r.task, sources.record_expert_demos(r.task, r.num, r.seed), r.seed, on_demo=count
-    )
+    demos = sources.record_expert_demos(r.task, r.num, r.seed, r.arm)
+    written = sources.write_source_dataset(r.out, r.task, demos, r.seed, count, r.arm)
     return RecordedSource("expert", written, successes[0])
 
 
@@ -146,7 +150,7 @@ def load_checked_sources(path: Path, task: str, *, replay: bool = True) -> list[
     demos = list(iter_demos(path))
     if not replay:
         return demos
-    env = make_env(task)
+    env = make_env(task, arm=sources.dataset_arm(path, task))  # the arm that made them
     try:
         for record, demo in zip(summary.demos, demos, strict=True):
             if not replay_demo(env, demo).success:

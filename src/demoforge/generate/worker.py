@@ -60,6 +60,7 @@ class WorkerSettings:
     robot: Path | None = None
     seed: int = 0
     llm_max_images: int = DEFAULT_MAX_IMAGES
+    robot_arm: str | None = None
 
 
 @dataclass(frozen=True)
@@ -124,7 +125,9 @@ class AttemptRunner:
         looks = settings.images or self.retargeter.name == "llm"
         self.hardware: HardwareTaskEnv | None = None
         if settings.robot is None:
-            self.env: TaskEnv = make_env(settings.task, render_on_reset=looks)
+            self.env: TaskEnv = make_env(
+                settings.task, arm=settings.robot_arm, render_on_reset=looks
+            )
         else:
             self.hardware = _hardware_env(settings, operator, looks)
             self.env = self.hardware

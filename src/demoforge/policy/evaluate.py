@@ -29,6 +29,7 @@ from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from demoforge.envs import TaskEnv, make_env
 from demoforge.envs.registry import task_spec
+from demoforge.errors import DemoforgeError
 from demoforge.generate.store import BestAnnotation, RunFolder
 from demoforge.llm.config import LLMConfig
 from demoforge.policy.agent import Agent
@@ -67,6 +68,8 @@ class EvaluateConfig(BaseModel):
     second thread only adds synchronisation, and stalls badly when the CPU is shared).
     ``retarget``: how the feed-forward plan reaches each scene; ``llm`` needs ``llm`` (the
     server and model of G), and shows G ``description`` (default: the task's own).
+    ``robot_arm``: the arm to evaluate on (default: the task's own); a generation run's
+    annotations must come from a run on that arm.
     """
 
     model_config = ConfigDict(frozen=True, extra="forbid", arbitrary_types_allowed=True)
@@ -85,10 +88,16 @@ class EvaluateConfig(BaseModel):
     llm: LLMConfig | None = None
     description: str | None = None
     prompt_dir: Path | None = None
+    robot_arm: str | None = None
 
     @model_validator(mode="after")
     def _check(self) -> EvaluateConfig:
-        task_spec(self.task)  # raises UnknownTaskError listing the tasks
+        spec = task_spec(self.task)  # raises UnknownTaskError listing the tasks
+        if self.robot_arm is not None:
+            try:
+                spec.check_arm(self.robot_arm)
+            except DemoforgeError as exc:
+                raise ValueError(str(exc)) from None
         if not self.seeds or len(set(self.seeds)) != len(self.seeds) or min(self.seeds) < 0:
             raise ValueError(f"seeds must be distinct non-negative integers, got {self.seeds}")
         if self.agent.needs_policy and self.policy is None:
@@ -204,7 +213,15 @@ def build_agent(config: EvaluateConfig) -> BuiltAgent:
         assert il is not None
         return BuiltAgent(il, frozenset(used), images, images)
     assert config.annotations is not None
-    best = RunFolder(config.annotations).best_annotation()
+    folder = RunFolder(config.annotations)
+    spec = task_spec(config.task)
+    made = folder.config().get("robot_arm") or spec.arms[0]
+    if made != (config.robot_arm or spec.arms[0]):
+        raise PolicyError(
+            f"the run in {folder.root} generated on {made}: evaluate its annotations there "
+            f"(--robot-arm {made})"
+        )
+    best = folder.best_annotation()
     _check_run_task(best.annotation.task, config.task, config.annotations)
     used.update(best.scene_seeds)
     if best.source.scene.seed is not None:
@@ -282,6 +299,7 @@ def evaluate(config: EvaluateConfig, on_episode: EpisodeHook | None = None) -> E
         torch.set_num_threads(config.threads)  # an entry point may set process-wide state
     env = make_env(
         config.task,
+        arm=config.robot_arm,
         render_every_step=built.render_every_step,
         render_on_reset=built.render_on_reset,
     )

@@ -1,11 +1,14 @@
-"""The shared robosuite world: a Panda on OSC_POSE, a table, and a task's primitive bodies.
+"""The shared robosuite world: an arm on OSC_POSE, a table, and a task's primitive bodies.
 
-robosuite 1.5 builds the robot, its OSC_POSE controller (absolute goals in the world frame,
-full orientation) and the table arena; a task adds its bodies as MJCF made from primitives
-(:mod:`demoforge.envs.robosuite_tasks.mjcf`). An episode starts with ``mj_resetData`` on the
-one compiled model, then the scene's poses: fixtures (no joint to the world) are moved by
-their model ``body_pos``/``body_quat``, objects by their free joints. Nothing of the
-previous episode survives a reset, so a replay reproduces its recording exactly.
+robosuite 1.5 builds the robot (a Panda by default; any of
+:data:`~demoforge.envs.robosuite_tasks.arms.ARMS`, whose grippers differ only in
+:class:`~demoforge.envs.robosuite_tasks.arms.ArmTool`), its OSC_POSE controller (absolute
+goals in the world frame, full orientation) and the table arena; a task adds its bodies as
+MJCF made from primitives (:mod:`demoforge.envs.robosuite_tasks.mjcf`). An episode starts
+with ``mj_resetData`` on the one compiled model, then the scene's poses: fixtures (no joint
+to the world) are moved by their model ``body_pos``/``body_quat``, objects by their free
+joints. Nothing of the previous episode survives a reset, so a replay reproduces its
+recording exactly.
 
 MuJoCo's quaternions are ``wxyz``; converted here, at the boundary.
 """
@@ -31,6 +34,7 @@ from demoforge.core.camera import CameraView, check_image_size
 from demoforge.core.demo import ACTION_DIM
 from demoforge.envs.base import SceneEpisodes, TaskSpec
 from demoforge.envs.quiet import c_output_silenced
+from demoforge.envs.robosuite_tasks.arms import ARMS, ArmTool
 from demoforge.errors import DependencyNotInstalled
 
 os.environ.setdefault("MUJOCO_GL", "egl")  # offscreen rendering without a display
@@ -84,7 +88,7 @@ def _osc_pose_config() -> dict[str, Any]:
 
 
 class _PrimitiveEnv(ManipulationEnv):
-    """A robosuite env: Panda, table, the task's MJCF bodies, no observables, no reward."""
+    """A robosuite env: an arm, table, the task's MJCF bodies, no observables, no reward."""
 
     def __init__(self, bodies: Sequence[str], on_reset: Callable[[], None], **kwargs: Any):
         self._bodies = list(bodies)
@@ -119,6 +123,7 @@ class SuiteTask(SceneEpisodes):
     ``overview`` camera), :meth:`sample_scene`, :meth:`apply_scene`, :meth:`object_poses`
     and :meth:`success_report`; :meth:`after_step` is an optional hook (e.g. to track the
     story of a long task). ``distribution`` (``"d0"`` or ``"d1"``) says how scenes are drawn.
+    ``robot``: the arm (one of ``spec.arms``), each with robosuite's default gripper.
     """
 
     spec: ClassVar[TaskSpec]
@@ -131,7 +136,9 @@ class SuiteTask(SceneEpisodes):
         render_every_step: bool = False,
         render_on_reset: bool = True,
         image_size: tuple[int, int] | None = None,
+        robot: str = ARMS[0],
     ) -> None:
+        self.robot = self.spec.check_arm(robot)
         if self.distribution not in DISTRIBUTIONS:
             raise ValueError(
                 f"distribution must be one of {DISTRIBUTIONS}, got {self.distribution!r}"
@@ -150,7 +157,7 @@ class SuiteTask(SceneEpisodes):
             self._env = _PrimitiveEnv(
                 self.bodies(),
                 self._place_pending_scene,
-                robots="Panda",
+                robots=self.robot,
                 controller_configs=_osc_pose_config(),
                 initialization_noise={"magnitude": 0.0, "type": "gaussian"},
                 use_camera_obs=False,
@@ -163,6 +170,7 @@ class SuiteTask(SceneEpisodes):
             )
         self.sim = self._env.sim
         self._robot = self._env.robots[0]
+        self._tool: ArmTool | None = None  # measured at the first reset, the gripper open
         if not self.camera.reflections:
             self.sim.model.mat_reflectance[:] = 0.0
 
@@ -194,6 +202,8 @@ class SuiteTask(SceneEpisodes):
             self._env.reset()
         finally:
             self._pending = None
+        if self._tool is None:
+            self._tool = ArmTool.of(self._robot, self.sim)
         self._scene = scene
         self._step = 0
         self.after_reset()
@@ -209,9 +219,11 @@ class SuiteTask(SceneEpisodes):
         goal = np.asarray(action, dtype=np.float64).reshape(-1)
         if goal.shape != (ACTION_DIM,) or not np.all(np.isfinite(goal)):
             raise ValueError(f"action must be {ACTION_DIM} finite values, got {goal}")
-        position = self.spec.workspace.clip(goal[:3])
-        rotvec = Rotation.from_quat(goal[3:7]).as_rotvec()
-        self._env.step(np.concatenate([position, rotvec, [np.clip(goal[7], -1.0, 1.0)]]))
+        rotation = Rotation.from_quat(goal[3:7])
+        position = self.tool.site_goal(self.spec.workspace.clip(goal[:3]), rotation)
+        self._env.step(
+            np.concatenate([position, rotation.as_rotvec(), [np.clip(goal[7], -1.0, 1.0)]])
+        )
         # mj_step leaves body poses one physics step behind the joints; a forward pass makes the
         # observation and the image those of the state reached (the dynamics are unchanged, and
         # a frame drawn later from the joints alone is the same, pixel for pixel)
@@ -284,19 +296,20 @@ class SuiteTask(SceneEpisodes):
             images=images,
         )
 
+    @property
+    def tool(self) -> ArmTool:
+        """The arm's tool frame and finger opening (known once an episode has started)."""
+        if self._tool is None:
+            raise RuntimeError("call reset() or reset_to() before stepping the arm")
+        return self._tool
+
     def eef_pose(self) -> Pose:
-        """The grip site's world pose (the frame OSC_POSE drives)."""
-        site = self._robot.eef_site_id["right"]
-        data = self.sim.data
-        return Pose(
-            np.array(data.site_xpos[site]),
-            Rotation.from_matrix(np.array(data.site_xmat[site]).reshape(3, 3)),
-        )
+        """The tool frame's world pose: the grip site, on a Panda (the frame OSC_POSE drives)."""
+        return self.tool.tool_pose()
 
     def gripper_width(self) -> float:
         """Finger opening [m]."""
-        qpos = self.sim.data.qpos[self._robot._ref_gripper_joint_pos_indexes["right"]]
-        return float(qpos[0] - qpos[1])
+        return self.tool.opening()
 
     def body_pose(self, name: str) -> Pose:
         """World pose of MuJoCo body ``name``."""

@@ -1,0 +1,96 @@
+"""The arms the robosuite tasks run on, and the one place where their grippers differ.
+
+robosuite's single-arm robots, each with its default gripper. demoforge speaks of one tool
+frame on every arm, so that an annotation's key poses made on one arm mean the same grasp on
+another: robosuite's grip site (between the finger pads; pointing down is the same rotation
+on every gripper), moved along its own z axis until the finger pads sit as far beyond it as
+they do beyond the Panda's. The distance is measured from each arm's compiled model, not
+written down per arm.
+
+The finger opening the observations carry is the gap the fingers' joints give on a gripper
+of two sliding fingers (Panda, Sawyer's), and the distance between the pad centres on the
+others, whose fingers swing on hinges.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.spatial.transform import Rotation
+
+from demoforge.core import Pose
+
+ARMS = ("Panda", "Sawyer", "IIWA", "UR5e", "Kinova3", "Jaco")  # the first is the default
+PANDA_PAD_DEPTH = -0.0036  # [m] Panda's pad centres along its grip site's z (a test measures it)
+SLIDING = ("PandaGripper", "RethinkGripper")  # grippers whose fingers slide on two joints
+
+
+@dataclass(frozen=True)
+class ArmTool:
+    """One arm's tool frame and finger opening, read from its robosuite model.
+
+    ``tool_offset`` [m]: how far the tool frame lies along the grip site's z axis.
+    """
+
+    robot: Any  # robosuite's robot
+    sim: Any
+    tool_offset: float
+
+    @classmethod
+    def of(cls, robot: Any, sim: Any) -> ArmTool:
+        """Measure ``robot`` in its current (reset, open) state; the Panda is the reference."""
+        if robot.name == "Panda":
+            return cls(robot, sim, 0.0)
+        return cls(robot, sim, _pad_depth(robot, sim) - PANDA_PAD_DEPTH)
+
+    def _site(self) -> Pose:
+        site, data = self.robot.eef_site_id["right"], self.sim.data
+        return Pose(
+            np.array(data.site_xpos[site]),
+            Rotation.from_matrix(np.array(data.site_xmat[site]).reshape(3, 3)),
+        )
+
+    def tool_pose(self) -> Pose:
+        """The tool frame now, world frame."""
+        site = self._site()
+        if not self.tool_offset:
+            return site
+        return Pose(
+            site.position + site.rotation.apply([0.0, 0.0, self.tool_offset]), site.rotation
+        )
+
+    def site_goal(self, position: NDArray[np.float64], rotation: Rotation) -> NDArray[np.float64]:
+        """Where the grip site must go for the tool frame to reach ``position``."""
+        if not self.tool_offset:
+            return position
+        return np.asarray(position - rotation.apply([0.0, 0.0, self.tool_offset]))
+
+    def opening(self) -> float:
+        """Finger opening [m] (see the module's note)."""
+        gripper = self.robot.gripper["right"]
+        if type(gripper).__name__ in SLIDING:
+            qpos = self.sim.data.qpos[self.robot._ref_gripper_joint_pos_indexes["right"]]
+            return float(qpos[0] - qpos[1])
+        left, right = (_geom_centre(self.sim, gripper.important_geoms[side])
+                       for side in ("left_fingerpad", "right_fingerpad"))  # fmt: skip
+        return float(np.linalg.norm(left - right))
+
+
+def _geom_centre(sim: Any, names: list[str]) -> NDArray[np.float64]:
+    ids = [sim.model.geom_name2id(name) for name in names]
+    return np.asarray(np.mean(sim.data.geom_xpos[ids], axis=0))
+
+
+def _pad_depth(robot: Any, sim: Any) -> float:
+    """The pad centres' mean position along the grip site's z axis [m]."""
+    gripper = robot.gripper["right"]
+    site = robot.eef_site_id["right"]
+    frame = np.array(sim.data.site_xmat[site]).reshape(3, 3)
+    centres = [
+        _geom_centre(sim, gripper.important_geoms[side])
+        for side in ("left_fingerpad", "right_fingerpad")
+    ]
+    return float(np.mean([frame[:, 2] @ (c - sim.data.site_xpos[site]) for c in centres]))
