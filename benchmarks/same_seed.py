@@ -92,6 +92,12 @@ def main() -> None:
     )
     parser.add_argument("--out", type=Path, help="write this code's fingerprint here")
     parser.add_argument("--compare", type=Path, nargs=2, metavar=("BEFORE", "AFTER"))
+    parser.add_argument(
+        "--runs",
+        nargs="+",
+        metavar="TASK:ANNOTATOR:N",
+        help="the runs to fingerprint (default: stack with each annotator, 20 demos)",
+    )
     args = parser.parse_args()
     if args.compare:
         before, after = (json.loads(p.read_text()) for p in args.compare)
@@ -101,10 +107,11 @@ def main() -> None:
         sys.exit(1 if problems else 0)
     if args.out is None:
         parser.error("give --out FILE or --compare BEFORE AFTER")
+    asked = [(t, a, int(n)) for t, a, n in (r.split(":") for r in args.runs)] if args.runs else RUNS
     with tempfile.TemporaryDirectory() as work:
         runs = {
             f"{task} {annotator} {n}": fingerprint(task, annotator, n, Path(work))
-            for task, annotator, n in RUNS
+            for task, annotator, n in asked
         }
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(json.dumps({"made_by": commit_and_date(), "runs": runs}, indent=1))
