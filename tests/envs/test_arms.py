@@ -56,3 +56,20 @@ def test_a_panda_source_demo_generates_on_the_ur5e(tmp_path: Path) -> None:
     assert made.returncode == 0, made.stderr
     header = json.loads(run_cli("inspect", run / "demos.hdf5", "--json").stdout)
     assert header["demos"] == header["successful"] == 3
+
+
+def test_every_arm_builds_with_its_tool_frame_pointing_down() -> None:
+    """Sawyer too (its model is mended for MuJoCo 3.3); each open gripper has a positive gap."""
+
+    from demoforge.envs import make_env
+    from demoforge.envs.robosuite_tasks.arms import ARMS
+
+    for arm in ARMS:
+        env = make_env("coffee", arm=arm, render_on_reset=False)
+        try:
+            first = env.reset(0)
+            down = first.eef_pose.rotation.apply([0.0, 0.0, 1.0])
+            assert down[2] < -0.95, (arm, down)  # the tool's z points at the table
+            assert 0.0 < first.gripper_width < 0.2, (arm, first.gripper_width)
+        finally:
+            env.close()

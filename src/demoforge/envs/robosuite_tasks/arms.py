@@ -7,9 +7,13 @@ on every gripper), moved along its own z axis until the finger pads sit as far b
 they do beyond the Panda's. The distance is measured from each arm's compiled model, not
 written down per arm.
 
-The finger opening the observations carry is the gap the fingers' joints give on a gripper
-of two sliding fingers (Panda, Sawyer's), and the distance between the pad centres on the
-others, whose fingers swing on hinges.
+Sawyer's model in robosuite 1.5.1 does not compile under MuJoCo 3.3 (its head meshes are too
+thin for a solid inertia); :func:`mend_robot_models` gives them a shell's, as robosuite's own
+later release does.
+
+The finger opening the observations carry is the gap of the Panda's two finger joints, and
+the distance between the pad centres on the other grippers (whose joints either swing or, on
+Sawyer's, are offset from the fingers' closed gap).
 """
 
 from __future__ import annotations
@@ -25,7 +29,7 @@ from demoforge.core import Pose
 
 ARMS = ("Panda", "Sawyer", "IIWA", "UR5e", "Kinova3", "Jaco")  # the first is the default
 PANDA_PAD_DEPTH = -0.0036  # [m] Panda's pad centres along its grip site's z (a test measures it)
-SLIDING = ("PandaGripper", "RethinkGripper")  # grippers whose fingers slide on two joints
+SLIDING = ("PandaGripper",)  # grippers whose opening is their two finger joints' gap
 
 
 @dataclass(frozen=True)
@@ -94,3 +98,22 @@ def _pad_depth(robot: Any, sim: Any) -> float:
         for side in ("left_fingerpad", "right_fingerpad")
     ]
     return float(np.mean([frame[:, 2] @ (c - sim.data.site_xpos[site]) for c in centres]))
+
+
+def mend_robot_models() -> None:
+    """Register a Sawyer whose head meshes have shell inertia (robosuite PR #662), once."""
+    from robosuite.models.robots.manipulators import sawyer_robot
+
+    if getattr(sawyer_robot.Sawyer, "_mended", False):
+        return
+
+    class Sawyer(sawyer_robot.Sawyer):  # the same name: robosuite's registry now builds this one
+        _mended = True
+
+        def __init__(self, idn: int | str = 0) -> None:
+            super().__init__(idn)
+            for mesh in self.asset.iter("mesh"):
+                if "head" in mesh.get("name", ""):
+                    mesh.set("inertia", "shell")
+
+    sawyer_robot.Sawyer = Sawyer

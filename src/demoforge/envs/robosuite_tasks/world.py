@@ -34,7 +34,7 @@ from demoforge.core.camera import CameraView, check_image_size
 from demoforge.core.demo import ACTION_DIM
 from demoforge.envs.base import SceneEpisodes, TaskSpec
 from demoforge.envs.quiet import c_output_silenced
-from demoforge.envs.robosuite_tasks.arms import ARMS, ArmTool
+from demoforge.envs.robosuite_tasks.arms import ARMS, ArmTool, mend_robot_models
 from demoforge.errors import DependencyNotInstalled
 
 os.environ.setdefault("MUJOCO_GL", "egl")  # offscreen rendering without a display
@@ -50,6 +50,7 @@ except ImportError as exc:  # pragma: no cover - exercised only without the extr
         "'robosuite' extra: scripts/install-robosuite.sh"
     ) from exc
 logging.getLogger("robosuite_logs").setLevel(logging.ERROR)
+mend_robot_models()
 
 TABLE_TOP = 0.8  # [m] height of the table surface, world frame
 TABLE_SIZE = (0.8, 1.2, 0.05)  # [m] full extents; the Panda's base sits at x = -0.56
