@@ -34,7 +34,7 @@ from demoforge.core.camera import CameraView, check_image_size
 from demoforge.core.demo import ACTION_DIM
 from demoforge.envs.base import SceneEpisodes, TaskSpec
 from demoforge.envs.quiet import c_output_silenced
-from demoforge.envs.robosuite_tasks.arms import ARMS, ArmTool, mend_robot_models
+from demoforge.envs.robosuite_tasks.arms import ARMS, OSC_STIFFNESS, ArmTool, mend_robot_models
 from demoforge.errors import DependencyNotInstalled
 
 os.environ.setdefault("MUJOCO_GL", "egl")  # offscreen rendering without a display
@@ -56,7 +56,6 @@ TABLE_TOP = 0.8  # [m] height of the table surface, world frame
 TABLE_SIZE = (0.8, 1.2, 0.05)  # [m] full extents; the Panda's base sits at x = -0.56
 CONTROL_FREQ = 25  # [Hz] control steps (40 ms, as the block tasks), 20 physics steps each
 DISTRIBUTIONS = ("d0", "d1")
-OSC_KP = 300.0  # OSC_POSE stiffness (robosuite's default 150 lags 5 cm behind a 0.3 m/s goal)
 
 
 @dataclass(frozen=True)
@@ -79,11 +78,11 @@ def yaw_pose(x: float, y: float, z: float, yaw: float) -> Pose:
     return Pose(np.array([x, y, z]), Rotation.from_euler("z", yaw))
 
 
-def _osc_pose_config() -> dict[str, Any]:
+def _osc_pose_config(kp: float) -> dict[str, Any]:
     """The BASIC composite controller of robosuite with its arm on absolute world-frame OSC_POSE."""
     config: dict[str, Any] = load_composite_controller_config(controller="BASIC")
     arm = config["body_parts"]["right"]
-    arm.update(input_type="absolute", input_ref_frame="world", kp=OSC_KP)
+    arm.update(input_type="absolute", input_ref_frame="world", kp=kp)
     config["body_parts"] = {"right": arm}
     return config
 
@@ -124,7 +123,8 @@ class SuiteTask(SceneEpisodes):
     ``overview`` camera), :meth:`sample_scene`, :meth:`apply_scene`, :meth:`object_poses`
     and :meth:`success_report`; :meth:`after_step` is an optional hook (e.g. to track the
     story of a long task). ``distribution`` (``"d0"`` or ``"d1"``) says how scenes are drawn.
-    ``robot``: the arm (one of ``spec.arms``), each with robosuite's default gripper.
+    ``robot``: the arm (one of ``spec.arms``), each with robosuite's default gripper;
+    ``stiffness``: its OSC_POSE ``kp`` (default: the arm's, from :data:`OSC_STIFFNESS`).
     """
 
     spec: ClassVar[TaskSpec]
@@ -138,8 +138,10 @@ class SuiteTask(SceneEpisodes):
         render_on_reset: bool = True,
         image_size: tuple[int, int] | None = None,
         robot: str = ARMS[0],
+        stiffness: float | None = None,
     ) -> None:
         self.robot = self.spec.check_arm(robot)
+        self.stiffness = OSC_STIFFNESS[robot] if stiffness is None else stiffness
         if self.distribution not in DISTRIBUTIONS:
             raise ValueError(
                 f"distribution must be one of {DISTRIBUTIONS}, got {self.distribution!r}"
@@ -159,7 +161,7 @@ class SuiteTask(SceneEpisodes):
                 self.bodies(),
                 self._place_pending_scene,
                 robots=self.robot,
-                controller_configs=_osc_pose_config(),
+                controller_configs=_osc_pose_config(self.stiffness),
                 initialization_noise={"magnitude": 0.0, "type": "gaussian"},
                 use_camera_obs=False,
                 has_renderer=False,
