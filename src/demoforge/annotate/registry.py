@@ -13,14 +13,13 @@ see :mod:`demoforge.plugins`).
 
 from __future__ import annotations
 
-import importlib
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, replace
 from enum import StrEnum
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from demoforge.plugins import PluginError, load_plugins
+from demoforge.plugins import PluginError, load_object, load_plugins
 from demoforge.text import did_you_mean
 
 if TYPE_CHECKING:  # the table is read by the CLI at start-up: it imports nothing heavy
@@ -77,9 +76,9 @@ class AnnotatorEntry:
         """A new annotator of this kind."""
         factory = self.factory
         if isinstance(factory, str):
-            module, function = factory.split(":")
-            factory = getattr(importlib.import_module(module), function)
-        return factory(context, rng)
+            factory = load_object(factory, f"the factory of annotator {self.name!r}")
+        made: Annotator = factory(context, rng)
+        return made
 
 
 _ANNOTATORS: dict[str, AnnotatorEntry] = {}

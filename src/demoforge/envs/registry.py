@@ -9,7 +9,6 @@ by :func:`register_task`, or is named where a task is asked for as ``package.mod
 
 from __future__ import annotations
 
-import importlib
 import importlib.util
 from dataclasses import replace
 from typing import Any
@@ -207,7 +206,6 @@ def make_env(task: str | TaskSpec, *, arm: str | None = None, **kwargs: Any) -> 
     spec = task if isinstance(task, TaskSpec) else task_spec(task)
     if arm is not None and spec.check_arm(arm) != spec.arms[0]:
         kwargs["robot"] = arm
-    module_name, class_name = spec.entry_point.split(":")
-    env_class = getattr(importlib.import_module(module_name), class_name)
+    env_class = load_object(spec.entry_point, f"the env of task {spec.name!r}")
     env: TaskEnv = env_class(**kwargs)
     return env

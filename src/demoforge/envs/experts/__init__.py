@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import importlib
-
 import numpy as np
 
 from demoforge.core import Observation, Scene
@@ -11,6 +9,7 @@ from demoforge.envs.experts.blocks import block_expert
 from demoforge.envs.experts.motion import HumanStyle, ScriptedExpert, Segment
 from demoforge.envs.registry import task_spec
 from demoforge.errors import DemoforgeError
+from demoforge.plugins import load_object
 
 
 def make_expert(scene: Scene, first_obs: Observation, rng: np.random.Generator) -> ScriptedExpert:
@@ -21,8 +20,7 @@ def make_expert(scene: Scene, first_obs: Observation, rng: np.random.Generator) 
             f"task {scene.task!r} has no scripted expert (TaskSpec.expert): record its source "
             "demo from a trajectory file (--from-trajectory) or from RGB-D (--from-rgbd)"
         )
-    module, function = spec.expert.split(":")
-    expert = getattr(importlib.import_module(module), function)
+    expert = load_object(spec.expert, f"the expert of task {spec.name!r}")
     made: ScriptedExpert = expert(scene, first_obs, rng)
     return made
 
