@@ -10,6 +10,9 @@ Writes a markdown report (default ``benchmarks/results/robosuite_tasks.md``).
 1. Experts: the scripted expert in the scenes of seeds ``0..--seeds-1`` of every task and
    distribution (as ``demoforge record`` records them, minus images), each success replayed.
    Env steps/s is the experts' control steps over their wall time, resets included.
+Every row is kept in ``--records`` as it is made, and a rerun of the same command skips the
+rows there: a stopped study continues where it stopped.
+
 2. Generation: for each count of ``--sources`` (10, as the paper; 1, the one-demo setting
    of the block tasks), the first successful expert demos of the ``d0`` task (seeds 0..,
    as MimicGen's source demos come from D0) go to ``generate`` once per annotator (the heuristic
@@ -22,11 +25,14 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import platform
 import shlex
 import sys
 import tempfile
 import time
+from collections.abc import Callable
+from functools import cache, partial
 from pathlib import Path
 from typing import Any
 
@@ -45,20 +51,29 @@ ANNOTATORS = ["heuristic", "mimicgen"]
 PAPER = {"mug-cleanup": (44.0, 29.5), "kitchen": (60.0, 42.7), "coffee": (89.0, 78.2)}
 
 
-def expert_rows(tasks: list[str], seeds: int) -> list[str]:
-    rows = []
-    for base in tasks:
-        for task in (base, f"{base}-d1"):
-            start = time.perf_counter()
-            r = measure(task, seeds)
-            wall = time.perf_counter() - start
-            steps_per_s = r["mean_len"] / r["s_per_demo"]
-            rows.append(
-                f"| {task} | {r['success']:.0%} | {r['replay']:.0%} | {r['mean_len']:.0f} | "
-                f"{r['max_len']:.0f} | {r['budget']:.0f} | {steps_per_s:.0f} | {wall:.0f} |"
-            )
-            print(rows[-1], flush=True)
-    return rows
+def _kept(records: Path, name: str, make: Callable[[], str]) -> str:
+    """The table row ``name`` from ``records``, made (and kept there) when missing."""
+    path = records / f"{name}.json"
+    if path.exists():
+        row = str(json.loads(path.read_text())["row"])
+    else:
+        row = make()
+        records.mkdir(parents=True, exist_ok=True)
+        path.write_text(json.dumps({"row": row}))
+    print(row, flush=True)
+    return row
+
+
+def expert_row(task: str, seeds: int) -> str:
+    """One task's expert success, replay success, lengths and speed."""
+    start = time.perf_counter()
+    r = measure(task, seeds)
+    wall = time.perf_counter() - start
+    steps_per_s = r["mean_len"] / r["s_per_demo"]
+    return (
+        f"| {task} | {r['success']:.0%} | {r['replay']:.0%} | {r['mean_len']:.0f} | "
+        f"{r['max_len']:.0f} | {r['budget']:.0f} | {steps_per_s:.0f} | {wall:.0f} |"
+    )
 
 
 def record_sources(task: str, n: int) -> list[Demo]:
@@ -79,29 +94,28 @@ def run(task: str, annotator: str, source: Path, out: Path, num_demos: int) -> d
     return stats
 
 
-def generation_rows(
-    tasks: list[str], source_counts: list[int], num_demos: int, work: Path
-) -> list[str]:
-    rows = []
-    for task in tasks:
-        recorded = record_sources(task, max(source_counts))
-        best_paper, baseline_paper = PAPER[task]
-        for n in source_counts:
-            source = work / f"{task}-{n}-sources.hdf5"
-            kept = recorded[:n]  # the one-demo setting uses the first of the ten
-            write_source_dataset(source, task, kept, 0)
-            for annotator in ANNOTATORS:
-                stats = run(task, annotator, source, work / f"{task}-{n}-{annotator}", num_demos)
-                best = stats["best_annotation"]
-                best_rate = f"{best['success_rate']:.1%} ({best['attempts']})" if best else "-"
-                paper = best_paper if annotator == "heuristic" else baseline_paper
-                rows.append(
-                    f"| {task} | {annotator} | {len(kept)} | "
-                    f"{stats['successes']}/{stats['attempts']} | {stats['success_rate']:.1%} | "
-                    f"{best_rate} | {paper:.1f}% | {stats['time_s']['wall']:.0f} |"
-                )
-                print(rows[-1], flush=True)
-    return rows
+def generation_row(
+    task: str,
+    n: int,
+    annotator: str,
+    recorded: Callable[[], list[Demo]],
+    work: Path,
+    num_demos: int,
+) -> str:
+    """One run: ``annotator`` on the first ``n`` of ``recorded()``, beside the paper's figure."""
+    source = work / f"{task}-{n}-sources.hdf5"
+    kept = recorded()[:n]  # the one-demo setting uses the first of the ten
+    write_source_dataset(source, task, kept, 0)
+    stats = run(task, annotator, source, work / f"{task}-{n}-{annotator}", num_demos)
+    best = stats["best_annotation"]
+    best_rate = f"{best['success_rate']:.1%} ({best['attempts']})" if best else "-"
+    best_paper, baseline_paper = PAPER[task]
+    paper = best_paper if annotator == "heuristic" else baseline_paper
+    return (
+        f"| {task} | {annotator} | {len(kept)} | "
+        f"{stats['successes']}/{stats['attempts']} | {stats['success_rate']:.1%} | "
+        f"{best_rate} | {paper:.1f}% | {stats['time_s']['wall']:.0f} |"
+    )
 
 
 def main() -> None:
@@ -116,10 +130,23 @@ def main() -> None:
     parser.add_argument("--num-demos", type=int, default=50)
     parser.add_argument("--quick", action="store_true", help="3 seeds, 2 and 1 sources, 3 demos")
     parser.add_argument("--out", type=Path, default=Path("benchmarks/results/robosuite_tasks.md"))
+    parser.add_argument(
+        "--records",
+        type=Path,
+        help="each row as it is made; a rerun skips the rows there (default: "
+        "benchmarks/results/robosuite-tasks/, or a temp folder with --quick)",
+    )
+    parser.add_argument("--nice", action="store_true", help="run at the lowest CPU priority")
     args = parser.parse_args()
+    if args.nice:
+        os.nice(19)
+    records = args.records or Path("benchmarks/results/robosuite-tasks")
     if args.quick:
         args.seeds, args.sources, args.num_demos = 3, [2, 1], 3
-    command = "python benchmarks/robosuite_tasks.py " + shlex.join(sys.argv[1:])
+        records = args.records or Path(tempfile.mkdtemp(prefix="robosuite-tasks-quick-"))
+    command = "python benchmarks/robosuite_tasks.py " + shlex.join(
+        a for a in sys.argv[1:] if a != "--nice"
+    )
     lines = [
         "# The robosuite tasks: experts, env speed, generation",
         "",
@@ -137,7 +164,11 @@ def main() -> None:
         "| task | success | replays to success | mean steps | max steps | step budget "
         "| env steps/s | wall s |",
         "| --- | --- | --- | --- | --- | --- | --- | --- |",
-        *expert_rows(args.tasks, args.seeds),
+        *(
+            _kept(records, f"expert-{task}-{args.seeds}", partial(expert_row, task, args.seeds))
+            for base in args.tasks
+            for task in (base, f"{base}-d1")
+        ),
         "",
         "## Generation, beside the paper's Table I",
         "",
@@ -153,7 +184,15 @@ def main() -> None:
         "| --- | --- | --- | --- | --- | --- | --- | --- |",
     ]
     with tempfile.TemporaryDirectory() as work:
-        lines += generation_rows(args.tasks, args.sources, args.num_demos, Path(work))
+        for task in args.tasks:
+            recorded = cache(partial(record_sources, task, max(args.sources)))
+            for n in args.sources:
+                for annotator in ANNOTATORS:
+                    name = f"generate-{task}-{n}-{annotator}-{args.num_demos}"
+                    make = partial(
+                        generation_row, task, n, annotator, recorded, Path(work), args.num_demos
+                    )
+                    lines.append(_kept(records, name, make))
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
