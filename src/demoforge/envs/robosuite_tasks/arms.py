@@ -30,9 +30,10 @@ from demoforge.core import Pose
 ARMS = ("Panda", "Sawyer", "IIWA", "UR5e", "Kinova3", "Jaco")  # the first is the default
 PANDA_PAD_DEPTH = -0.0036  # [m] Panda's pad centres along its grip site's z (a test measures it)
 # OSC_POSE stiffness kp per arm. The Panda's: robosuite's default 150 lags 5 cm behind a
-# 0.3 m/s goal. The others: benchmarks/arm_gains.py (results/arm-gains.md).
-OSC_STIFFNESS = {"Panda": 300.0, "Sawyer": 300.0, "IIWA": 300.0, "UR5e": 300.0,
-                 "Kinova3": 300.0, "Jaco": 300.0}  # fmt: skip
+# 0.3 m/s goal. The others: the best of 300, 1000 and 2000 on coffee and mug-cleanup in
+# benchmarks/results/arm-gains.md (Jaco: none worked, so the Panda's stays).
+OSC_STIFFNESS = {"Panda": 300.0, "Sawyer": 2000.0, "IIWA": 2000.0, "UR5e": 1000.0,
+                 "Kinova3": 1000.0, "Jaco": 300.0}  # fmt: skip
 SLIDING = ("PandaGripper",)  # grippers whose opening is their two finger joints' gap
 
 
