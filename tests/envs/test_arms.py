@@ -47,12 +47,13 @@ def test_a_dataset_replays_only_on_the_arm_that_made_it(tmp_path: Path) -> None:
 
 
 @pytest.mark.slow
-def test_a_panda_source_demo_generates_on_the_ur5e(tmp_path: Path) -> None:
+@pytest.mark.parametrize("arm", ["Sawyer", "UR5e"])
+def test_a_panda_source_demo_generates_on_another_arm(arm: str, tmp_path: Path) -> None:
     source = tmp_path / "coffee.hdf5"
     assert run_cli("record", "--task", "coffee", "--out", source).returncode == 0
     run = tmp_path / "run"
     made = run_cli("generate", "--task", "coffee", "--source", source, "--num-demos", "3",
-                   "--out", run, "--robot-arm", "UR5e")  # fmt: skip
+                   "--out", run, "--robot-arm", arm, "--max-attempts", "30")  # fmt: skip
     assert made.returncode == 0, made.stderr
     header = json.loads(run_cli("inspect", run / "demos.hdf5", "--json").stdout)
     assert header["demos"] == header["successful"] == 3
