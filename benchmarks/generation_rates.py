@@ -299,7 +299,8 @@ def render(rows: list[Row], sources: list[Source], args: argparse.Namespace, tot
         "from ONE scripted-expert source demo (recorded as `demoforge record --num 1 --seed S`). "
         "The heuristic annotator (no LLM, optimised by the bandit) stands in for the paper's "
         "LLM annotator; `mimicgen` and `oneactplay` are the baselines, driven by the hand spec "
-        "in `annotate/expert_specs.py`. Runs share the run seed, so attempt *i* of every run of "
+        "of each task (`TaskSpec.hand_spec`, `envs/hand_specs.py`). Runs share the run seed, so "
+        "attempt *i* of every run of "
         "a task is in the same new scene.",
         "",
         "Columns: *attempts*: rollouts until the target; *total*: successes / attempts (the "
