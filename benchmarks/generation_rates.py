@@ -300,8 +300,7 @@ def render(rows: list[Row], sources: list[Source], args: argparse.Namespace, tot
         "The heuristic annotator (no LLM, optimised by the bandit) stands in for the paper's "
         "LLM annotator; `mimicgen` and `oneactplay` are the baselines, driven by the hand spec "
         "of each task (`TaskSpec.hand_spec`, `envs/hand_specs.py`). Runs share the run seed, so "
-        "attempt *i* of every run of "
-        "a task is in the same new scene.",
+        "attempt *i* of every run of a task is in the same new scene.",
         "",
         "Columns: *attempts*: rollouts until the target; *total*: successes / attempts (the "
         "paper's Total, or Baseline on baseline rows); *first try*: first rollouts of new "
