@@ -48,8 +48,8 @@ class UnknownTaskError(DemoforgeError, KeyError):
         return str(self.args[0])
 
 
-class UnknownArmError(DemoforgeError):
-    """A robot arm the task does not run on."""
+class UnknownArmError(DemoforgeError, ValueError):
+    """A robot arm the task does not run on (a ValueError, so a config field can raise it)."""
 
 
 class DatasetError(DemoforgeError):

@@ -105,7 +105,7 @@ def env_kwargs_for(task: str, arm: str | None = None) -> dict[str, Any]:
     spec = task_spec(task)
     return {
         "task": task,
-        "robot": spec.check_arm(arm or spec.arms[0]),
+        "robot": spec.check_arm(arm),
         "simulator": spec.simulator,
         "step_budget": spec.step_budget,
         "action": "absolute EE goal: position [m], quaternion xyzw, gripper (-1 open)",
@@ -137,7 +137,7 @@ def dataset_arm(path: Path, task: str) -> str:
     """The arm the demos of ``path`` were made on (datasets from before arms: the task's own)."""
     kwargs = dataset_header(path).env_args.get("env_kwargs")
     arm = kwargs.get("robot") if isinstance(kwargs, dict) else None
-    return str(arm) if arm else task_spec(task).arms[0]
+    return str(arm) if arm else task_spec(task).check_arm(None)
 
 
 def replay_dataset(
@@ -155,7 +155,7 @@ def replay_dataset(
     summary = dataset_summary(path)
     if summary.env_name != task:
         raise DatasetError(f"{path} holds demos of task {summary.env_name!r}, not {task!r}")
-    asked, made = task_spec(task).check_arm(arm or task_spec(task).arms[0]), dataset_arm(path, task)
+    asked, made = task_spec(task).check_arm(arm), dataset_arm(path, task)
     if asked != made:
         raise DatasetError(
             f"{path} was recorded on {made}, not {asked}: a replay re-executes the stored "

@@ -71,8 +71,10 @@ class TaskSpec:
     hand_spec: ExpertSpec | None = None
     arms: tuple[str, ...] = ("Panda",)
 
-    def check_arm(self, arm: str) -> str:
-        """``arm`` if the task runs on it; else a :class:`SceneError`-like one-line error."""
+    def check_arm(self, arm: str | None) -> str:
+        """``arm`` if the task runs on it (``None``: its own arm); else an ``UnknownArmError``."""
+        if arm is None:
+            return self.arms[0]
         if arm not in self.arms:
             raise UnknownArmError(
                 f"task {self.name!r} does not run on arm {arm!r}"

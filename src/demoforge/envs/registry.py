@@ -204,7 +204,7 @@ def make_env(task: str | TaskSpec, *, arm: str | None = None, **kwargs: Any) -> 
     ``arm``: one of ``spec.arms`` (default: the first, the task's own).
     """
     spec = task if isinstance(task, TaskSpec) else task_spec(task)
-    if arm is not None and spec.check_arm(arm) != spec.arms[0]:
+    if spec.check_arm(arm) != spec.arms[0]:
         kwargs["robot"] = arm
     env_class = load_object(spec.entry_point, f"the env of task {spec.name!r}")
     env: TaskEnv = env_class(**kwargs)

@@ -13,7 +13,6 @@ from demoforge.annotate.llm import DEFAULT_MAX_IMAGES
 from demoforge.annotate.registry import AnnotatorEntry, annotator_entry
 from demoforge.core.annotation import AnnotationError
 from demoforge.envs.registry import task_spec
-from demoforge.errors import DemoforgeError
 from demoforge.llm.config import LLMConfig
 from demoforge.retarget.base import RetargetMode
 
@@ -99,12 +98,7 @@ class GenerateConfig(BaseModel):
 
     @model_validator(mode="after")
     def _known_task(self) -> GenerateConfig:
-        spec = task_spec(self.task)  # raises UnknownTaskError with the known tasks
-        if self.robot_arm is not None:
-            try:
-                spec.check_arm(self.robot_arm)
-            except DemoforgeError as exc:
-                raise ValueError(str(exc)) from None
+        task_spec(self.task).check_arm(self.robot_arm)  # unknown task or arm: listed
         return self
 
     @property

@@ -82,9 +82,9 @@ def record_source(
     r = request
     spec = task_spec(r.task)
     names = spec.object_names
-    if r.arm is not None and (r.trajectory is not None or r.rgbd is not None):
-        if spec.check_arm(r.arm) != spec.arms[0]:
-            raise DemoforgeError("--robot-arm applies to scripted expert demos only")
+    imported = r.trajectory is not None or r.rgbd is not None
+    if imported and spec.check_arm(r.arm) != spec.arms[0]:
+        raise DemoforgeError("--robot-arm applies to scripted expert demos only")
     if r.out.exists() and not force:
         raise DemoforgeError(f"{r.out} exists; pass --force to replace it")
     if r.rgbd is not None:

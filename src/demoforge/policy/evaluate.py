@@ -29,7 +29,6 @@ from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from demoforge.envs import TaskEnv, make_env
 from demoforge.envs.registry import task_spec
-from demoforge.errors import DemoforgeError
 from demoforge.generate.store import BestAnnotation, RunFolder
 from demoforge.llm.config import LLMConfig
 from demoforge.policy.agent import Agent
@@ -92,12 +91,7 @@ class EvaluateConfig(BaseModel):
 
     @model_validator(mode="after")
     def _check(self) -> EvaluateConfig:
-        spec = task_spec(self.task)  # raises UnknownTaskError listing the tasks
-        if self.robot_arm is not None:
-            try:
-                spec.check_arm(self.robot_arm)
-            except DemoforgeError as exc:
-                raise ValueError(str(exc)) from None
+        task_spec(self.task).check_arm(self.robot_arm)  # unknown task or arm: listed
         if not self.seeds or len(set(self.seeds)) != len(self.seeds) or min(self.seeds) < 0:
             raise ValueError(f"seeds must be distinct non-negative integers, got {self.seeds}")
         if self.agent.needs_policy and self.policy is None:
@@ -215,8 +209,8 @@ def build_agent(config: EvaluateConfig) -> BuiltAgent:
     assert config.annotations is not None
     folder = RunFolder(config.annotations)
     spec = task_spec(config.task)
-    made = folder.config().get("robot_arm") or spec.arms[0]
-    if made != (config.robot_arm or spec.arms[0]):
+    made = spec.check_arm(folder.config().get("robot_arm"))
+    if made != spec.check_arm(config.robot_arm):
         raise PolicyError(
             f"the run in {folder.root} generated on {made}: evaluate its annotations there "
             f"(--robot-arm {made})"
