@@ -349,8 +349,12 @@ def _pct(rates: list[float]) -> str:
     return f"{100 * np.mean(rates):.1f} ± {100 * np.std(rates):.1f}"
 
 
-def _paper(task: str, size: int, key: str) -> str:
-    value = PAPER.get(task, {}).get(size, {}).get(key)
+PaperTable = dict[str, dict[int, dict[str, tuple[float, float]]]]
+
+
+def paper_cell(table: PaperTable, task: str, size: int, key: str) -> str:
+    """A paper's ``mean ± std`` for one cell of ``table``, or ``-`` where it gives none."""
+    value = table.get(task, {}).get(size, {}).get(key)
     return f"{value[0]:.1f} ± {value[1]:.1f}" if value else "-"
 
 
@@ -401,10 +405,10 @@ def markdown(study: Study, results: dict[str, Any], command: str, wall_s: float)
         for size, row in cell["sizes"].items():
             agents = AGENT_COLUMNS if ablation else AGENT_COLUMNS[:2]
             ours = " | ".join(_pct(row[k]) if row[k] else "-" for k in agents)
-            lines.append(
-                f"| {size} | {ours} | {_paper(task, int(size), 'act')} | "
-                f"{_paper(task, int(size), 'il')} | {_paper(task, int(size), 'ensemble')} |"
+            paper = " | ".join(
+                paper_cell(PAPER, task, int(size), k) for k in ("act", "il", "ensemble")
             )
+            lines.append(f"| {size} | {ours} | {paper} |")
         lines.append("")
     lines += [
         "## Training cost",

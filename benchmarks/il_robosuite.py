@@ -48,6 +48,7 @@ from il_benchmark import (
     ensure_eval,
     ensure_policy,
     ensure_run,
+    paper_cell,
 )
 from provenance import commit_and_date
 from robosuite_tasks import record_sources
@@ -162,11 +163,6 @@ def run_study(study: Study, sources: int) -> dict[str, Any]:
     return {"cells": cells, "policies": policies, "eval_seconds": eval_seconds, "skipped": skipped}
 
 
-def _paper(task: str, size: int, column: str) -> str:
-    value = PAPER[task].get(size, {}).get(column)
-    return f"{value[0]:.1f} ± {value[1]:.1f}" if value else "-"
-
-
 def _ours(rates: list[float], trials: int) -> str:
     if not rates:
         return "-"
@@ -222,7 +218,9 @@ def markdown(
         ]
         for size, row in cell["sizes"].items():
             ours = " | ".join(_ours(row[c], trials) for c in ("mimicgen", "il", "ensemble"))
-            paper = " | ".join(_paper(task, size, c) for c in ("mimicgen", "il", "ensemble"))
+            paper = " | ".join(
+                paper_cell(PAPER, task, size, c) for c in ("mimicgen", "il", "ensemble")
+            )
             lines.append(f"| {size} | {ours} | {paper} |")
         lines.append("")
     lines += [
