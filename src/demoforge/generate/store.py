@@ -290,13 +290,14 @@ def recorded_source(root: Path, config: Mapping[str, Any]) -> Path | None:
 
 @dataclass(frozen=True, eq=False)
 class BestAnnotation:
-    """A run's best annotation, its source demo, and the scene seeds the run used."""
+    """A run's best annotation, its source demo (from ``source_file``), the run's scene seeds."""
 
     annotation: Annotation
     source: Demo
     posterior_mean: float
     run_dir: Path
     scene_seeds: tuple[int, ...]
+    source_file: Path
 
 
 class RunFolder:
@@ -384,4 +385,4 @@ class RunFolder:
         demo = read_demo(source, annotation.provenance.source_demo)
         validate_against(annotation, demo)
         seeds = tuple(r.scene_seed for r in self.records())
-        return BestAnnotation(annotation, demo, mean, self.root, seeds)
+        return BestAnnotation(annotation, demo, mean, self.root, seeds, source)

@@ -238,14 +238,17 @@ def _retargeter(config: EvaluateConfig, best: BestAnnotation) -> tuple[Retargete
     """G and its client for ``retarget=llm``; ``(None, None)`` for the geometric rules."""
     if config.retarget is RetargetMode.COMPILED:
         return None, None
+    from demoforge.data.hdf5_layout import read_demo
     from demoforge.llm.client import LLMClient
     from demoforge.retarget.llm import LLMRetargeter
 
     assert config.llm is not None
+    # G speaks in the run's LLM frame: rotations relative to the first pose of its first source
+    home = read_demo(best.source_file, 0).eef_pose(0).rotation
     retargeter = LLMRetargeter(
         LLMClient(config.llm),
         config.description or task_spec(config.task).description,
-        best.source.eef_pose(0).rotation,
+        home,
         config.prompt_dir,
     )
     if retargeter.camera not in best.source.images:
