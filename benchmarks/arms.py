@@ -10,6 +10,11 @@ most ``--max-attempts`` attempts a cell: an arm that rarely succeeds is measured
 for. Each cell's record (successes, attempts, failure causes, wall time) goes to
 ``--results`` as it finishes and is skipped when there, so a stopped study continues where
 it stopped; the table gives each arm's rate beside the Panda's, and their ratio.
+
+A second table says why an arm falls short, from ``--diagnosis-scenes`` rollouts of one
+plan source per task on every arm (benchmarks/arm_diagnosis.py): which success criteria
+stay unmet, the key pose the arm came least near to, how near, how close its joints were to
+their limits there, and whether the open fingers landed on an object before a grasp.
 """
 
 from __future__ import annotations
@@ -22,9 +27,12 @@ import shlex
 import sys
 import tempfile
 import time
+from collections import Counter
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+from arm_diagnosis import FIRST_SCENE, diagnose
 from provenance import commit_and_date
 
 from demoforge.data.sources import record_expert_demos, write_source_dataset
@@ -63,6 +71,76 @@ def cell(task: str, arm: str, annotator: str, args: argparse.Namespace) -> dict[
     return kept
 
 
+def diagnosis(task: str, arm: str, args: argparse.Namespace) -> dict[str, Any]:
+    """Diagnose (or read the kept diagnosis of) the Panda plan source on ``arm``."""
+    record_path = args.results / f"diagnosis-{task}-{arm}.json"
+    if record_path.exists():
+        return dict(json.loads(record_path.read_text()))
+    print(f"[{time.strftime('%H:%M:%S')}] diagnosis: {task} on {arm}", flush=True)
+    record = diagnose(task, arm, args.diagnosis_scenes)
+    record_path.write_text(json.dumps(record, indent=1))
+    return record
+
+
+def _median(values: list[float]) -> float | None:
+    finite = [v for v in values if v is not None and np.isfinite(v)]
+    return float(np.median(finite)) if finite else None
+
+
+def _hardest_key(record: dict[str, Any]) -> int:
+    """The key pose the arm came least near to, over its failed rollouts (or all of them)."""
+    rollouts = [r for r in record["rollouts"] if not r["success"]] or record["rollouts"]
+    nearest = [_median([r["keys"][k]["closest_mm"] for r in rollouts])
+               for k in range(len(record["key_poses"]))]  # fmt: skip
+    return int(np.argmax([-1.0 if n is None else n for n in nearest]))
+
+
+def _at_key(record: dict[str, Any], k: int, field: str) -> float | None:
+    return _median([r["keys"][k][field] for r in record["rollouts"]])
+
+
+def _number(value: float | None, digits: int) -> str:
+    return "-" if value is None else f"{value:.{digits}f}"
+
+
+def diagnosis_rows(record: dict[str, Any], panda: dict[str, Any]) -> tuple[str, str]:
+    """The arm's row of the "why" table, and its one-sentence reading."""
+    rollouts = record["rollouts"]
+    failed = [r for r in rollouts if not r["success"]]
+    unmet = Counter(name for r in failed for name in r["unmet"])
+    k = _hardest_key(record)
+    label = record["key_poses"][k]
+    joints = Counter(r["keys"][k]["limit_joint"] for r in rollouts if r["keys"][k]["limit_joint"])
+    joint = joints.most_common(1)[0][0] if joints else "-"
+    early = sum(any(key["early_contact"] for key in r["keys"]) for r in failed)
+    closest, panda_closest = _at_key(record, k, "closest_mm"), _at_key(panda, k, "closest_mm")
+    margin, panda_margin = _at_key(record, k, "joint_margin"), _at_key(panda, k, "joint_margin")
+    sigma, panda_sigma = _at_key(record, k, "sigma_min"), _at_key(panda, k, "sigma_min")
+    row = (
+        f"| {record['task']} | {record['arm']} | {len(rollouts) - len(failed)}/{len(rollouts)} | "
+        + (", ".join(f"{name} {n}" for name, n in unmet.items()) or "-")
+        + f" | {label} | {_number(closest, 0)} ({_number(panda_closest, 0)}) | {joint} "
+        f"{_number(margin, 2)} ({_number(panda_margin, 2)}) | {_number(sigma, 2)} "
+        f"({_number(panda_sigma, 2)}) | {early}/{len(failed)} |"
+    )
+    reading = (
+        f"{record['arm']} on {record['task']}: {len(failed)} of {len(rollouts)} rollouts failed"
+        + (
+            f" ({', '.join(f'{name} unmet in {n}' for name, n in unmet.items())})" if failed else ""
+        )  # fmt: skip
+        + f"; the key pose it came least near is {label!r}, {_number(closest, 0)} mm at best "
+        f"(the Panda: {_number(panda_closest, 0)} mm), with {joint} {_number(margin, 2)} rad "
+        f"from its limit (the Panda: {_number(panda_margin, 2)})"
+        + (
+            f"; the open fingers touched the object before a grasp in {early} of the failures"
+            if early
+            else ""
+        )  # fmt: skip
+        + "."
+    )
+    return row, reading
+
+
 def _rate(record: dict[str, Any]) -> float | None:
     return record["successes"] / record["attempts"] if record["attempts"] else None
 
@@ -82,6 +160,9 @@ def main() -> None:
     parser.add_argument("--arms", nargs="+", default=list(ARMS), choices=ARMS)
     parser.add_argument("--num-demos", type=int, default=50)
     parser.add_argument("--max-attempts", type=int, default=150)
+    parser.add_argument(
+        "--diagnosis-scenes", type=int, default=10, help="rollouts per arm for the 'why' table"
+    )
     parser.add_argument("--quick", action="store_true", help="coffee, 2 arms, 2 demos")
     parser.add_argument("--nice", action="store_true", help="run at the lowest CPU priority")
     parser.add_argument("--results", type=Path, help="cell records (default: results/arms/)")
@@ -92,11 +173,12 @@ def main() -> None:
         os.nice(19)
     scratch = Path(tempfile.gettempdir()) / "demoforge-arms-quick"
     if args.quick:
-        args.tasks, args.arms, args.num_demos, args.max_attempts = (
+        args.tasks, args.arms, args.num_demos, args.max_attempts, args.diagnosis_scenes = (
             ["coffee"],
             ["Panda", "UR5e"],
             2,
             6,
+            1,
         )
     args.results = args.results or (scratch / "results" if args.quick
                                     else Path("benchmarks/results/arms"))  # fmt: skip
@@ -136,7 +218,46 @@ def main() -> None:
             causes = ", ".join(f"{k} {v}" for k, v in ours["failures"].items()) or "-"
             lines.append(f"| {task} | {arm} | {_shown(ours)} | {_shown(theirs)} | {ratio} | "
                          f"{causes} |")  # fmt: skip
-    lines.append("")
+    arms = list(dict.fromkeys(["Panda", *args.arms]))
+    diagnoses = {(task, arm): diagnosis(task, arm, args) for task in args.tasks for arm in arms}
+    lines += [
+        "",
+        "## Why an arm falls short",
+        "",
+        "The same plan source on every arm, in the scenes of seeds "
+        f"{FIRST_SCENE}..{FIRST_SCENE + args.diagnosis_scenes - 1} "
+        "(`benchmarks/arm_diagnosis.py`): the heuristic annotation of the Panda demo, placed "
+        "by the geometric rules, run open loop. Unmet: the success criteria a failed rollout left "
+        "unmet. Hardest key pose: the one the tool came least near to in the failed rollouts; "
+        "beside it, the closest approach [mm], the joint nearest its limit there and its margin "
+        "[rad], and the smallest singular value of the grip site's translational Jacobian "
+        "[m/rad] (near 0: a singular arm), each a median over the rollouts, the Panda's in "
+        "brackets. Early contact: failed rollouts in which the open fingers touched the object "
+        "of a grasp before the close command.",
+        "",
+        "| task | arm | solved | unmet | hardest key pose | closest mm | nearest joint limit "
+        "| σ_min | early contact |",
+        "| --- | --- | ---: | --- | --- | ---: | --- | ---: | ---: |",
+    ]
+    readings = []
+    for task in args.tasks:
+        panda = _rate(records[task, "Panda", "heuristic"])
+        for arm in arms:
+            row, reading = diagnosis_rows(diagnoses[task, arm], diagnoses[task, "Panda"])
+            lines.append(row)
+            rate = _rate(records[task, arm, "heuristic"])
+            if rate is not None and panda and rate < 0.8 * panda:
+                readings.append(f"- {reading}")
+    if readings:
+        lines += ["", "Arms below 80% of the Panda's rate, read from the table:", "", *readings]
+    lines += [
+        "",
+        "MimicGen published cross-robot generation (Panda source demos onto Sawyer, IIWA and "
+        "UR5e) for Square and Threading only (its Appendix F and its `robot` datasets); it has "
+        "no cross-robot figure for coffee, mug cleanup or kitchen, nor for Kinova3 or Jaco, so "
+        "none stands beside these rows.",
+        "",
+    ]
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text("\n".join(lines))
     print("\n".join(lines))
