@@ -677,6 +677,31 @@ def generate(
         ),
     ] = None,
     robot_arm: RobotArm = None,
+    bandit: Annotated[
+        str,
+        typer.Option(
+            "--bandit",
+            help="The add-an-annotation rule: paper (E_add > E_T: most successes per rollout; "
+            "annotations count as free) or cost-aware (most successes per unit cost, an "
+            "annotation priced by its LLM tokens and latency against --rollout-cost).",
+        ),
+    ] = "paper",
+    rollout_cost: Annotated[
+        float | None,
+        typer.Option(
+            "--rollout-cost",
+            help="Seconds one rollout costs (default: measured from the run; on --robot, set "
+            "the operator's time per attempt).",
+        ),
+    ] = None,
+    hour_price: Annotated[
+        float | None,
+        typer.Option(
+            "--hour-price",
+            help="USD an hour of rollouts costs, which prices LLM dollars against rollout "
+            "time (default 0.05 in simulation, 50 on --robot).",
+        ),
+    ] = None,
 ) -> None:
     """Generate demos: retarget and warp the source demo to new scenes, keep the successes."""
     from demoforge.generate.config import GenerateConfig
@@ -708,6 +733,9 @@ def generate(
         llm_max_images=llm_images,
         robot=robot,
         robot_arm=robot_arm,
+        bandit=bandit,
+        rollout_cost=rollout_cost,
+        hour_price=hour_price,
     )
     with _progress(quiet=robot is not None) as progress:  # a bar would redraw over the prompts
         bar = progress.add_task(f"generating {task}", total=num_demos)
@@ -744,6 +772,14 @@ def _report_generation(result: Any) -> None:
         markup=False,
     )
     _report_llm_usage(stats.get("llm") or {})
+    per_success = (stats.get("cost") or {}).get("per_success_usd")
+    if per_success:
+        out.print(
+            f"cost per success: ${per_success['total']:.4f} (rollouts "
+            f"${per_success['rollouts']:.4f}, LLM ${per_success['llm']:.4f}) at "
+            f"${stats['cost']['hour_price_usd']:g} an hour of rollouts",
+            markup=False,
+        )
 
 
 def _report_llm_usage(usage: dict[str, Any]) -> None:

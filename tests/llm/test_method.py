@@ -323,7 +323,7 @@ def test_generate_with_the_llm_counts_calls_tokens_and_cost(
     )
 
 
-def test_compiled_retargeting_calls_no_llm_per_scene(
+def test_compiled_retargeting_calls_no_llm_per_scene_and_the_run_prices_f(
     solving: FakeOpenAIServer, source_file: SourceFile, tmp_path: Path
 ) -> None:
     result = _generate(
@@ -334,10 +334,24 @@ def test_compiled_retargeting_calls_no_llm_per_scene(
         "3",
         "--retarget",
         "compiled",
+        "--bandit",
+        "cost-aware",
     )
     assert result.returncode == 0, result.stderr
     stats = json.loads((tmp_path / "run" / "stats.json").read_text())
     assert stats["llm"]["calls"] == 2 * stats["first_try"]["attempts"]  # F only
+    journal = [json.loads(line) for line in (tmp_path / "run" / "journal.jsonl").open()]
+    for record in journal:  # F's share of each attempt is journaled apart
+        f = record["extra"].get("annotation_llm")
+        assert (f is not None) == (record["kind"] == "new")
+        assert f is None or (f["calls"] == 2 and f["cost_usd"] > 0)
+    cost = stats["cost"]
+    assert cost["rule"] == "cost-aware" and cost["hour_price_usd"] == 0.05
+    assert cost["annotation_cost_rollouts"] > 0
+    per_success = cost["per_success_usd"]
+    assert per_success["llm"] > 0 and per_success["rollouts"] > 0
+    assert per_success["total"] == pytest.approx(per_success["llm"] + per_success["rollouts"])
+    assert "cost per success: $" in result.stdout
 
 
 def test_half_garbage_completes_and_saves_no_bad_demo(

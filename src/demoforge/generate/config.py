@@ -13,6 +13,11 @@ from demoforge.annotate.llm import DEFAULT_MAX_IMAGES
 from demoforge.annotate.registry import AnnotatorEntry, annotator_entry
 from demoforge.core.annotation import AnnotationError
 from demoforge.envs.registry import task_spec
+from demoforge.generate.bandit.cost import (
+    ROBOT_HOUR_PRICE_USD,
+    SIMULATION_HOUR_PRICE_USD,
+    BanditRule,
+)
 from demoforge.llm.config import LLMConfig
 from demoforge.retarget.base import RetargetMode
 
@@ -32,6 +37,10 @@ class GenerateConfig(BaseModel):
     annotator gave no usable annotation ``max_annotation_failures`` times in a row.
     ``robot``: a hardware set-up file (:mod:`demoforge.robot.setup`); the rollouts then run on
     that robot, one at a time, with an operator in the loop, instead of in the simulator.
+    ``bandit``: the add-an-annotation rule (:class:`BanditRule`); ``rollout_cost`` [s] and
+    ``hour_price`` [USD per hour of rollouts] price a rollout against an annotation
+    (:class:`~demoforge.generate.bandit.cost.CostModel`; default: the measured rollout time,
+    and :attr:`hour_price_usd`).
     """
 
     model_config = ConfigDict(frozen=True, extra="forbid")
@@ -49,6 +58,9 @@ class GenerateConfig(BaseModel):
     max_attempts: int | None = Field(default=None, ge=1)
     bandit_virtual_runs: int = Field(default=1000, ge=1)
     bandit_prior_samples: int = Field(default=200, ge=1)
+    bandit: BanditRule = BanditRule.PAPER
+    rollout_cost: float | None = Field(default=None, gt=0)
+    hour_price: float | None = Field(default=None, gt=0)
     llm: LLMConfig | None = None
     retarget: RetargetMode = RetargetMode.LLM
     description: str | None = None
@@ -100,6 +112,13 @@ class GenerateConfig(BaseModel):
     def _known_task(self) -> GenerateConfig:
         task_spec(self.task).check_arm(self.robot_arm)  # unknown task or arm: listed
         return self
+
+    @property
+    def hour_price_usd(self) -> float:
+        """What an hour of rollouts costs: ``hour_price``, else the simulation's or a robot's."""
+        if self.hour_price is not None:
+            return self.hour_price
+        return ROBOT_HOUR_PRICE_USD if self.robot is not None else SIMULATION_HOUR_PRICE_USD
 
     @property
     def attempt_limit(self) -> int:

@@ -31,7 +31,7 @@ from demoforge.generate.config import (
     GenerateConfig,
 )
 from demoforge.generate.sources import load_checked_sources
-from demoforge.generate.stats import run_stats
+from demoforge.generate.stats import cost_model, cost_summary, run_stats
 from demoforge.generate.store import AttemptRecord, RunFolder, RunStore, RunStoreError
 from demoforge.generate.worker import AttemptJob, AttemptOutcome, WorkerSettings
 from demoforge.robot.errors import OperatorAbort
@@ -165,7 +165,9 @@ class Generator:
         if not self.config.annotator_entry.uses_bandit:
             return self._baseline_annotation_job(attempt, rng, scene, noise)
         remaining = self.config.num_demos - self.state.successes
-        decision = bandit.decide(self.state.bandit, remaining, rng, self.bandit_config)
+        decision = bandit.decide(
+            self.state.bandit, remaining, rng, self.bandit_config, self.annotation_cost()
+        )
         if decision.kind is bandit.DecisionKind.NEW_ANNOTATION:  # the worker makes it
             index = int(rng.integers(len(self.sources)))
             return AttemptJob(attempt, JobKind.NEW, "", None, index, scene, noise)
@@ -180,6 +182,18 @@ class Generator:
             scene,
             noise,
         )
+
+    def cost_model(self) -> bandit.CostModel | None:
+        """The run's prices so far (see :func:`~demoforge.generate.stats.cost_model`)."""
+        c = self.config
+        return cost_model(self.state.records, c.hour_price_usd, c.rollout_cost)
+
+    def annotation_cost(self) -> float:
+        """What a new annotation is charged, in rollouts: 0 under the paper's rule."""
+        if self.config.bandit is not bandit.BanditRule.COST_AWARE:
+            return 0.0
+        model = self.cost_model()
+        return model.annotation_cost if model is not None else 0.0
 
     def _baseline_annotation_job(
         self, attempt: int, rng: np.random.Generator, scene: int, noise: int
@@ -224,7 +238,13 @@ class Generator:
             sim_s=outcome.sim_s,
             plan_s=outcome.plan_s,
             llm_s=outcome.llm_s,
-            extra={"source_demo": job.source_index, "llm": outcome.llm_usage},
+            extra={
+                "source_demo": job.source_index,
+                "llm": outcome.llm_usage,
+                **(
+                    {"annotation_llm": outcome.annotation_usage} if outcome.annotation_usage else {}
+                ),  # fmt: skip
+            },
         )
         self.store.append(record)
         self.state.learn(record)
@@ -249,6 +269,7 @@ class Generator:
             self.previous_startup + startup_s,
         )
         stats.update(
+            cost=cost_summary(self.state.records, self.cost_model(), self.config.bandit.value),
             num_demos=self.config.num_demos,
             task=self.config.task,
             annotator=self.config.annotator,

@@ -6,7 +6,7 @@ from collections.abc import Sequence
 from typing import Any
 
 from demoforge.annotate.registry import JobKind
-from demoforge.generate.bandit import BanditState
+from demoforge.generate.bandit import BanditState, CostModel
 from demoforge.generate.store import AttemptRecord
 
 
@@ -37,6 +37,74 @@ def llm_totals(records: Sequence[AttemptRecord]) -> dict[str, float]:
         for key, value in r.extra.get("llm", {}).items():
             totals[key] = totals.get(key, 0) + value
     return totals
+
+
+def _spent(record: AttemptRecord, key: str, field: str) -> float:
+    return float(record.extra.get(key, {}).get(field, 0.0) or 0.0)
+
+
+def cost_model(
+    records: Sequence[AttemptRecord], hour_price_usd: float, rollout_s: float | None = None
+) -> CostModel | None:
+    """The run's prices, measured from its journal (``None`` before its first rollout).
+
+    A rollout's own time is ``rollout_s`` when given (e.g. an operator's minutes on a
+    robot), else the mean env and planning time of the rollouts so far; G's LLM latency and
+    tokens per rollout come on top. An annotation costs F's latency and tokens over every
+    new-annotation attempt (the ones the annotator could not make included) per annotation
+    that reached a rollout; an annotator without an LLM costs nothing.
+    """
+    rolled = [r for r in records if r.rolled_out]
+    if not rolled:
+        return None
+    news = [r for r in records if r.kind == JobKind.NEW]
+    made = max(1, sum(r.rolled_out for r in news))
+    g_s = sum(r.llm_s - _spent(r, "annotation_llm", "seconds") for r in rolled)
+    g_usd = sum(
+        _spent(r, "llm", "cost_usd") - _spent(r, "annotation_llm", "cost_usd") for r in rolled
+    )
+    own = sum(r.sim_s + r.plan_s for r in rolled) / len(rolled)
+    return CostModel(
+        rollout_s=rollout_s if rollout_s is not None else max(own, 1e-6),
+        annotation_s=sum(_spent(r, "annotation_llm", "seconds") for r in news) / made,
+        annotation_usd=sum(_spent(r, "annotation_llm", "cost_usd") for r in news) / made,
+        rollout_llm_s=max(0.0, g_s / len(rolled)),
+        rollout_usd=max(0.0, g_usd / len(rolled)),
+        hour_price_usd=hour_price_usd,
+    )
+
+
+def cost_summary(
+    records: Sequence[AttemptRecord], model: CostModel | None, rule: str
+) -> dict[str, Any]:
+    """``stats.json``'s ``cost``: the run's cost per success in USD, rollouts against LLM.
+
+    Rollouts: their own time at the hour price. LLM: every call's tokens at the model's
+    list price, plus its latency at the hour price (the rollouts wait for it).
+    """
+    successes = sum(r.success for r in records)
+    summary: dict[str, Any] = {"rule": rule, "hour_price_usd": None, "per_success_usd": None}
+    if model is None:
+        return summary
+    rollouts = sum(r.rolled_out for r in records)
+    rollout_usd = model.usd(model.rollout_s * rollouts)
+    llm_usd = sum(_spent(r, "llm", "cost_usd") for r in records) + model.usd(
+        sum(r.llm_s for r in records)
+    )
+    summary.update(
+        hour_price_usd=model.hour_price_usd,
+        rollout_s=model.rollout_s,
+        annotation_cost_rollouts=model.annotation_cost,
+        total_usd={"rollouts": rollout_usd, "llm": llm_usd, "total": rollout_usd + llm_usd},
+        per_success_usd={
+            "rollouts": rollout_usd / successes,
+            "llm": llm_usd / successes,
+            "total": (rollout_usd + llm_usd) / successes,
+        }
+        if successes
+        else None,
+    )
+    return summary
 
 
 def failure_counts(records: Sequence[AttemptRecord]) -> dict[str, int]:

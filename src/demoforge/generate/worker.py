@@ -15,7 +15,7 @@ from __future__ import annotations
 import os
 import threading
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -84,7 +84,11 @@ class AttemptJob:
 
 @dataclass(frozen=True)
 class AttemptOutcome:
-    """What an attempt produced: ``demo`` only when it succeeded; ``annotation`` when new."""
+    """What an attempt produced: ``demo`` only when it succeeded; ``annotation`` when new.
+
+    ``llm_usage`` is the attempt's LLM use (F and G); ``annotation_usage`` the part of it
+    that made the new annotation (F), empty for a pull or an annotator without an LLM.
+    """
 
     job: AttemptJob
     success: bool
@@ -95,6 +99,7 @@ class AttemptOutcome:
     llm_s: float = 0.0
     annotation: Annotation | None = None
     llm_usage: dict[str, float] = field(default_factory=dict)
+    annotation_usage: dict[str, float] = field(default_factory=dict)
 
     @property
     def annotation_id(self) -> str:
@@ -176,7 +181,7 @@ class AttemptRunner:
                     self.sources[job.source_index], source, rng
                 )
             except DemoforgeError as exc:
-                return self._failed(
+                failed = self._failed(
                     job,
                     f"{ANNOTATION_FAILURE}: {exc}",
                     0.0,
@@ -185,7 +190,11 @@ class AttemptRunner:
                     None,
                     usage_before,
                 )
+                return replace(failed, annotation_usage=failed.llm_usage)
             llm_s = time.perf_counter() - start if self.client is not None else 0.0
+            made = self._usage_since(usage_before)
+            outcome = self._roll_out(job, annotation, llm_s, usage_before)
+            return replace(outcome, annotation_usage=made)
         if annotation is None:
             raise ValueError(f"a {job.kind} job needs its annotation")
         return self._roll_out(job, annotation, llm_s, usage_before)

@@ -205,6 +205,15 @@ def _cards(run: RunData) -> list[tuple[str, str]]:
         ("annotations", str(len(run.annotations))),
         ("wall time", f"{wall:.0f} s" if isinstance(wall, int | float) else "—"),
     ]
+    cost = stats.get("cost") or {}
+    if per_success := cost.get("per_success_usd"):
+        price = f"at ${cost['hour_price_usd']:g}/h of rollouts"
+        rule = cost.get("rule", "paper")
+        cards += [
+            (f"cost per success ({rule} rule)", f"${per_success['total']:.4f}"),
+            (f"rollouts, {price}", f"${per_success['rollouts']:.4f}"),
+            ("LLM: tokens and waiting", f"${per_success['llm']:.4f}"),
+        ]
     return cards
 
 

@@ -16,9 +16,12 @@ One module per concern: :mod:`.state` (counts and settings), :mod:`.thompson` (p
 updates), :mod:`.prior` (the new-arm prior), :mod:`.values` (the virtual runs behind
 ``E_T``; compiled in :mod:`.virtual_runs`) and :mod:`.decision` (:func:`decide`). Everything
 is pure: states are frozen and every update returns a new one; every random choice takes a
-``numpy.random.Generator``.
+``numpy.random.Generator``. :mod:`.cost` prices rollouts and annotations for the
+cost-aware variant of the rule (``--bandit cost-aware``), which charges a new annotation
+what it costs.
 """
 
+from demoforge.generate.bandit.cost import BanditRule, CostModel
 from demoforge.generate.bandit.decision import Decision, DecisionKind, decide, warm_up
 from demoforge.generate.bandit.prior import BetaPrior, fit_beta_mle, fit_new_arm_prior
 from demoforge.generate.bandit.state import BanditConfig, BanditState, VirtualSampler
@@ -32,6 +35,8 @@ from demoforge.generate.bandit.values import ValueEstimates, estimate_values, pl
 
 __all__ = [
     "BanditConfig",
+    "BanditRule",
+    "CostModel",
     "BanditState",
     "BetaPrior",
     "Decision",

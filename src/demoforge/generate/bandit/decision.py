@@ -26,6 +26,8 @@ class Decision:
 
     ``arm`` is the arm to pull for ``PULL`` and ``None`` for ``NEW_ANNOTATION``. With no
     arms there is nothing to estimate: the estimates are NaN and ``horizon`` is 0.
+    ``annotation_cost`` is the cost a new annotation was charged, in rollouts (0: the paper's
+    rule).
     """
 
     kind: DecisionKind
@@ -39,6 +41,7 @@ class Decision:
     simulated_steps: int
     prior_alpha: float
     prior_beta: float
+    annotation_cost: float = 0.0
 
 
 def decide(
@@ -46,14 +49,21 @@ def decide(
     n_remaining_successes: int,
     rng: np.random.Generator,
     config: BanditConfig | None = None,
+    annotation_cost: float = 0.0,
 ) -> Decision:
     """Pull an arm or make a new annotation: new iff ``E_add > E_T(P)`` (paper §III-D).
 
     With no arms the answer is always a new annotation. ``n_remaining_successes`` is
     ``n_goal - n_done`` and sets the horizon ``T`` (:func:`planning_horizon`). A pull's arm
     comes from :func:`select_arm` with the same ``rng``.
+
+    ``annotation_cost`` ``c`` > 0 (in rollouts, from
+    :class:`~demoforge.generate.bandit.cost.CostModel`) makes the rule cost-aware: new iff
+    ``E_add / (T + c) > E_T(P) / T``, successes per unit cost. At 0 it is the paper's rule.
     """
     require_int("decide", "n_remaining_successes", n_remaining_successes, 1)
+    if not (math.isfinite(annotation_cost) and annotation_cost >= 0):
+        raise ValueError(f"decide.annotation_cost must be finite and >= 0, got {annotation_cost}")
     p_add = state.p_add
     if state.n_arms == 0:
         nan = math.nan
@@ -69,11 +79,15 @@ def decide(
             simulated_steps=0,
             prior_alpha=nan,
             prior_beta=nan,
+            annotation_cost=annotation_cost,
         )
     horizon = planning_horizon(state, n_remaining_successes)
     est = estimate_values(state, horizon, rng, config)
     e_add = est.e_add(p_add)
-    new = e_add > est.e_t
+    if annotation_cost:
+        new = e_add * est.horizon > est.e_t * (est.horizon + annotation_cost)
+    else:
+        new = e_add > est.e_t
     return Decision(
         kind=DecisionKind.NEW_ANNOTATION if new else DecisionKind.PULL,
         arm=None if new else select_arm(state, rng),
@@ -86,6 +100,7 @@ def decide(
         simulated_steps=est.simulated_steps,
         prior_alpha=est.prior.alpha,
         prior_beta=est.prior.beta,
+        annotation_cost=annotation_cost,
     )
 
 
