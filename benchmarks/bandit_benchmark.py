@@ -11,6 +11,13 @@ Simulated annotations: annotation ``j`` of seed ``s`` has a true success rate dr
 population ``Beta(a, b)``; its ``i``-th rollout succeeds iff the ``i``-th uniform of its
 own stream is below that rate. All methods see the same annotations in the same order and
 the same outcome streams (common random numbers), and run until ``--goal`` successes.
+
+The cost table prices the paper's rule and the cost-aware one (``--bandit cost-aware``) at
+three price ratios (:data:`SCENARIOS`): what a new annotation costs, in rollouts, decides
+how often the cost-aware rule asks for one. F's token count is estimated from our own two
+prompts on the scripted stack demo (text at 4 characters a token, 255 tokens a 128-pixel
+image as GPT-4o counts them); the completion size and the latencies are assumptions, and a
+real run measures its own.
 """
 
 from __future__ import annotations
@@ -33,12 +40,15 @@ import numpy as np
 from demoforge.generate.bandit import (
     BanditConfig,
     BanditState,
+    CostModel,
     VirtualSampler,
     decide,
     record_new_annotation,
     select_arm,
     update,
 )
+from demoforge.generate.bandit.cost import ROBOT_HOUR_PRICE_USD, SIMULATION_HOUR_PRICE_USD
+from demoforge.llm.cost import estimate_cost
 
 POPULATIONS: dict[str, tuple[float, float]] = {
     "poor": (1.0, 5.0),  # mean 0.17
@@ -51,6 +61,73 @@ METHOD_TITLES = {
     "ts_fixed3": "TS over 3 fixed annotations",
     "full": "bandit + add decision (full)",
 }
+
+
+F_CALLS = 2  # F's two queries per annotation (no repairs in the simulation)
+F_COMPLETION_TOKENS = 1200  # both replies together; an assumption
+IMAGE_TOKENS = 255  # a 128 x 128 image at GPT-4o's detail: 85 + 170 for its one tile
+SIM_ROLLOUT_S = 0.532  # the median stack rollout of benchmarks/results/throughput.md
+
+
+def f_prompt_tokens(task: str = "stack") -> int:
+    """Estimated prompt tokens of F's two queries on the scripted demo of seed 0."""
+    from scipy.spatial.transform import Rotation
+
+    from demoforge.annotate.llm import LLMAnnotatorConfig
+    from demoforge.annotate.summary import (
+        object_rows,
+        robot_trajectory,
+        sample_timesteps,
+        state_rows,
+    )
+    from demoforge.data.sources import record_expert_demo
+    from demoforge.envs import make_env
+    from demoforge.llm.prompts import load_prompt
+
+    env = make_env(task, render_on_reset=False)
+    try:
+        demo = record_expert_demo(env, 0, images=False)
+        description = env.spec.description
+    finally:
+        env.close()
+    home, config, last = (
+        Rotation.from_quat(demo.eef_poses[0, 3:7]),
+        LLMAnnotatorConfig(),
+        len(demo) - 1,
+    )
+    shown = sample_timesteps(len(demo), config.every, config.jitter, np.random.default_rng(0))
+    first = load_prompt("keyframes").render(
+        task_description=description, num_steps=len(demo), last_step=last,
+        every=config.every, trajectory=state_rows(demo, shown, home),
+    )  # fmt: skip
+    selected = [int(t) for t in np.linspace(0, last, config.max_images).astype(int)]
+    second = load_prompt("annotation").render(
+        task_description=description, num_steps=len(demo), last_step=last,
+        robot_trajectory=robot_trajectory(demo, home), selected=", ".join(map(str, selected)),
+        object_poses=object_rows(demo, selected),
+    )  # fmt: skip
+    characters = sum(len(part) for part in (*first, *second))
+    return characters // 4 + (2 + config.max_images) * IMAGE_TOKENS
+
+
+def scenarios(prompt_tokens: int) -> dict[str, CostModel]:
+    """The cost table's three price ratios."""
+    gpt4o = estimate_cost("gpt-4o", prompt_tokens, F_COMPLETION_TOKENS)
+    assert gpt4o is not None
+    return {
+        "simulation, GPT-4o": CostModel(
+            rollout_s=SIM_ROLLOUT_S, annotation_s=15.0, annotation_usd=gpt4o,
+            hour_price_usd=SIMULATION_HOUR_PRICE_USD,
+        ),
+        "robot (60 s rollouts), GPT-4o": CostModel(
+            rollout_s=60.0, annotation_s=15.0, annotation_usd=gpt4o,
+            hour_price_usd=ROBOT_HOUR_PRICE_USD,
+        ),
+        "simulation, free local model": CostModel(
+            rollout_s=SIM_ROLLOUT_S, annotation_s=30.0, annotation_usd=0.0,
+            hour_price_usd=SIMULATION_HOUR_PRICE_USD,
+        ),
+    }  # fmt: skip
 
 
 class AnnotationPool:
@@ -80,6 +157,11 @@ class RunResult:
     successes: int
     rollouts: int
     annotations: int
+    annotation_cost: float = 0.0  # what the rule charged a new annotation, in rollouts
+
+    def cost_per_success(self, cost: float) -> float:
+        """Rollouts plus annotations at ``cost`` rollouts each, per success."""
+        return (self.rollouts + cost * self.annotations) / self.successes
 
     @property
     def success_rate(self) -> float:
@@ -110,13 +192,15 @@ def run_ts_fixed(
     return rollouts, len(arms)
 
 
-def run_full(pool: AnnotationPool, goal: int, seed: int, config: BanditConfig) -> tuple[int, int]:
+def run_full(
+    pool: AnnotationPool, goal: int, seed: int, config: BanditConfig, annotation_cost: float = 0.0
+) -> tuple[int, int]:
     arms: list[int] = []
     state = BanditState()
     rng = np.random.default_rng([seed, 3])
     rollouts = successes = 0
     while successes < goal:
-        decision = decide(state, goal - successes, rng, config)
+        decision = decide(state, goal - successes, rng, config, annotation_cost)
         if decision.arm is None:
             annotation = pool.new()
             ok = pool.rollout(annotation)
@@ -138,11 +222,14 @@ RUNNERS: dict[str, Callable[[AnnotationPool, int, int, BanditConfig], tuple[int,
 }
 
 
-def run_one(job: tuple[str, str, int, int, BanditConfig]) -> RunResult:
-    method, population, seed, goal, config = job
+def run_one(job: tuple[str, str, int, int, BanditConfig, float]) -> RunResult:
+    method, population, seed, goal, config, annotation_cost = job
     pool = AnnotationPool(POPULATIONS[population], seed)
-    rollouts, annotations = RUNNERS[method](pool, goal, seed, config)
-    return RunResult(method, population, seed, goal, rollouts, annotations)
+    if annotation_cost:
+        rollouts, annotations = run_full(pool, goal, seed, config, annotation_cost)
+    else:
+        rollouts, annotations = RUNNERS[method](pool, goal, seed, config)
+    return RunResult(method, population, seed, goal, rollouts, annotations, annotation_cost)
 
 
 # -- latency -------------------------------------------------------------------------------
@@ -210,6 +297,8 @@ def render(
     latency: list[tuple[int, VirtualSampler, int, dict[str, float]]],
     results: list[RunResult],
     elapsed_s: float,
+    prices: dict[str, CostModel],
+    prompt_tokens: int,
 ) -> str:
     lines = [
         "# Annotation bandit benchmark (paper §III-D)",
@@ -267,8 +356,81 @@ def render(
         f"Bandit config for the full method: k = {args.k}, m = 200, "
         f"max_simulated_steps = {args.max_steps}, sampler = logit_normal.",
         "",
+        *cost_table(args, results, prices, prompt_tokens),
     ]
     return "\n".join(lines)
+
+
+def cost_table(
+    args: argparse.Namespace,
+    results: list[RunResult],
+    prices: dict[str, CostModel],
+    prompt_tokens: int,
+) -> list[str]:
+    """The paper's rule against the cost-aware one at each price ratio."""
+    lines = [
+        "## What it costs: the paper's rule against the cost-aware rule",
+        "",
+        f"The same runs as above (until {args.goal} successes, {args.seeds} seeds), the "
+        "cost-aware rule (`--bandit cost-aware`: a new annotation iff E_add / (T + c) > "
+        "E_T / T, c its cost in rollouts) beside the paper's. An annotation is "
+        f"{F_CALLS} LLM calls (F's two queries) of about {prompt_tokens} prompt tokens "
+        f"(estimated from our prompts on the stack demo) and {F_COMPLETION_TOKENS} completion "
+        "tokens (assumed), at the list prices of `llm/cost.py`, plus its latency (assumed: "
+        "15 s for GPT-4o, 30 s for a local model), during which the rollouts wait. Rollouts: "
+        f"{SIM_ROLLOUT_S * 1000:.0f} ms in simulation (the median of throughput.md) at "
+        f"${SIMULATION_HOUR_PRICE_USD:g} an hour, or 60 s of an operator's time at "
+        f"${ROBOT_HOUR_PRICE_USD:g} an hour. Cost per success: rollouts plus annotations, in "
+        "USD; mean ± std over the seeds.",
+        "",
+        "| population | prices | annotation [rollouts] | cost / success, paper [USD] "
+        "| cost / success, cost-aware [USD] | LLM calls, paper | LLM calls, cost-aware "
+        "| success / rollout, paper | success / rollout, cost-aware |",
+        "|---|---|---:|---:|---:|---:|---:|---:|---:|",
+    ]
+    cheaper, worst_loss = 0, 0.0
+    cells = 0
+    for population in POPULATIONS:
+        paper = sorted((r for r in results if (r.method, r.population) == ("full", population)),
+                       key=lambda r: r.seed)  # fmt: skip
+        for name, model in prices.items():
+            cost = model.annotation_cost
+            aware = sorted(
+                (r for r in results if (r.method, r.population, r.annotation_cost)
+                 == ("cost_aware", population, cost)),
+                key=lambda r: r.seed,
+            )  # fmt: skip
+            if not aware:
+                continue
+            usd = model.usd(model.rollout_cost_s)
+            ours = [usd * r.cost_per_success(cost) for r in aware]
+            theirs = [usd * r.cost_per_success(cost) for r in paper]
+            cells += 1
+            cheaper += statistics.mean(ours) <= statistics.mean(theirs)
+            loss = statistics.mean(r.success_rate for r in paper) - statistics.mean(
+                r.success_rate for r in aware
+            )
+            worst_loss = max(worst_loss, loss)
+            lines.append(
+                f"| {population} | {name} | {cost:.3g} | {mean_std(theirs, 4)} | "
+                f"{mean_std(ours, 4)} | {mean_std([F_CALLS * r.annotations for r in paper], 1)} | "
+                f"{mean_std([F_CALLS * r.annotations for r in aware], 1)} | "
+                f"{mean_std([r.success_rate for r in paper])} | "
+                f"{mean_std([r.success_rate for r in aware])} |"
+            )
+    lines += [
+        "",
+        f"The cost-aware rule costs at most the paper's per success in {cheaper} of {cells} "
+        f"cells. Its largest loss of success per rollout is {100 * worst_loss:.1f} points, "
+        + (
+            "within 1 point: it could be the default."
+            if worst_loss <= 0.01
+            else "more than 1 point, so `--bandit paper` stays the default: where annotations are "
+            "dear, the cost-aware rule buys its savings with more, cheaper rollouts."
+        ),  # fmt: skip
+        "",
+    ]
+    return lines
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -297,13 +459,21 @@ def main(argv: list[str] | None = None) -> None:
             latency.append((n_arms, sampler, repeats, row))
             print(f"latency {n_arms} arms {sampler.value}: {row['median_ms']:.0f} ms", flush=True)
 
+    prompt_tokens = f_prompt_tokens()
+    prices = scenarios(prompt_tokens)
     config = BanditConfig(n_virtual_runs=args.k, max_simulated_steps=args.max_steps)
     jobs = [
-        (m, p, s, args.goal, config)
+        (m, p, s, args.goal, config, 0.0)
         for p in POPULATIONS
         for s in range(args.seeds)
         for m in reversed(METHODS)
     ]  # the slow full runs first
+    jobs += [
+        ("cost_aware", p, s, args.goal, config, model.annotation_cost)
+        for p in POPULATIONS
+        for model in prices.values()
+        for s in range(args.seeds)
+    ]
     results = []
     with ProcessPoolExecutor(max_workers=args.workers) as ex:
         for i, result in enumerate(ex.map(run_one, jobs), 1):
@@ -314,7 +484,9 @@ def main(argv: list[str] | None = None) -> None:
                 flush=True,
             )
 
-    report = render(command, args, latency, results, time.perf_counter() - start)
+    report = render(
+        command, args, latency, results, time.perf_counter() - start, prices, prompt_tokens
+    )
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(report)
     print(report)
