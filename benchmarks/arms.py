@@ -41,6 +41,8 @@ from demoforge.generate.config import GenerateConfig
 from demoforge.generate.loop import generate
 
 TASKS = ("coffee", "mug-cleanup", "kitchen")
+# Attempts per cell, at most: kitchen's episodes are 3.5 times coffee's (robosuite_tasks.md)
+MAX_ATTEMPTS = {"coffee": 100, "mug-cleanup": 100, "kitchen": 50}
 ANNOTATORS = ("heuristic", "mimicgen")
 
 
@@ -57,7 +59,7 @@ def cell(task: str, arm: str, annotator: str, args: argparse.Namespace) -> dict[
     print(f"[{time.strftime('%H:%M:%S')}] {task} on {arm}, {annotator}", flush=True)
     config = GenerateConfig(
         task=task, source=source, out=out, num_demos=args.num_demos, annotator=annotator,
-        robot_arm=arm, max_attempts=args.max_attempts,
+        robot_arm=arm, max_attempts=_cap(task, args),
     )  # fmt: skip
     result = generate(config, resume=(out / "run.json").exists())
     stats = result.stats
@@ -66,6 +68,7 @@ def cell(task: str, arm: str, annotator: str, args: argparse.Namespace) -> dict[
         "attempts": stats["attempts"],
         "failures": stats["failures"],
         "wall_s": stats["time_s"]["wall"],
+        "max_attempts": _cap(task, args),
     }
     record_path.write_text(json.dumps(kept, indent=1))
     return kept
@@ -141,6 +144,10 @@ def diagnosis_rows(record: dict[str, Any], panda: dict[str, Any]) -> tuple[str, 
     return row, reading
 
 
+def _cap(task: str, args: argparse.Namespace) -> int:
+    return int(args.max_attempts or MAX_ATTEMPTS[task])
+
+
 def _rate(record: dict[str, Any]) -> float | None:
     return record["successes"] / record["attempts"] if record["attempts"] else None
 
@@ -159,7 +166,9 @@ def main() -> None:
     parser.add_argument("--tasks", nargs="+", default=list(TASKS), choices=TASKS)
     parser.add_argument("--arms", nargs="+", default=list(ARMS), choices=ARMS)
     parser.add_argument("--num-demos", type=int, default=50)
-    parser.add_argument("--max-attempts", type=int, default=150)
+    parser.add_argument(
+        "--max-attempts", type=int, help=f"attempts per cell, at most (default: {MAX_ATTEMPTS})"
+    )
     parser.add_argument(
         "--diagnosis-scenes", type=int, default=10, help="rollouts per arm for the 'why' table"
     )
@@ -202,7 +211,9 @@ def main() -> None:
         f"{time.perf_counter() - start:.0f} s, the rest read from the records.",
         "",
         f"Source: the scripted Panda demo of seed 0 of each task (d0). Per cell: up to "
-        f"{args.num_demos} successes in at most {args.max_attempts} attempts, run seed 0; "
+        f"{args.num_demos} successes in at most "
+        + ", ".join(f"{_cap(task, args)} attempts ({task})" for task in args.tasks)
+        + ", run seed 0; "
         "success rate as successes/attempts. vs Panda: the arm's heuristic rate over the "
         "Panda's.",
         "",
