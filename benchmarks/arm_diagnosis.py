@@ -18,6 +18,10 @@ task is solved or the plan ends. Per rollout and key pose it records:
 - ``early_contact``: for a key pose that closes the gripper on an object, whether the
   fingers touched that object in the steps before the close command: the open fingers
   landed on it instead of around it.
+- ``slip_mm``, ``slip_deg``: for the same grasps, how far the object moved in the grip,
+  from ``SETTLE_STEPS`` after the close command to the last step before the gripper opens
+  again (the object's pose in the tool frame, then and there): a loose grasp lets a
+  carried object turn or hang.
 
 and, per rollout, the success criteria left unmet.
 """
@@ -32,12 +36,14 @@ import mujoco
 import numpy as np
 from arm_gains import plan_source
 
+from demoforge.core import Pose
 from demoforge.envs import make_env
 from demoforge.retarget.geometric import GeometricRetargeter
 from demoforge.retarget.plan import plan_scene
 
 FIRST_SCENE = 1000  # apart from generation's scenes, as arm_gains.py
 APPROACH_STEPS = 10  # steps before a close command in which finger contact counts as early
+SETTLE_STEPS = 10  # steps after a close command before the grip is taken as made
 
 
 def _gripper_touches(sim: Any, body: str) -> bool:
@@ -82,7 +88,8 @@ def rollout(env: Any, seed: int) -> dict[str, Any]:
     steps = len(plan.actions)
     ends = [*plan.timesteps[1:], steps]
     key = [{"closest_mm": float("inf"), "sigma_min": None, "joint_margin": None,
-            "limit_joint": None, "early_contact": None} for _ in plan.timesteps]  # fmt: skip
+            "limit_joint": None, "early_contact": None, "slip_mm": None, "slip_deg": None}
+           for _ in plan.timesteps]  # fmt: skip
     grip = plan.actions[:, 7] > 0
     commands = np.flatnonzero(grip[1:] & ~grip[:-1]) + 1  # steps where a close command starts
     closes = {}  # key index -> the step of its close command, for keys that grasp an object
@@ -92,6 +99,8 @@ def rollout(env: Any, seed: int) -> dict[str, Any]:
             mine = commands[(commands > plan.timesteps[k - 1]) & (commands < ends[k])]
             if len(mine):
                 closes[k] = int(mine[0])
+    opens = np.flatnonzero(~grip[1:] & grip[:-1]) + 1  # steps where an open command starts
+    held: dict[int, Pose] = {}  # grasp key -> the object's pose in the tool frame, once settled
     solved = False
     for t, action in enumerate(plan.actions):
         obs = env.step(action)
@@ -103,10 +112,16 @@ def rollout(env: Any, seed: int) -> dict[str, Any]:
                     key[k].update(closest_mm=gap, sigma_min=sigma, joint_margin=margin,
                                   limit_joint=joint)  # fmt: skip
         for k, command in closes.items():
+            name = annotation.key_poses[k].rule.object
             if command - APPROACH_STEPS <= t < command and not key[k]["early_contact"]:
-                key[k]["early_contact"] = _gripper_touches(
-                    env.sim, annotation.key_poses[k].rule.object
-                )
+                key[k]["early_contact"] = _gripper_touches(env.sim, name)
+            release = next((int(o) for o in opens if o > command), steps)
+            if name in obs.object_poses and command + SETTLE_STEPS <= t < release:
+                in_grip = obs.eef_pose.inv() @ obs.object_poses[name]
+                settled = held.setdefault(k, in_grip)
+                moved = settled.inv() @ in_grip
+                key[k].update(slip_mm=1000 * float(np.linalg.norm(moved.position)),
+                              slip_deg=float(np.degrees(moved.rotation.magnitude())))  # fmt: skip
         if env.is_success():
             solved = True
             break

@@ -43,6 +43,7 @@ from demoforge.generate.loop import generate
 TASKS = ("coffee", "mug-cleanup", "kitchen")
 # Attempts per cell, at most: kitchen's episodes are 3.5 times coffee's (robosuite_tasks.md)
 MAX_ATTEMPTS = {"coffee": 100, "mug-cleanup": 100, "kitchen": 50}
+MISS_MM = 5.0  # a key pose the arm came this much less near to than the Panda is missed
 ANNOTATORS = ("heuristic", "mimicgen")
 
 
@@ -90,57 +91,97 @@ def _median(values: list[float]) -> float | None:
     return float(np.median(finite)) if finite else None
 
 
-def _hardest_key(record: dict[str, Any]) -> int:
-    """The key pose the arm came least near to, over its failed rollouts (or all of them)."""
-    rollouts = [r for r in record["rollouts"] if not r["success"]] or record["rollouts"]
-    nearest = [_median([r["keys"][k]["closest_mm"] for r in rollouts])
-               for k in range(len(record["key_poses"]))]  # fmt: skip
-    return int(np.argmax([-1.0 if n is None else n for n in nearest]))
+def _failed_or_all(record: dict[str, Any]) -> list[dict[str, Any]]:
+    return [r for r in record["rollouts"] if not r["success"]] or record["rollouts"]
 
 
-def _at_key(record: dict[str, Any], k: int, field: str) -> float | None:
-    return _median([r["keys"][k][field] for r in record["rollouts"]])
+def _at_key(rollouts: list[dict[str, Any]], k: int, field: str) -> float | None:
+    return _median([r["keys"][k][field] for r in rollouts])
+
+
+def _key_poses(record: dict[str, Any], panda: dict[str, Any]) -> tuple[int | None, int]:
+    """The first key pose the arm missed, and the one it came least near to.
+
+    Missed: came more than ``MISS_MM`` less near to it than the Panda did. Over the arm's
+    failed rollouts (or all of them, if none failed).
+    """
+    rollouts = _failed_or_all(record)
+    nearest = [_at_key(rollouts, k, "closest_mm") for k in range(len(record["key_poses"]))]
+    missed = next(
+        (k for k, mine in enumerate(nearest)
+         if k and mine is not None
+         and (theirs := _at_key(panda["rollouts"], k, "closest_mm")) is not None
+         and mine > theirs + MISS_MM),
+        None,
+    )  # fmt: skip
+    return missed, int(np.argmax([-1.0 if n is None else n for n in nearest]))
 
 
 def _number(value: float | None, digits: int) -> str:
     return "-" if value is None else f"{value:.{digits}f}"
 
 
+def _slip(mine: list[dict[str, Any]], theirs: list[dict[str, Any]]) -> tuple[int, ...]:
+    """The grasp key poses, the one where the object slipped most beyond the Panda's first."""
+
+    def excess(k: int) -> float:
+        arm, panda = _at_key(mine, k, "slip_deg"), _at_key(theirs, k, "slip_deg")
+        return (arm or 0.0) - (panda or 0.0)
+
+    grasps = [k for k in range(len(mine[0]["keys"]))
+              if any(r["keys"][k]["slip_deg"] is not None for r in mine)]  # fmt: skip
+    return tuple(sorted(grasps, key=excess, reverse=True))
+
+
 def diagnosis_rows(record: dict[str, Any], panda: dict[str, Any]) -> tuple[str, str]:
     """The arm's row of the "why" table, and its one-sentence reading."""
-    rollouts = record["rollouts"]
-    failed = [r for r in rollouts if not r["success"]]
+    rollouts, failed = record["rollouts"], [r for r in record["rollouts"] if not r["success"]]
+    mine, theirs = _failed_or_all(record), panda["rollouts"]
     unmet = Counter(name for r in failed for name in r["unmet"])
-    k = _hardest_key(record)
-    label = record["key_poses"][k]
-    joints = Counter(r["keys"][k]["limit_joint"] for r in rollouts if r["keys"][k]["limit_joint"])
+    missed, worst = _key_poses(record, panda)
+    joints = Counter(
+        r["keys"][worst]["limit_joint"] for r in mine if r["keys"][worst]["limit_joint"]
+    )
     joint = joints.most_common(1)[0][0] if joints else "-"
     early = sum(any(key["early_contact"] for key in r["keys"]) for r in failed)
-    closest, panda_closest = _at_key(record, k, "closest_mm"), _at_key(panda, k, "closest_mm")
-    margin, panda_margin = _at_key(record, k, "joint_margin"), _at_key(panda, k, "joint_margin")
-    sigma, panda_sigma = _at_key(record, k, "sigma_min"), _at_key(panda, k, "sigma_min")
+    slips = _slip(mine, theirs)
+
+    def near(k: int | None) -> str:
+        if k is None:
+            return "none"
+        return (f"{record['key_poses'][k]}: {_number(_at_key(mine, k, 'closest_mm'), 0)} "
+                f"({_number(_at_key(theirs, k, 'closest_mm'), 0)})")  # fmt: skip
+
+    margin = (_number(_at_key(mine, worst, "joint_margin"), 2),
+              _number(_at_key(theirs, worst, "joint_margin"), 2))  # fmt: skip
+    sigma = (_number(_at_key(mine, worst, "sigma_min"), 2),
+             _number(_at_key(theirs, worst, "sigma_min"), 2))  # fmt: skip
+    grip = "-"
+    if slips:
+        k = slips[0]
+        grip = (f"{record['key_poses'][k]}: {_number(_at_key(mine, k, 'slip_deg'), 0)}° "
+                f"{_number(_at_key(mine, k, 'slip_mm'), 0)} mm "
+                f"({_number(_at_key(theirs, k, 'slip_deg'), 0)}° "
+                f"{_number(_at_key(theirs, k, 'slip_mm'), 0)} mm)")  # fmt: skip
     row = (
         f"| {record['task']} | {record['arm']} | {len(rollouts) - len(failed)}/{len(rollouts)} | "
         + (", ".join(f"{name} {n}" for name, n in unmet.items()) or "-")
-        + f" | {label} | {_number(closest, 0)} ({_number(panda_closest, 0)}) | {joint} "
-        f"{_number(margin, 2)} ({_number(panda_margin, 2)}) | {_number(sigma, 2)} "
-        f"({_number(panda_sigma, 2)}) | {early}/{len(failed)} |"
+        + f" | {near(missed)} | {near(worst)} | {joint} {margin[0]} ({margin[1]}) | "
+        f"{sigma[0]} ({sigma[1]}) | {grip} | {early}/{len(failed)} |"
     )
     reading = (
         f"{record['arm']} on {record['task']}: {len(failed)} of {len(rollouts)} rollouts failed"
-        + (
-            f" ({', '.join(f'{name} unmet in {n}' for name, n in unmet.items())})" if failed else ""
-        )  # fmt: skip
-        + f"; the key pose it came least near is {label!r}, {_number(closest, 0)} mm at best "
-        f"(the Panda: {_number(panda_closest, 0)} mm), with {joint} {_number(margin, 2)} rad "
-        f"from its limit (the Panda: {_number(panda_margin, 2)})"
-        + (
-            f"; the open fingers touched the object before a grasp in {early} of the failures"
-            if early
-            else ""
-        )  # fmt: skip
+        + (f" ({', '.join(f'{name} unmet in {n}' for name, n in unmet.items())})" if failed
+           else "")
+        + (f"; the first key pose it missed is {near(missed)} mm at best (the Panda's in "
+           "brackets)" if missed is not None else "; it missed no key pose")
+        + f"; the worst is {near(worst)} mm, with {joint} {margin[0]} rad from its limit "
+        f"({margin[1]}); the grasp whose object moved most beyond the Panda's in the grip is "
+        f"{grip}"
+        + (f"; the open fingers touched the object before a grasp in {early} of the failures"
+           if early else "")
         + "."
-    )
+    )  # fmt: skip
     return row, reading
 
 
@@ -239,16 +280,21 @@ def main() -> None:
         f"{FIRST_SCENE}..{FIRST_SCENE + args.diagnosis_scenes - 1} "
         "(`benchmarks/arm_diagnosis.py`): the heuristic annotation of the Panda demo, placed "
         "by the geometric rules, run open loop. Unmet: the success criteria a failed rollout left "
-        "unmet. Hardest key pose: the one the tool came least near to in the failed rollouts; "
-        "beside it, the closest approach [mm], the joint nearest its limit there and its margin "
-        "[rad], and the smallest singular value of the grip site's translational Jacobian "
-        "[m/rad] (near 0: a singular arm), each a median over the rollouts, the Panda's in "
-        "brackets. Early contact: failed rollouts in which the open fingers touched the object "
-        "of a grasp before the close command.",
+        "unmet. Then, over the failed rollouts (all, if none failed), each a median, the "
+        "Panda's in brackets: the first key pose the tool came more than "
+        f"{MISS_MM:g} mm less near to than the Panda's did, and the worst key pose (the one "
+        "it came least near to), each with its closest approach [mm]; at the worst, the joint "
+        "nearest its limit and its margin [rad], and the smallest singular value of the grip "
+        "site's translational Jacobian [m/rad] (near 0: a singular arm); slip in the grip: of "
+        "the grasps, the one whose object turned most beyond the Panda's in the tool frame while "
+        "held, with that turn [°] and shift [mm] (a pushed lid or a pulled drawer turns in any "
+        "hand; a carried mug should not). "
+        "Early contact: failed rollouts in which the open fingers touched the object of a "
+        "grasp before the close command.",
         "",
-        "| task | arm | solved | unmet | hardest key pose | closest mm | nearest joint limit "
-        "| σ_min | early contact |",
-        "| --- | --- | ---: | --- | --- | ---: | --- | ---: | ---: |",
+        "| task | arm | solved | unmet | first missed key pose [mm] | worst key pose [mm] "
+        "| nearest joint limit [rad] | σ_min [m/rad] | slip in the grip | early contact |",
+        "| --- | --- | ---: | --- | --- | --- | --- | ---: | --- | ---: |",
     ]
     readings = []
     for task in args.tasks:
