@@ -62,6 +62,14 @@ def test_a_missing_required_parameter_is_one_line(
     ("args", "pattern"),
     [
         (["generate", "-t", "stack", "-s", "x.hdf5", "-o", "r", "--num-demos", "0"], "--num-demos"),
+        (
+            ["generate", "-t", "stack", "-s", "x.hdf5", "-o", "r", "-n", "1", "--bandit", "greedy"],
+            "'paper' or 'cost-aware'",
+        ),
+        (
+            ["generate", "-t", "stack", "-s", "x.hdf5", "-o", "r", "-n", "1", "--hour-price", "0"],
+            "--hour-price",
+        ),
         (["record", "--task", "stack", "--out", "x.hdf5", "--num", "many"], "valid integer"),
         (["no-such-command"], "No such command 'no-such-command'"),
         (["train", "--data", "d.hdf5", "--out", "p", "--steps", "-1"], "--steps"),
