@@ -68,7 +68,7 @@ def test_a_missing_required_parameter_is_one_line(
         ),
         (
             ["generate", "-t", "stack", "-s", "x.hdf5", "-o", "r", "-n", "1", "--hour-price", "0"],
-            "--hour-price",
+            "hour_price: Input should be greater than 0",
         ),
         (["record", "--task", "stack", "--out", "x.hdf5", "--num", "many"], "valid integer"),
         (["no-such-command"], "No such command 'no-such-command'"),
