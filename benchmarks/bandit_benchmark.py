@@ -372,8 +372,9 @@ def cost_table(
         "## What it costs: the paper's rule against the cost-aware rule",
         "",
         f"The same runs as above (until {args.goal} successes, {args.seeds} seeds), the "
-        "cost-aware rule (`--bandit cost-aware`: a new annotation iff E_add / (T + c) > "
-        "E_T / T, c its cost in rollouts) beside the paper's. An annotation is "
+        "cost-aware rule (`--bandit cost-aware`: a new annotation iff E_add > E_T + c r, c its "
+        "cost in rollouts, r what one more pull returns at the end of the horizon) beside the "
+        "paper's. An annotation is "
         f"{F_CALLS} LLM calls (F's two queries) of about {prompt_tokens} prompt tokens "
         f"(estimated from our prompts on the stack demo) and {F_COMPLETION_TOKENS} completion "
         "tokens (assumed), at the list prices of `llm/cost.py`, plus its latency (assumed: "

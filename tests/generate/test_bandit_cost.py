@@ -24,7 +24,8 @@ def test_stops_adding_when_an_annotation_costs_more_than_it_can_return() -> None
     paper = decide(POOR, 100, np.random.default_rng(0), FAST)
     assert paper.kind is DecisionKind.NEW_ANNOTATION  # the paper's rule adds here
     gain = paper.e_add - paper.e_t  # successes the annotation is expected to add
-    rate = paper.e_t / paper.horizon  # what one more pull returns
+    rate = paper.marginal_rate  # what one more pull returns, late in the run
+    assert 0 < rate < 1
     affordable = 0.5 * gain / rate
     too_dear = 2.0 * gain / rate
     cheap = decide(POOR, 100, np.random.default_rng(0), FAST, annotation_cost=affordable)

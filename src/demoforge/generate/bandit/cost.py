@@ -8,9 +8,10 @@ waits). :class:`CostModel` prices both in seconds of rollout time, at ``hour_pri
 hardware), so an annotation costs ``annotation_cost`` rollouts on top of its first.
 
 The cost-aware rule (:func:`~demoforge.generate.bandit.decision.decide` with that cost)
-compares successes per unit cost instead of successes: a new annotation iff
-``E_add / (T + c) > E_T(P) / T``, i.e. iff what the annotation adds beats what its cost
-would buy as ``c`` more pulls of the arms at hand. With ``c = 0`` it is the paper's rule.
+compares what the same spend buys: a new annotation iff ``E_add > E_T(P) + c r``, ``r`` the
+successes one more pull of the arms at hand returns at the end of the horizon, i.e. iff
+what the annotation adds beats what its cost would buy as ``c`` more pulls. With ``c = 0``
+it is the paper's rule.
 """
 
 from __future__ import annotations

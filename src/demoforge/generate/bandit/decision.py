@@ -27,7 +27,7 @@ class Decision:
     ``arm`` is the arm to pull for ``PULL`` and ``None`` for ``NEW_ANNOTATION``. With no
     arms there is nothing to estimate: the estimates are NaN and ``horizon`` is 0.
     ``annotation_cost`` is the cost a new annotation was charged, in rollouts (0: the paper's
-    rule).
+    rule), and ``marginal_rate`` what one more pull returns at the end of the horizon.
     """
 
     kind: DecisionKind
@@ -42,6 +42,7 @@ class Decision:
     prior_alpha: float
     prior_beta: float
     annotation_cost: float = 0.0
+    marginal_rate: float = math.nan
 
 
 def decide(
@@ -59,7 +60,9 @@ def decide(
 
     ``annotation_cost`` ``c`` > 0 (in rollouts, from
     :class:`~demoforge.generate.bandit.cost.CostModel`) makes the rule cost-aware: new iff
-    ``E_add / (T + c) > E_T(P) / T``, successes per unit cost. At 0 it is the paper's rule.
+    ``E_add > E_T(P) + c r``, ``r`` the successes one more pull returns at the end of the
+    horizon: the annotation must add more than ``c`` more pulls would. At 0 it is the paper's
+    rule.
     """
     require_int("decide", "n_remaining_successes", n_remaining_successes, 1)
     if not (math.isfinite(annotation_cost) and annotation_cost >= 0):
@@ -85,7 +88,7 @@ def decide(
     est = estimate_values(state, horizon, rng, config)
     e_add = est.e_add(p_add)
     if annotation_cost:
-        new = e_add * est.horizon > est.e_t * (est.horizon + annotation_cost)
+        new = e_add > est.e_t + annotation_cost * est.marginal_rate
     else:
         new = e_add > est.e_t
     return Decision(
@@ -101,6 +104,7 @@ def decide(
         prior_alpha=est.prior.alpha,
         prior_beta=est.prior.beta,
         annotation_cost=annotation_cost,
+        marginal_rate=est.marginal_rate,
     )
 
 

@@ -33,6 +33,8 @@ class ValueEstimates:
         horizon: ``T``.
         simulated_steps: steps actually simulated, ``min(T, max_simulated_steps)``.
         prior: the fitted new-arm prior ``p_new ~ Beta(α̂, β̂)``.
+        marginal_rate: the expected successes of one more pull of ``P`` at the end of the
+            horizon (run 0's mean reward per step over its last simulated steps).
     """
 
     e_t: float
@@ -41,6 +43,7 @@ class ValueEstimates:
     horizon: int
     simulated_steps: int
     prior: BetaPrior
+    marginal_rate: float = math.nan
 
     def e_add(self, p_add: float) -> float:
         """``E_add = P_add (1 + E_{T-1}(P ∪ {p_new})) + (1 - P_add) E_{T-1}(P)``."""
@@ -173,5 +176,11 @@ def estimate_values(
         e_t1 = runs.last[0] + (extra - 1) * runs.tail_rate[0]
         e_new = runs.last[1] + (extra - 1) * runs.tail_rate[1]
     return ValueEstimates(
-        float(e_t.mean()), float(e_t1.mean()), float(e_new.mean()), horizon, steps, prior
+        float(e_t.mean()),
+        float(e_t1.mean()),
+        float(e_new.mean()),
+        horizon,
+        steps,
+        prior,
+        float(runs.tail_rate[0].mean()),
     )
