@@ -31,7 +31,7 @@ class BanditRule(StrEnum):
     """Which add-an-annotation rule a run follows."""
 
     PAPER = "paper"  # E_add > E_T(P): successes over T rollouts, annotations free
-    COST_AWARE = "cost-aware"  # successes per unit cost, an annotation priced by CostModel
+    COST_AWARE = "cost-aware"  # an annotation must add more than its cost buys as pulls
 
 
 @dataclass(frozen=True)
