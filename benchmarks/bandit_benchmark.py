@@ -385,11 +385,12 @@ def cost_table(
         "USD; mean ± std over the seeds.",
         "",
         "| population | prices | annotation [rollouts] | cost / success, paper [USD] "
-        "| cost / success, cost-aware [USD] | LLM calls, paper | LLM calls, cost-aware "
+        "| cost / success, cost-aware [USD] | cost-aware - paper, paired [%] "
+        "| LLM calls, paper | LLM calls, cost-aware "
         "| success / rollout, paper | success / rollout, cost-aware |",
-        "|---|---|---:|---:|---:|---:|---:|---:|---:|",
+        "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|",
     ]
-    cheaper, worst_loss = 0, 0.0
+    cheaper, ties, worst_loss = 0, 0, 0.0
     cells = 0
     for population in POPULATIONS:
         paper = sorted((r for r in results if (r.method, r.population) == ("full", population)),
@@ -408,13 +409,17 @@ def cost_table(
             theirs = [usd * r.cost_per_success(cost) for r in paper]
             cells += 1
             cheaper += statistics.mean(ours) <= statistics.mean(theirs)
+            change = [100 * (o / t - 1) for o, t in zip(ours, theirs, strict=True)]
+            error = statistics.stdev(change) / math.sqrt(len(change)) if len(change) > 1 else 0.0
+            ties += 0 < statistics.mean(change) <= 2 * error  # dearer, within the noise
             loss = statistics.mean(r.success_rate for r in paper) - statistics.mean(
                 r.success_rate for r in aware
             )
             worst_loss = max(worst_loss, loss)
             lines.append(
                 f"| {population} | {name} | {cost:.3g} | {mean_std(theirs, 4)} | "
-                f"{mean_std(ours, 4)} | {mean_std([F_CALLS * r.annotations for r in paper], 1)} | "
+                f"{mean_std(ours, 4)} | {statistics.mean(change):+.1f} ± {error:.1f} | "
+                f"{mean_std([F_CALLS * r.annotations for r in paper], 1)} | "
                 f"{mean_std([F_CALLS * r.annotations for r in aware], 1)} | "
                 f"{mean_std([r.success_rate for r in paper])} | "
                 f"{mean_std([r.success_rate for r in aware])} |"
@@ -422,7 +427,9 @@ def cost_table(
     lines += [
         "",
         f"The cost-aware rule costs at most the paper's per success in {cheaper} of {cells} "
-        f"cells. Its largest loss of success per rollout is {100 * worst_loss:.1f} points, "
+        f"cells; of the {cells - cheaper} where it costs more, {ties} do by less than two "
+        "standard errors of the paired change (each seed's change of cost per success): a "
+        f"tie. Its largest loss of success per rollout is {100 * worst_loss:.1f} points, "
         + (
             "within 1 point: it could be the default."
             if worst_loss <= 0.01
