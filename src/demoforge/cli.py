@@ -702,6 +702,16 @@ def generate(
             "time (default 0.05 in simulation, 50 on --robot).",
         ),
     ] = None,
+    validate: Annotated[
+        str,
+        typer.Option(
+            "--validate",
+            help="Check each plan before it runs (reach by the arm's IK, the table, "
+            "collisions of the fingers and of a carried object): off, warn (journal the "
+            "faults, roll out anyway) or reject (a faulty plan is a failed attempt that "
+            "moves nothing). On --robot always reject.",
+        ),
+    ] = "off",
 ) -> None:
     """Generate demos: retarget and warp the source demo to new scenes, keep the successes."""
     from demoforge.generate.config import GenerateConfig
@@ -736,6 +746,7 @@ def generate(
         bandit=bandit,
         rollout_cost=rollout_cost,
         hour_price=hour_price,
+        validate_plans=validate,
     )
     with _progress(quiet=robot is not None) as progress:  # a bar would redraw over the prompts
         bar = progress.add_task(f"generating {task}", total=num_demos)

@@ -20,6 +20,7 @@ from demoforge.generate.bandit.cost import (
 )
 from demoforge.llm.config import LLMConfig
 from demoforge.retarget.base import RetargetMode
+from demoforge.retarget.validate import ValidateMode
 
 
 class BackendKind(StrEnum):
@@ -40,7 +41,8 @@ class GenerateConfig(BaseModel):
     ``bandit``: the add-an-annotation rule (:class:`BanditRule`); ``rollout_cost`` [s] and
     ``hour_price`` [USD per hour of rollouts] price a rollout against an annotation
     (:class:`~demoforge.generate.bandit.cost.CostModel`; default: the measured rollout time,
-    and :attr:`hour_price_usd`).
+    and :attr:`hour_price_usd`). ``validate_plans``: what to do with a plan the validator
+    (:mod:`demoforge.retarget.validate`) finds fault with; on a robot always ``reject``.
     """
 
     model_config = ConfigDict(frozen=True, extra="forbid")
@@ -61,6 +63,7 @@ class GenerateConfig(BaseModel):
     bandit: BanditRule = BanditRule.PAPER
     rollout_cost: float | None = Field(default=None, gt=0)
     hour_price: float | None = Field(default=None, gt=0)
+    validate_plans: ValidateMode = ValidateMode.OFF
     llm: LLMConfig | None = None
     retarget: RetargetMode = RetargetMode.LLM
     description: str | None = None

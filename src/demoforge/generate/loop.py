@@ -244,6 +244,7 @@ class Generator:
                 **(
                     {"annotation_llm": outcome.annotation_usage} if outcome.annotation_usage else {}
                 ),  # fmt: skip
+                **({"validation": list(outcome.violations)} if outcome.violations else {}),
             },
         )
         self.store.append(record)
@@ -295,6 +296,7 @@ class Generator:
             c.seed,
             llm_max_images=c.llm_max_images,
             robot_arm=c.robot_arm,
+            validate_plans=c.validate_plans,
         )
         if c.robot is not None:  # GenerateConfig allows a robot only with one local worker
             return InlineBackend(settings, self.operator)

@@ -128,8 +128,9 @@ def run_stats(
 ) -> dict[str, Any]:
     """``stats.json``: totals, the paper's three success rates, per-annotation counts, times.
 
-    ``attempts`` and the rates count rollouts: a new annotation the annotator could not make
-    ran none, so it is counted in ``annotation_failures`` (and ``failures``) alone.
+    ``attempts`` and the rates count tries: a new annotation the annotator could not make
+    ran none, so it is counted in ``annotation_failures`` (and ``failures``) alone; a plan
+    the validator refused (``invalid_plans``) is a failed try that moved nothing.
     ``first_try`` is the paper's "No RL" column (first tries of new annotations);
     ``best_annotation`` is the arm with the highest posterior mean. Times are seconds:
     ``simulation``, ``planning`` and ``llm`` summed over workers; ``coordinator`` is the
@@ -154,6 +155,7 @@ def run_stats(
     llm = sum(r.llm_s for r in records)
     return {
         "attempts": len(rollouts),
+        "invalid_plans": sum(r.refused for r in rollouts),
         "annotation_failures": len(records) - len(rollouts),
         "successes": successes,
         "success_rate": _rate(successes, len(rollouts)),

@@ -41,6 +41,7 @@ from demoforge.errors import DemoforgeError
 
 LOCK_NAME = ".lock"
 ANNOTATION_FAILURE = "annotation"  # the failure cause of an attempt whose annotation failed
+INVALID_PLAN = "invalid_plan"  # the failure cause of a plan the validator refused to roll out
 _SHARD = re.compile(r"shards/attempt_\d{6,}\.hdf5")  # what save_success names, nothing else
 
 
@@ -70,8 +71,17 @@ class AttemptRecord:
 
     @property
     def rolled_out(self) -> bool:
-        """False for a new annotation the annotator could not make: no rollout ran."""
+        """False for a new annotation the annotator could not make: nothing was tried.
+
+        A plan the validator refused counts as tried (a failure of its annotation), though
+        it never moved: see :attr:`refused`.
+        """
         return not (self.failure or "").startswith(f"{ANNOTATION_FAILURE}:")
+
+    @property
+    def refused(self) -> bool:
+        """The validator refused the plan before it moved: no rollout ran."""
+        return (self.failure or "").startswith(f"{INVALID_PLAN}:")
 
 
 class RunStore:

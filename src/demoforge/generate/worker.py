@@ -32,10 +32,11 @@ from demoforge.envs import make_env
 from demoforge.envs.base import TaskEnv
 from demoforge.envs.rollout import execute_actions
 from demoforge.errors import DemoforgeError
-from demoforge.generate.store import ANNOTATION_FAILURE
+from demoforge.generate.store import ANNOTATION_FAILURE, INVALID_PLAN
 from demoforge.retarget.base import Retargeter, RetargetMode
 from demoforge.retarget.geometric import GeometricRetargeter
 from demoforge.retarget.plan import PlanContext, planner
+from demoforge.retarget.validate import ValidateMode, Violation, check_plan
 from demoforge.robot.errors import UnsafeCommandError
 
 if TYPE_CHECKING:
@@ -61,6 +62,12 @@ class WorkerSettings:
     seed: int = 0
     llm_max_images: int = DEFAULT_MAX_IMAGES
     robot_arm: str | None = None
+    validate_plans: ValidateMode = ValidateMode.OFF
+
+    @property
+    def validate_mode(self) -> ValidateMode:
+        """``validate_plans``; on a robot a faulty plan is always refused."""
+        return ValidateMode.REJECT if self.robot is not None else self.validate_plans
 
 
 @dataclass(frozen=True)
@@ -88,6 +95,8 @@ class AttemptOutcome:
 
     ``llm_usage`` is the attempt's LLM use (F and G); ``annotation_usage`` the part of it
     that made the new annotation (F), empty for a pull or an annotator without an LLM.
+    ``violations``: what the plan validator found (``--validate warn`` rolls such a plan
+    out anyway; ``reject`` refuses it, and ``failure`` says why).
     """
 
     job: AttemptJob
@@ -100,6 +109,7 @@ class AttemptOutcome:
     annotation: Annotation | None = None
     llm_usage: dict[str, float] = field(default_factory=dict)
     annotation_usage: dict[str, float] = field(default_factory=dict)
+    violations: tuple[str, ...] = ()
 
     @property
     def annotation_id(self) -> str:
@@ -216,22 +226,54 @@ class AttemptRunner:
             return self._failed(
                 job, f"planning: {exc}", reset_s, plan_s, llm_s, annotation, usage_before
             )
-        plan_s = time.perf_counter() - start - reset_s
+        planned = time.perf_counter()
+        plan_s = planned - start - reset_s
+        if self.client is not None and self.retargeter.name == "llm":
+            llm_s, plan_s = llm_s + plan_s, 0.0  # G's time is the LLM call
+        violations = tuple(map(str, self._check(actions)))
+        plan_s += time.perf_counter() - planned  # the validator's time is planning's
+        if violations and self.settings.validate_mode is ValidateMode.REJECT:
+            refused = self._failed(
+                job, f"{INVALID_PLAN}: {violations[0]}", reset_s, plan_s, llm_s, annotation,
+                usage_before,
+            )  # fmt: skip
+            return replace(refused, violations=violations)
+        outcome = self._execute_plan(job, annotation, actions, first, (reset_s, plan_s, llm_s),
+                                     usage_before)  # fmt: skip
+        return replace(outcome, violations=violations) if violations else outcome
+
+    def _check(self, actions: NDArray[np.float64]) -> tuple[Violation, ...]:
+        """The validator's findings (none when it is off, or the env has no shapes for it)."""
+        if self.settings.validate_mode is ValidateMode.OFF:
+            return ()
+        geometry = getattr(self.env, "plan_geometry", None)
+        return check_plan(actions, geometry()) if geometry is not None else ()
+
+    def _execute_plan(
+        self,
+        job: AttemptJob,
+        annotation: Annotation,
+        actions: NDArray[np.float64],
+        first: Observation,
+        times: tuple[float, float, float],
+        usage_before: dict[str, float],
+    ) -> AttemptOutcome:
+        """Roll the plan out; ``times``: the reset's, planning's and the LLM's seconds so far."""
+        reset_s, plan_s, llm_s = times
+        start = time.perf_counter()
         try:
             demo = self._execute(actions, first, annotation)
         except UnsafeCommandError as exc:
             return self._failed(
                 job,
                 f"unsafe: {exc}",
-                time.perf_counter() - start - plan_s,
+                reset_s + time.perf_counter() - start,
                 plan_s,
                 llm_s,
                 annotation,
                 usage_before,
             )
-        sim_s = time.perf_counter() - start - plan_s
-        if self.client is not None and self.retargeter.name == "llm":
-            llm_s, plan_s = llm_s + plan_s, 0.0  # G's time is the LLM call
+        sim_s = reset_s + time.perf_counter() - start
         if not demo.success:
             return self._failed(
                 job, "rollout did not succeed", sim_s, plan_s, llm_s, annotation, usage_before

@@ -24,10 +24,14 @@ from demoforge.core import Observation, Pose, Scene
 from demoforge.core.camera import CameraView, check_image_size
 from demoforge.core.demo import ACTION_DIM
 from demoforge.envs.base import SceneEpisodes, TaskSpec
+from demoforge.envs.blocks.kinematics import PandaReach
 from demoforge.envs.controller import PGainConfig, goal_to_displacement_action
 from demoforge.envs.quiet import c_output_silenced
+from demoforge.geometry.boxes import Box, PlanGeometry
 
 BLOCK_SIZE = 0.04  # [m] edge of every cube
+BASE_POSITION = (-0.6, 0.0, 0.0)  # [m] the Panda's base, as panda-gym places it
+FINGER_RADIUS = 0.01  # [m] the fingertips around the end-effector point, for the validator
 GREEN = (0.1, 0.9, 0.1)
 BLUE = (0.1, 0.1, 0.9)
 GHOST_ALPHA = 0.3
@@ -132,9 +136,11 @@ class BlockWorld(SceneEpisodes):
             )
         self.render_every_step = render_every_step
         self.render_on_reset = render_on_reset
+        self._solids: list[str] = []
         self._build_world()
         self._scene: Scene | None = None
         self._step = 0
+        self._reach: PandaReach | None = None  # made when a plan is first checked
 
     def _build_world(self) -> None:
         """Connect a fresh pybullet world and build the robot, table and task bodies.
@@ -150,9 +156,10 @@ class BlockWorld(SceneEpisodes):
         self.robot = panda(
             self.sim,
             block_gripper=False,
-            base_position=np.array([-0.6, 0.0, 0.0]),
+            base_position=np.array(BASE_POSITION),
             control_type="ee",
         )
+        self._solids = []
         with self.sim.no_rendering():
             self.sim.create_plane(z_offset=-0.4)
             self.sim.create_table(length=TABLE[0], width=TABLE[1], height=TABLE[2], x_offset=-0.3)
@@ -297,6 +304,17 @@ class BlockWorld(SceneEpisodes):
     def close(self) -> None:
         """Disconnect from pybullet."""
         self.sim.close()
+        if self._reach is not None:
+            self._reach.close()
+
+    def plan_geometry(self) -> PlanGeometry:
+        """The table top, the solid blocks as they stand, and the Panda's reach."""
+        if self._reach is None:
+            self._reach = PandaReach(str(simply_drawn_panda_urdf()), np.array(BASE_POSITION))
+        boxes = tuple(
+            Box(name, self.body_pose(name), np.full(3, BLOCK_SIZE / 2)) for name in self._solids
+        )
+        return PlanGeometry(0.0, boxes, FINGER_RADIUS, 0.0, self._reach)
 
     # -- helpers -------------------------------------------------------------------------------
     def observe(self, *, render: bool) -> Observation:
@@ -343,6 +361,8 @@ class BlockWorld(SceneEpisodes):
 
     def create_block(self, name: str, rgb: tuple[float, float, float], *, ghost: bool) -> None:
         """A 4 cm cube: solid (1 kg) or a see-through, collision-free goal marker."""
+        if not ghost:
+            self._solids.append(name)
         self.sim.create_box(
             body_name=name,
             half_extents=np.full(3, BLOCK_SIZE / 2),

@@ -107,6 +107,8 @@ class Coffee(SuiteTask):
     """Pod into the coffee machine's holder, then the lid closed; ``d0`` scenes."""
 
     spec = task_spec("coffee")
+    # the plan validator boxes these; the machine, with its holder, is no box
+    solid_objects = ("coffee_pod",)
 
     def bodies(self) -> list[str]:
         """The machine with its lid, the pod and the overview camera."""

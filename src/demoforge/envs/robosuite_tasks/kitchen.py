@@ -239,6 +239,8 @@ class Kitchen(SuiteTask):
     """Cook the bread in the pot on the stove, serve it, turn the stove off; ``d0`` scenes."""
 
     spec = task_spec("kitchen")
+    # the plan validator boxes these; the pot is a container for it
+    solid_objects = ("bread",)
     story = KitchenStory()
 
     def bodies(self) -> list[str]:

@@ -145,6 +145,8 @@ class MugCleanup(SuiteTask):
     """The mug into the cabinet's drawer, the drawer closed; ``d0`` scenes."""
 
     spec = task_spec("mug-cleanup")
+    # the plan validator boxes these; the cabinet, with its drawer, is no box
+    solid_objects = ("mug",)
 
     def bodies(self) -> list[str]:
         """The cabinet with its drawer, the mug and the overview camera."""

@@ -35,7 +35,9 @@ from demoforge.core.demo import ACTION_DIM
 from demoforge.envs.base import SceneEpisodes, TaskSpec
 from demoforge.envs.quiet import c_output_silenced
 from demoforge.envs.robosuite_tasks.arms import ARMS, OSC_STIFFNESS, ArmTool, mend_robot_models
+from demoforge.envs.robosuite_tasks.kinematics import ArmReach, body_box
 from demoforge.errors import DependencyNotInstalled
+from demoforge.geometry.boxes import PlanGeometry
 
 os.environ.setdefault("MUJOCO_GL", "egl")  # offscreen rendering without a display
 try:
@@ -56,6 +58,7 @@ TABLE_TOP = 0.8  # [m] height of the table surface, world frame
 TABLE_SIZE = (0.8, 1.2, 0.05)  # [m] full extents; the Panda's base sits at x = -0.56
 CONTROL_FREQ = 25  # [Hz] control steps (40 ms, as the block tasks), 20 physics steps each
 DISTRIBUTIONS = ("d0", "d1")
+FINGER_RADIUS = 0.01  # [m] the finger pads around the tool frame, for the plan validator
 
 
 @dataclass(frozen=True)
@@ -129,6 +132,7 @@ class SuiteTask(SceneEpisodes):
 
     spec: ClassVar[TaskSpec]
     distribution: ClassVar[str] = "d0"
+    solid_objects: ClassVar[tuple[str, ...]] = ()  # free bodies the plan validator boxes
 
     def __init__(
         self,
@@ -286,6 +290,11 @@ class SuiteTask(SceneEpisodes):
     def close(self) -> None:
         """Release the simulator and its renderer."""
         self._env.close()
+
+    def plan_geometry(self) -> PlanGeometry:
+        """The table top, :attr:`solid_objects` as boxes as they stand, and the arm's reach."""
+        boxes = tuple(body_box(self.sim, name) for name in self.solid_objects)
+        return PlanGeometry(TABLE_TOP, boxes, FINGER_RADIUS, 0.0, ArmReach(self))
 
     # -- helpers -------------------------------------------------------------------------------
     def observe(self, *, render: bool) -> Observation:

@@ -1,0 +1,89 @@
+"""Oriented boxes, how deep a sphere or another box sinks into one, and a scene's shapes.
+
+The plan validator's shapes: an object is its box, the fingers a sphere around the tool
+frame. Depths are signed: positive is how far the shapes overlap [m], negative how far
+apart they are (exactly for a sphere; for two boxes, along the separating axis that parts
+them most, a lower bound of their distance).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from itertools import product
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from demoforge.core import Pose
+
+_PARALLEL = 1e-9  # |a x b|² below this: the edges are parallel, their cross gives no axis
+
+
+@dataclass(frozen=True)
+class Box:
+    """An oriented box: its centre's pose and its half extents ``(3,)`` [m] along its axes."""
+
+    name: str
+    pose: Pose
+    half_extents: NDArray[np.float64]
+
+    def __post_init__(self) -> None:
+        half = np.array(self.half_extents, dtype=np.float64, copy=True).reshape(-1)
+        if half.shape != (3,) or not np.all(np.isfinite(half)) or np.any(half < 0):
+            raise ValueError(f"half_extents must be 3 finite values >= 0, got {half}")
+        half.setflags(write=False)
+        object.__setattr__(self, "half_extents", half)
+
+    def moved(self, pose: Pose) -> Box:
+        """The same box at ``pose``."""
+        return Box(self.name, pose, self.half_extents)
+
+
+def sphere_depth(centre: ArrayLike, radius: float, box: Box) -> float:
+    """How deep a sphere sinks into ``box`` [m]; negative: the gap between them."""
+    local = box.pose.rotation.inv().apply(np.asarray(centre, dtype=np.float64) - box.pose.position)
+    outside = np.abs(local) - box.half_extents
+    gap = float(np.linalg.norm(np.maximum(outside, 0.0)))
+    if gap > 0.0:
+        return radius - gap
+    return radius - float(outside.max())  # inside: the way out is through the nearest face
+
+
+def box_depth(a: Box, b: Box) -> float:
+    """How deep two boxes overlap [m] (separating axis theorem); negative: apart."""
+    axes_a = a.pose.rotation.as_matrix().T  # rows: the box's axes in the world
+    axes_b = b.pose.rotation.as_matrix().T
+    between = b.pose.position - a.pose.position
+    candidates = [*axes_a, *axes_b]
+    for u, v in product(axes_a, axes_b):
+        cross = np.cross(u, v)
+        if cross @ cross > _PARALLEL:
+            candidates.append(cross / np.linalg.norm(cross))
+    depth = np.inf
+    for axis in candidates:
+        reach = a.half_extents @ np.abs(axes_a @ axis) + b.half_extents @ np.abs(axes_b @ axis)
+        depth = min(depth, float(reach - abs(between @ axis)))
+    return depth
+
+
+Reach = Callable[[NDArray[np.float64]], NDArray[np.float64]]
+"""Goal poses ``(N, 7)`` -> how far [m] the arm's best IK solution within its joint limits
+leaves the tool from each."""
+
+
+@dataclass(frozen=True)
+class PlanGeometry:
+    """What the validator knows of a scene, at its first observation.
+
+    ``table_z`` [m]: the table top. ``boxes``: the solid objects (furniture with a drawer or
+    a holder is left out: a box would fill its opening). ``finger_radius`` [m]: a sphere
+    around the tool frame that the fingertips fill; ``finger_depth`` [m]: how far below the
+    tool frame they reach. ``reach``: the arm's inverse kinematics (``None``: not checked).
+    """
+
+    table_z: float
+    boxes: tuple[Box, ...]
+    finger_radius: float
+    finger_depth: float
+    reach: Reach | None = field(default=None, compare=False)

@@ -1,0 +1,108 @@
+"""The plan validator: it refuses plans that cannot work and lets the recorded ones through."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from demoforge.core import Pose
+from demoforge.data.hdf5_layout import iter_demos
+from demoforge.envs import make_env
+from demoforge.envs.registry import task_names
+from demoforge.geometry.boxes import Box, PlanGeometry
+from demoforge.retarget.validate import ViolationKind, check_plan, dwell_steps
+
+DOWN = [1.0, 0.0, 0.0, 0.0]  # xyzw, the gripper pointing down
+BLOCK = np.full(3, 0.02)
+
+
+def plan(*waypoints: tuple[float, float, float, float], steps: int = 10) -> np.ndarray:
+    """Straight moves between ``(x, y, z, gripper)`` waypoints, ``steps`` actions each."""
+    rows = []
+    for a, b in zip(waypoints[:-1], waypoints[1:], strict=True):
+        for s in np.linspace(0.0, 1.0, steps, endpoint=False):
+            xyz = (1 - s) * np.asarray(a[:3]) + s * np.asarray(b[:3])
+            rows.append([*xyz, *DOWN, a[3]])
+    rows += [[*waypoints[-1][:3], *DOWN, waypoints[-1][3]]] * steps
+    return np.array(rows)
+
+
+def reach_within(radius: float) -> Callable[[np.ndarray], np.ndarray]:
+    """A stand-in for an arm's IK: a ball of ``radius`` around the origin, reached exactly."""
+    return lambda poses: np.maximum(np.linalg.norm(poses[:, :3], axis=1) - radius, 0.0)
+
+
+def blocks(*boxes: Box) -> PlanGeometry:
+    return PlanGeometry(0.0, boxes, 0.01, 0.0, reach_within(0.8))
+
+
+BLUE = Box("blue", Pose.from_position([0.2, 0.0, 0.02]), BLOCK)
+GREEN = Box("green", Pose.from_position([0.0, 0.2, 0.02]), BLOCK)
+OPEN, CLOSED = -1.0, 1.0
+PICK_AND_STACK = plan(
+    (0.0, 0.0, 0.2, OPEN), (0.0, 0.2, 0.2, OPEN), (0.0, 0.2, 0.02, OPEN), (0.0, 0.2, 0.02, CLOSED),
+    (0.0, 0.2, 0.2, CLOSED), (0.2, 0.0, 0.2, CLOSED), (0.2, 0.0, 0.065, CLOSED),
+    (0.2, 0.0, 0.065, OPEN), (0.2, 0.0, 0.2, OPEN),
+)  # fmt: skip
+
+
+def test_a_clean_pick_and_stack_passes() -> None:
+    assert check_plan(PICK_AND_STACK, blocks(BLUE, GREEN)) == ()
+
+
+def test_a_goal_out_of_reach_is_refused_where_the_arm_must_get_to_it() -> None:
+    far = plan((0.0, 0.0, 0.2, OPEN), (0.9, 0.0, 0.2, OPEN))
+    (violation,) = check_plan(far, blocks())
+    assert violation.kind is ViolationKind.UNREACHABLE and violation.step >= 10
+    swept = plan((0.0, 0.0, 0.2, OPEN), (0.9, 0.0, 0.2, OPEN), (0.0, 0.0, 0.2, OPEN), steps=3)
+    swept = np.concatenate([swept[:3], swept[-10:]])  # passes 0.9 m once, never stands there
+    assert 3 not in dwell_steps(swept)
+
+
+def test_fingertips_through_the_table_are_refused() -> None:
+    low = plan((0.0, 0.0, 0.2, OPEN), (0.0, 0.0, -0.03, OPEN), (0.0, 0.0, 0.2, OPEN))
+    (violation,) = check_plan(low, blocks())
+    assert violation.kind is ViolationKind.BELOW_TABLE and "30 mm below" in violation.detail
+
+
+def test_fingers_through_a_block_they_do_not_grasp_are_refused() -> None:
+    through = plan((0.3, 0.0, 0.02, OPEN), (0.1, 0.0, 0.02, OPEN), (0.0, 0.2, 0.02, OPEN),
+                   (0.0, 0.2, 0.02, CLOSED))  # fmt: skip
+    (violation,) = check_plan(through, blocks(BLUE, GREEN))
+    assert violation.kind is ViolationKind.COLLISION and "into blue" in violation.detail
+
+
+def test_a_carried_block_dragged_into_another_is_refused() -> None:
+    """MimicGen's straight bridge on stack: the carried block swept low into the placed one."""
+    dragged = PICK_AND_STACK.copy()
+    carrying = (dragged[:, 7] > 0) & (dragged[:, 0] > 0.05)
+    dragged[carrying, 2] = 0.03  # carried at the table instead of over the blue block
+    (violation,) = check_plan(dragged, blocks(BLUE, GREEN))
+    assert violation.kind is ViolationKind.COLLISION
+    assert "the carried green sinks" in violation.detail and "into blue" in violation.detail
+
+
+# the d1 variants differ from d0 only in how scenes are drawn; their experts are slow to record
+TASKS = [pytest.param(t, marks=pytest.mark.slow) if t.endswith("-d1") else t for t in task_names()]
+
+
+@pytest.mark.parametrize("task", TASKS)
+def test_every_tasks_recorded_source_demo_passes_and_a_bad_plan_does_not(
+    task: str, source_file: Callable[[str, int], Path]
+) -> None:
+    (demo,) = iter_demos(source_file(task, 0))
+    env = make_env(task, render_on_reset=False)
+    try:
+        env.reset_to(demo.scene)
+        geometry = env.plan_geometry()
+        assert check_plan(demo.actions, geometry) == ()
+        far, low = demo.actions.copy(), demo.actions.copy()
+        far[-1, 0] += 1.5  # the last goal, where the arm stands, 1.5 m further out
+        low[5:8, 2] = geometry.table_z - 0.05
+        assert {v.kind for v in check_plan(far, geometry)} == {ViolationKind.UNREACHABLE}
+        assert ViolationKind.BELOW_TABLE in {v.kind for v in check_plan(low, geometry)}
+    finally:
+        env.close()
