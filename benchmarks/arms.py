@@ -44,6 +44,11 @@ TASKS = ("coffee", "mug-cleanup", "kitchen")
 # Attempts per cell, at most: kitchen's episodes are 3.5 times coffee's (robosuite_tasks.md)
 MAX_ATTEMPTS = {"coffee": 100, "mug-cleanup": 100, "kitchen": 50}
 MISS_MM = 5.0  # a key pose the arm came this much less near to than the Panda is missed
+# What the readings under the "why" table call a finding
+HELD_MM = 20.0  # [mm] a key pose the tool gets no nearer to is not held
+NEAR_LIMIT_RAD = 0.2  # [rad] a joint this near its limit is at it
+LOST_MM = 50.0  # [mm] a grasped object this much further than the Panda's has left the grip
+TURNED_DEG = 20.0  # [°] an object turning this much more than in the Panda's grip
 ANNOTATORS = ("heuristic", "mimicgen")
 
 
@@ -169,17 +174,43 @@ def diagnosis_rows(record: dict[str, Any], panda: dict[str, Any]) -> tuple[str, 
         + f" | {near(missed)} | {near(worst)} | {joint} {margin[0]} ({margin[1]}) | "
         f"{sigma[0]} ({sigma[1]}) | {grip} | {early}/{len(failed)} |"
     )
+    findings = []
+    closest = _at_key(mine, worst, "closest_mm")
+    if closest is not None and closest > HELD_MM:
+        limit = _at_key(mine, worst, "joint_margin")
+        panda_closest = _at_key(theirs, worst, "closest_mm")
+        findings.append(
+            f"it cannot hold key pose {record['key_poses'][worst]!r}: the tool gets no nearer "
+            f"than {closest:.0f} mm ("
+            + (f"the Panda {panda_closest:.0f}" if panda_closest is not None
+               else "the Panda's rollouts were solved before it")
+            + ")"
+            + (f", with {joint} {limit:.2f} rad from its limit" if limit is not None
+               and limit < NEAR_LIMIT_RAD else "")
+        )  # fmt: skip
+    if early:
+        findings.append(
+            f"the open fingers landed on the object of a grasp in {early} of {len(failed)} failures"
+        )
+    if slips:
+        k = slips[0]
+        turned, shifted = _at_key(mine, k, "slip_deg"), _at_key(mine, k, "slip_mm")
+        panda_turned = _at_key(theirs, k, "slip_deg") or 0.0
+        panda_shifted = _at_key(theirs, k, "slip_mm") or 0.0
+        if shifted is not None and shifted > panda_shifted + LOST_MM:
+            findings.append(f"the object of {record['key_poses'][k]!r} leaves the grip "
+                            f"({shifted:.0f} mm from where the grasp had it)")  # fmt: skip
+        elif turned is not None and turned > panda_turned + TURNED_DEG:
+            findings.append(f"the object of {record['key_poses'][k]!r} turns {turned:.0f}° in "
+                            f"the grip (the Panda's {panda_turned:.0f}°)")  # fmt: skip
     reading = (
         f"{record['arm']} on {record['task']}: {len(failed)} of {len(rollouts)} rollouts failed"
         + (f" ({', '.join(f'{name} unmet in {n}' for name, n in unmet.items())})" if failed
            else "")
         + (f"; the first key pose it missed is {near(missed)} mm at best (the Panda's in "
            "brackets)" if missed is not None else "; it missed no key pose")
-        + f"; the worst is {near(worst)} mm, with {joint} {margin[0]} rad from its limit "
-        f"({margin[1]}); the grasp whose object moved most beyond the Panda's in the grip is "
-        f"{grip}"
-        + (f"; the open fingers touched the object before a grasp in {early} of the failures"
-           if early else "")
+        + ("; " + "; ".join(findings) if findings else
+           "; none of the measures above tells it from the Panda")
         + "."
     )  # fmt: skip
     return row, reading
