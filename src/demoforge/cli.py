@@ -24,7 +24,7 @@ from typer.core import TyperCommand, TyperGroup
 from demoforge import __version__
 from demoforge.annotate.registry import annotators_help
 from demoforge.errors import DemoforgeError, Interrupted, invalid_settings
-from demoforge.text import counted
+from demoforge.text import counted, usd
 
 
 class _ClickStyleHelp:
@@ -786,9 +786,9 @@ def _report_generation(result: Any) -> None:
     per_success = (stats.get("cost") or {}).get("per_success_usd")
     if per_success:
         out.print(
-            f"cost per success: ${per_success['total']:.4f} (rollouts "
-            f"${per_success['rollouts']:.4f}, LLM ${per_success['llm']:.4f}) at "
-            f"${stats['cost']['hour_price_usd']:g} an hour of rollouts",
+            f"cost per success: {usd(per_success['total'])} (rollouts "
+            f"{usd(per_success['rollouts'])}, LLM {usd(per_success['llm'])}) at "
+            f"{usd(stats['cost']['hour_price_usd'])} an hour of rollouts",
             markup=False,
         )
 

@@ -33,6 +33,7 @@ from demoforge.report.series import (
     new_annotation_markers,
     time_split,
 )
+from demoforge.text import usd
 
 N_PATHS = 4  # generated demos drawn in 3D
 N_STRIP_DEMOS = 3  # rows of the image strip
@@ -207,12 +208,12 @@ def _cards(run: RunData) -> list[tuple[str, str]]:
     ]
     cost = stats.get("cost") or {}
     if per_success := cost.get("per_success_usd"):
-        price = f"at ${cost['hour_price_usd']:g}/h of rollouts"
+        price = f"at {usd(cost['hour_price_usd'])}/h of rollouts"
         rule = cost.get("rule", "paper")
         cards += [
-            (f"cost per success ({rule} rule)", f"${per_success['total']:.4f}"),
-            (f"rollouts, {price}", f"${per_success['rollouts']:.4f}"),
-            ("LLM: tokens and waiting", f"${per_success['llm']:.4f}"),
+            (f"cost per success ({rule} rule)", usd(per_success["total"])),
+            (f"rollouts, {price}", usd(per_success["rollouts"])),
+            ("LLM: tokens and waiting", usd(per_success["llm"])),
         ]
     return cards
 
