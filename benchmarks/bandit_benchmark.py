@@ -286,6 +286,14 @@ def machine_description() -> str:
     )
 
 
+def dollars(values: list[float]) -> str:
+    """Mean ± std of USD amounts, to two significant digits of the mean."""
+    mean = statistics.mean(values)
+    std = statistics.stdev(values) if len(values) > 1 else 0.0
+    digits = max(2, 1 - math.floor(math.log10(abs(mean)))) if mean else 2
+    return f"{mean:.{digits}f} ± {std:.{digits}f}"
+
+
 def mean_std(values: list[float], digits: int = 3) -> str:
     std = statistics.stdev(values) if len(values) > 1 else 0.0
     return f"{statistics.mean(values):.{digits}f} ± {std:.{digits}f}"
@@ -408,17 +416,17 @@ def cost_table(
             ours = [usd * r.cost_per_success(cost) for r in aware]
             theirs = [usd * r.cost_per_success(cost) for r in paper]
             cells += 1
-            cheaper += statistics.mean(ours) <= statistics.mean(theirs)
             change = [100 * (o / t - 1) for o, t in zip(ours, theirs, strict=True)]
             error = statistics.stdev(change) / math.sqrt(len(change)) if len(change) > 1 else 0.0
+            cheaper += statistics.mean(change) <= 0
             ties += 0 < statistics.mean(change) <= 2 * error  # dearer, within the noise
             loss = statistics.mean(r.success_rate for r in paper) - statistics.mean(
                 r.success_rate for r in aware
             )
             worst_loss = max(worst_loss, loss)
             lines.append(
-                f"| {population} | {name} | {cost:.3g} | {mean_std(theirs, 4)} | "
-                f"{mean_std(ours, 4)} | {statistics.mean(change):+.1f} ± {error:.1f} | "
+                f"| {population} | {name} | {cost:.3g} | {dollars(theirs)} | "
+                f"{dollars(ours)} | {statistics.mean(change):+.1f} ± {error:.1f} | "
                 f"{mean_std([F_CALLS * r.annotations for r in paper], 1)} | "
                 f"{mean_std([F_CALLS * r.annotations for r in aware], 1)} | "
                 f"{mean_std([r.success_rate for r in paper])} | "
@@ -426,10 +434,10 @@ def cost_table(
             )
     lines += [
         "",
-        f"The cost-aware rule costs at most the paper's per success in {cheaper} of {cells} "
-        f"cells; of the {cells - cheaper} where it costs more, {ties} do by less than two "
-        "standard errors of the paired change (each seed's change of cost per success): a "
-        f"tie. Its largest loss of success per rollout is {100 * worst_loss:.1f} points, "
+        "Paired by seed (each seed's change of cost per success), the cost-aware rule costs "
+        f"at most the paper's in {cheaper} of {cells} cells; of the {cells - cheaper} where it "
+        f"costs more, {ties} do by less than two standard errors of that change: a tie. Its "
+        f"largest loss of success per rollout is {100 * worst_loss:.1f} points, "
         + (
             "within 1 point: it could be the default."
             if worst_loss <= 0.01
