@@ -245,6 +245,7 @@ class Generator:
                     {"annotation_llm": outcome.annotation_usage} if outcome.annotation_usage else {}
                 ),  # fmt: skip
                 **({"validation": list(outcome.violations)} if outcome.violations else {}),
+                **({"scene_moved": list(outcome.scene_moved)} if outcome.scene_moved else {}),
             },
         )
         self.store.append(record)

@@ -32,6 +32,7 @@ from demoforge.envs import make_env
 from demoforge.envs.base import TaskEnv
 from demoforge.envs.rollout import execute_actions
 from demoforge.errors import DemoforgeError
+from demoforge.generate.causes import moved_before_touched
 from demoforge.generate.store import ANNOTATION_FAILURE, INVALID_PLAN
 from demoforge.retarget.base import Retargeter, RetargetMode
 from demoforge.retarget.geometric import GeometricRetargeter
@@ -96,7 +97,8 @@ class AttemptOutcome:
     ``llm_usage`` is the attempt's LLM use (F and G); ``annotation_usage`` the part of it
     that made the new annotation (F), empty for a pull or an annotator without an LLM.
     ``violations``: what the plan validator found (``--validate warn`` rolls such a plan
-    out anyway; ``reject`` refuses it, and ``failure`` says why).
+    out anyway; ``reject`` refuses it, and ``failure`` says why). ``scene_moved``: with
+    ``warn``, the objects of a failed rollout that moved before the arm came near them.
     """
 
     job: AttemptJob
@@ -110,6 +112,7 @@ class AttemptOutcome:
     llm_usage: dict[str, float] = field(default_factory=dict)
     annotation_usage: dict[str, float] = field(default_factory=dict)
     violations: tuple[str, ...] = ()
+    scene_moved: tuple[str, ...] = ()
 
     @property
     def annotation_id(self) -> str:
@@ -275,9 +278,12 @@ class AttemptRunner:
             )
         sim_s = reset_s + time.perf_counter() - start
         if not demo.success:
-            return self._failed(
+            failed = self._failed(
                 job, "rollout did not succeed", sim_s, plan_s, llm_s, annotation, usage_before
             )
+            if self.settings.validate_mode is ValidateMode.WARN:  # the validation study's
+                return replace(failed, scene_moved=moved_before_touched(demo))
+            return failed
         return AttemptOutcome(
             job,
             True,
