@@ -21,19 +21,14 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
-import platform
-import shlex
 import sys
-import tempfile
 import time
 from collections import Counter
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 from arm_diagnosis import FIRST_SCENE, diagnose
-from provenance import commit_and_date
+from provenance import add_study_options, study_header, study_paths, write_table
 
 from demoforge.data.sources import record_expert_demos, write_source_dataset
 from demoforge.envs.robosuite_tasks.arms import ARMS
@@ -245,14 +240,9 @@ def main() -> None:
         "--diagnosis-scenes", type=int, default=10, help="rollouts per arm for the 'why' table"
     )
     parser.add_argument("--quick", action="store_true", help="coffee, 2 arms, 2 demos")
-    parser.add_argument("--nice", action="store_true", help="run at the lowest CPU priority")
-    parser.add_argument("--results", type=Path, help="cell records (default: results/arms/)")
-    parser.add_argument("--work", type=Path, help="scratch: the generated runs")
-    parser.add_argument("--out", type=Path, help="the markdown table")
+    add_study_options(parser, "arms")
     args = parser.parse_args()
-    if args.nice:
-        os.nice(19)
-    scratch = Path(tempfile.gettempdir()) / "demoforge-arms-quick"
+    out = study_paths(args, "arms")
     if args.quick:
         args.tasks, args.arms, args.num_demos, args.max_attempts, args.diagnosis_scenes = (
             ["coffee"],
@@ -261,10 +251,6 @@ def main() -> None:
             6,
             1,
         )
-    args.results = args.results or (scratch / "results" if args.quick
-                                    else Path("benchmarks/results/arms"))  # fmt: skip
-    args.work = args.work or (scratch / "work" if args.quick else Path("runs/arms"))
-    out = args.out or (scratch / "arms.md" if args.quick else Path("benchmarks/results/arms.md"))
     start = time.perf_counter()
     records = {
         (task, arm, annotator): cell(task, arm, annotator, args)
@@ -272,15 +258,10 @@ def main() -> None:
         for arm in dict.fromkeys(["Panda", *args.arms])
         for annotator in ANNOTATORS
     }
-    command = shlex.join(["python", "benchmarks/arms.py",
-                          *[a for a in sys.argv[1:] if a != "--nice"]])  # fmt: skip
     lines = [
         "# One demo, many robots" + (" (QUICK SMOKE RUN: not the study)" if args.quick else ""),
         "",
-        f"Command: `{command}`  ",
-        f"Machine: {os.cpu_count()} CPUs, {platform.machine()}, Python "
-        f"{platform.python_version()}; {commit_and_date()}; this invocation "
-        f"{time.perf_counter() - start:.0f} s, the rest read from the records.",
+        *study_header("arms.py", sys.argv[1:], start),
         "",
         f"Source: the scripted Panda demo of seed 0 of each task (d0). Per cell: up to "
         f"{args.num_demos} successes in at most "
@@ -346,9 +327,7 @@ def main() -> None:
         "none stands beside these rows.",
         "",
     ]
-    out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text("\n".join(lines))
-    print("\n".join(lines))
+    write_table(out, lines)
 
 
 if __name__ == "__main__":

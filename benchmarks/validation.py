@@ -22,16 +22,12 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
-import platform
-import shlex
 import sys
-import tempfile
 import time
 from pathlib import Path
 from typing import Any
 
-from provenance import commit_and_date
+from provenance import add_study_options, study_header, study_paths, write_table
 
 from demoforge.data.sources import record_expert_demos, write_source_dataset
 from demoforge.generate.config import GenerateConfig
@@ -117,37 +113,22 @@ def main() -> None:
     parser.add_argument("--annotators", nargs="+", default=list(ANNOTATORS), choices=ANNOTATORS)
     parser.add_argument("--num-demos", type=int, default=50)
     parser.add_argument("--quick", action="store_true", help="stack, 3 demos")
-    parser.add_argument("--nice", action="store_true", help="run at the lowest CPU priority")
-    parser.add_argument("--results", type=Path, help="run records (default: results/validation/)")
-    parser.add_argument("--work", type=Path, help="scratch: sources and generated runs")
-    parser.add_argument("--out", type=Path, help="the markdown table")
+    add_study_options(parser, "validation")
     args = parser.parse_args()
-    if args.nice:
-        os.nice(19)
-    scratch = Path(tempfile.gettempdir()) / "demoforge-validation-quick"
+    out = study_paths(args, "validation")
     if args.quick:
         args.tasks, args.num_demos = ["stack"], 3
-    args.results = args.results or (scratch / "results" if args.quick
-                                    else Path("benchmarks/results/validation"))  # fmt: skip
-    args.work = args.work or (scratch / "work" if args.quick else Path("runs/validation"))
-    out = args.out or (scratch / "validation.md" if args.quick
-                       else Path("benchmarks/results/validation.md"))  # fmt: skip
     start = time.perf_counter()
     rows = [
         row(task, annotator, {mode: run(task, annotator, mode, args) for mode in ValidateMode})
         for task in args.tasks
         for annotator in args.annotators
     ]
-    command = shlex.join(["python", "benchmarks/validation.py",
-                          *[a for a in sys.argv[1:] if a != "--nice"]])  # fmt: skip
     lines = [
         "# The plan validator: what it catches, what it wrongly refuses"
         + (" (QUICK SMOKE RUN: not the study)" if args.quick else ""),
         "",
-        f"Command: `{command}`  ",
-        f"Machine: {os.cpu_count()} CPUs, {platform.machine()}, Python "
-        f"{platform.python_version()}; {commit_and_date()}; this invocation "
-        f"{time.perf_counter() - start:.0f} s, the rest read from the records.",
+        *study_header("validation.py", sys.argv[1:], start),
         "",
         f"Per cell: {args.num_demos} successes from the scripted source demo of seed 0, run "
         "seed 0, three times: `--validate off`, `warn` and `reject`. Failed rollouts (in the "
@@ -165,9 +146,7 @@ def main() -> None:
         *rows,
         "",
     ]
-    out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text("\n".join(lines))
-    print("\n".join(lines))
+    write_table(out, lines)
 
 
 if __name__ == "__main__":
