@@ -246,11 +246,18 @@ class AttemptRunner:
         return replace(outcome, violations=violations) if violations else outcome
 
     def _check(self, actions: NDArray[np.float64]) -> tuple[Violation, ...]:
-        """The validator's findings (none when it is off, or the env has no shapes for it)."""
+        """The validator's findings (none when it is off, or the env has no shapes for it).
+
+        It sees the goals as the env will command them: clipped to the task's workspace.
+        """
         if self.settings.validate_mode is ValidateMode.OFF:
             return ()
         geometry = getattr(self.env, "plan_geometry", None)
-        return check_plan(actions, geometry()) if geometry is not None else ()
+        if geometry is None:
+            return ()
+        commanded = actions.copy()
+        commanded[:, :3] = self.env.spec.workspace.clip(actions[:, :3])
+        return check_plan(commanded, geometry())
 
     def _execute_plan(
         self,
