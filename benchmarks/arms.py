@@ -47,11 +47,14 @@ TURNED_DEG = 20.0  # [°] an object turning this much more than in the Panda's g
 ANNOTATORS = ("heuristic", "mimicgen")
 
 
-def cell(task: str, arm: str, annotator: str, args: argparse.Namespace) -> dict[str, Any]:
-    """Generate (or resume) one cell and keep its record."""
+def cell(task: str, arm: str, annotator: str, args: argparse.Namespace) -> dict[str, Any] | None:
+    """Generate (or resume) one cell and keep its record (``None``: not made yet, and
+    ``--only-recorded``)."""
     record_path = args.results / f"{task}-{arm}-{annotator}.json"
     if record_path.exists():
         return dict(json.loads(record_path.read_text()))
+    if args.only_recorded:
+        return None
     source = args.results / f"{task}-source.hdf5"
     if not source.exists():
         source.parent.mkdir(parents=True, exist_ok=True)
@@ -75,11 +78,13 @@ def cell(task: str, arm: str, annotator: str, args: argparse.Namespace) -> dict[
     return kept
 
 
-def diagnosis(task: str, arm: str, args: argparse.Namespace) -> dict[str, Any]:
+def diagnosis(task: str, arm: str, args: argparse.Namespace) -> dict[str, Any] | None:
     """Diagnose (or read the kept diagnosis of) the Panda plan source on ``arm``."""
     record_path = args.results / f"diagnosis-{task}-{arm}.json"
     if record_path.exists():
         return dict(json.loads(record_path.read_text()))
+    if args.only_recorded:
+        return None
     print(f"[{time.strftime('%H:%M:%S')}] diagnosis: {task} on {arm}", flush=True)
     record = diagnose(task, arm, args.diagnosis_scenes)
     record_path.write_text(json.dumps(record, indent=1))
@@ -215,15 +220,17 @@ def _cap(task: str, args: argparse.Namespace) -> int:
     return int(args.max_attempts or MAX_ATTEMPTS[task])
 
 
-def _rate(record: dict[str, Any]) -> float | None:
-    return record["successes"] / record["attempts"] if record["attempts"] else None
+def _rate(record: dict[str, Any] | None) -> float | None:
+    if record is None or not record["attempts"]:
+        return None
+    return float(record["successes"] / record["attempts"])
 
 
-def _shown(record: dict[str, Any]) -> str:
+def _shown(record: dict[str, Any] | None) -> str:
     rate = _rate(record)
-    return (
-        "-" if rate is None else f"{100 * rate:.0f}% ({record['successes']}/{record['attempts']})"
-    )
+    if record is None or rate is None:
+        return "pending" if record is None else "-"
+    return f"{100 * rate:.0f}% ({record['successes']}/{record['attempts']})"
 
 
 def main() -> None:
@@ -240,6 +247,10 @@ def main() -> None:
         "--diagnosis-scenes", type=int, default=10, help="rollouts per arm for the 'why' table"
     )
     parser.add_argument("--quick", action="store_true", help="coffee, 2 arms, 2 demos")
+    parser.add_argument(
+        "--only-recorded", action="store_true",
+        help="make nothing: the table of the records there are, the rest 'pending'",
+    )  # fmt: skip
     add_study_options(parser, "arms")
     args = parser.parse_args()
     out = study_paths(args, "arms")
@@ -279,7 +290,8 @@ def main() -> None:
             ours, theirs = records[task, arm, "heuristic"], records[task, arm, "mimicgen"]
             rate = _rate(ours)
             ratio = f"{rate / panda:.2f}" if rate is not None and panda else "-"
-            causes = ", ".join(f"{k} {v}" for k, v in ours["failures"].items()) or "-"
+            causes = (", ".join(f"{k} {v}" for k, v in ours["failures"].items()) or "-"
+                      if ours is not None else "pending")  # fmt: skip
             lines.append(f"| {task} | {arm} | {_shown(ours)} | {_shown(theirs)} | {ratio} | "
                          f"{causes} |")  # fmt: skip
     arms = list(dict.fromkeys(["Panda", *args.arms]))
@@ -312,7 +324,11 @@ def main() -> None:
     for task in args.tasks:
         panda = _rate(records[task, "Panda", "heuristic"])
         for arm in arms:
-            row, reading = diagnosis_rows(diagnoses[task, arm], diagnoses[task, "Panda"])
+            mine, theirs = diagnoses[task, arm], diagnoses[task, "Panda"]
+            if mine is None or theirs is None:
+                lines.append(f"| {task} | {arm} | pending |" + " |" * 7)
+                continue
+            row, reading = diagnosis_rows(mine, theirs)
             lines.append(row)
             rate = _rate(records[task, arm, "heuristic"])
             if rate is not None and panda and rate < 0.8 * panda:
