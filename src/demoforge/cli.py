@@ -709,7 +709,8 @@ def generate(
             help="Check each plan before it runs (reach by the arm's IK, the table, "
             "collisions of the fingers and of a carried object): off, warn (journal the "
             "faults, roll out anyway) or reject (a faulty plan is a failed attempt that "
-            "moves nothing). On --robot always reject.",
+            "moves nothing). A task without the shapes for it (a robot set-up, so far) says "
+            "so and goes unchecked; the robot's own limits still refuse an unsafe plan.",
         ),
     ] = "off",
 ) -> None:

@@ -20,6 +20,8 @@ def did_you_mean(name: str, known: Iterable[str], form: str = "; {}") -> str:
 
 def usd(value: float) -> str:
     """Dollars to two significant digits, cents and up to the cent: ``$1.25``, ``$0.000014``."""
+    if not math.isfinite(value):
+        return "unknown"
     if value >= 0.01 or value == 0:
         return f"${value:,.2f}"
     digits = 1 - math.floor(math.log10(abs(value)))  # two significant digits

@@ -49,12 +49,13 @@ def cost_model(
     """The run's prices, measured from its journal (``None`` before its first rollout).
 
     A rollout's own time is ``rollout_s`` when given (e.g. an operator's minutes on a
-    robot), else the mean env and planning time of the rollouts so far; G's LLM latency and
+    robot), else the mean env and planning time of the rollouts so far (a plan the validator
+    refused moved nothing: it is not one); G's LLM latency and
     tokens per rollout come on top. An annotation costs F's latency and tokens over every
     new-annotation attempt (the ones the annotator could not make included) per annotation
     that reached a rollout; an annotator without an LLM costs nothing.
     """
-    rolled = [r for r in records if r.rolled_out]
+    rolled = [r for r in records if r.rolled_out and not r.refused]  # those that moved
     if not rolled:
         return None
     news = [r for r in records if r.kind == JobKind.NEW]
@@ -86,7 +87,7 @@ def cost_summary(
     summary: dict[str, Any] = {"rule": rule, "hour_price_usd": None, "per_success_usd": None}
     if model is None:
         return summary
-    rollouts = sum(r.rolled_out for r in records)
+    rollouts = sum(r.rolled_out and not r.refused for r in records)  # a refused plan moved nothing
     rollout_usd = model.usd(model.rollout_s * rollouts)
     llm_usd = sum(_spent(r, "llm", "cost_usd") for r in records) + model.usd(
         sum(r.llm_s for r in records)

@@ -12,6 +12,7 @@ refused plan or command is a failed attempt with the reason.
 
 from __future__ import annotations
 
+import logging
 import os
 import threading
 import time
@@ -44,6 +45,9 @@ if TYPE_CHECKING:
     from demoforge.llm.config import LLMConfig
     from demoforge.robot.hardware_env import HardwareTaskEnv
     from demoforge.robot.operator import Operator
+
+
+log = logging.getLogger(__name__)
 
 
 @dataclass(frozen=True)
@@ -139,6 +143,7 @@ class AttemptRunner:
 
             self.client = LLMClient(settings.llm)
         self.retargeter = self._retargeter()
+        self._unchecked_said = False  # whether the env's lack of plan shapes was logged
         # G looks at the new scene's image; other retargeting only at object poses
         looks = settings.images or self.retargeter.name == "llm"
         self.hardware: HardwareTaskEnv | None = None
@@ -233,8 +238,10 @@ class AttemptRunner:
         plan_s = planned - start - reset_s
         if self.client is not None and self.retargeter.name == "llm":
             llm_s, plan_s = llm_s + plan_s, 0.0  # G's time is the LLM call
-        violations = tuple(map(str, self._check(actions)))
-        plan_s += time.perf_counter() - planned  # the validator's time is planning's
+        violations: tuple[str, ...] = ()
+        if self.settings.validate_mode is not ValidateMode.OFF:
+            violations = tuple(map(str, self._check(actions)))
+            plan_s += time.perf_counter() - planned  # the validator's time is planning's
         if violations and self.settings.validate_mode is ValidateMode.REJECT:
             refused = self._failed(
                 job, f"{INVALID_PLAN}: {violations[0]}", reset_s, plan_s, llm_s, annotation,
@@ -246,14 +253,16 @@ class AttemptRunner:
         return replace(outcome, violations=violations) if violations else outcome
 
     def _check(self, actions: NDArray[np.float64]) -> tuple[Violation, ...]:
-        """The validator's findings (none when it is off, or the env has no shapes for it).
+        """The validator's findings (none when the env has no shapes for it: it says so once).
 
         It sees the goals as the env will command them: clipped to the task's workspace.
         """
-        if self.settings.validate_mode is ValidateMode.OFF:
-            return ()
         geometry = getattr(self.env, "plan_geometry", None)
         if geometry is None:
+            if not self._unchecked_said:
+                log.warning("%s has no shapes for the plan validator: its plans go unchecked",
+                            self.settings.task)  # fmt: skip
+                self._unchecked_said = True
             return ()
         commanded = actions.copy()
         commanded[:, :3] = self.env.spec.workspace.clip(actions[:, :3])
@@ -288,8 +297,10 @@ class AttemptRunner:
             failed = self._failed(
                 job, "rollout did not succeed", sim_s, plan_s, llm_s, annotation, usage_before
             )
-            if self.settings.validate_mode is ValidateMode.WARN:  # the validation study's
-                return replace(failed, scene_moved=moved_before_touched(demo))
+            geometry = getattr(self.env, "plan_geometry", None)
+            if self.settings.validate_mode is ValidateMode.WARN and geometry is not None:
+                solids = [box.name for box in geometry().boxes]  # the validation study's
+                return replace(failed, scene_moved=moved_before_touched(demo, solids))
             return failed
         return AttemptOutcome(
             job,

@@ -85,12 +85,18 @@ def check_plan(actions: NDArray[np.float64], geometry: PlanGeometry) -> tuple[Vi
 def dwell_steps(actions: NDArray[np.float64]) -> NDArray[np.int64]:
     """The steps whose goal the arm must really reach.
 
-    Those where the goal (nearly) stands (every ``DWELL_EVERY``-th of them), where the
+    Those where the goal (nearly) stands (the first and every ``DWELL_EVERY``-th step of each
+    such run), where the
     gripper command changes, and the last. A goal the plan sweeps past is only a direction
     the controller moves in: the arm may lag behind it, or never get there.
     """
     speed = np.linalg.norm(np.diff(actions[:, :3], axis=0), axis=1)
-    still = np.flatnonzero(np.r_[speed < DWELL_SPEED, True])[::DWELL_EVERY]
+    standing = np.r_[speed < DWELL_SPEED, True]
+    starts = np.flatnonzero(standing & ~np.r_[False, standing[:-1]])
+    runs = np.cumsum(np.r_[0, np.diff(np.flatnonzero(standing)) > 1])  # run of each still step
+    still = np.flatnonzero(standing)
+    offset = still - starts[runs]  # steps since its run started
+    still = still[offset % DWELL_EVERY == 0]
     grip = np.flatnonzero(np.diff(np.sign(actions[:, 7])) != 0) + 1
     return np.unique(np.r_[still, grip, len(actions) - 1]).astype(np.int64)
 

@@ -306,11 +306,13 @@ class BlockWorld(SceneEpisodes):
         self.sim.close()
         if self._reach is not None:
             self._reach.close()
+            self._reach = None
 
     def plan_geometry(self) -> PlanGeometry:
         """The table top, the solid blocks as they stand, and the Panda's reach."""
         if self._reach is None:
-            self._reach = PandaReach(str(simply_drawn_panda_urdf()), np.array(BASE_POSITION))
+            with c_output_silenced():
+                self._reach = PandaReach(str(simply_drawn_panda_urdf()), np.array(BASE_POSITION))
         boxes = tuple(
             Box(name, self.body_pose(name), np.full(3, BLOCK_SIZE / 2)) for name in self._solids
         )

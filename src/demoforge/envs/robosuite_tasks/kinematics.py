@@ -54,9 +54,12 @@ class ArmReach:
         q = start
         misses = np.empty(len(poses))
         for i, goal in enumerate(np.asarray(poses, dtype=np.float64)):
-            q, misses[i] = self._solve(data, goal, q)
-            if misses[i] > IK_RETRY:  # stuck where the previous goal left it: from the start
-                q, misses[i] = self._solve(data, goal, start)
+            solved, misses[i] = self._solve(data, goal, q)
+            if misses[i] > IK_RETRY and q is not start:  # stuck where the last goal left it
+                again, miss = self._solve(data, goal, start)
+                if miss < misses[i]:
+                    solved, misses[i] = again, miss
+            q = solved
         return misses
 
     def _solve(
@@ -67,14 +70,8 @@ class ArmReach:
         jacp, jacr = np.zeros((3, model.nv)), np.zeros((3, model.nv))
         rotation = Rotation.from_quat(goal[3:7])
         target = self._env.tool.site_goal(goal[:3], rotation)
-        error = np.zeros(6)
         for _ in range(IK_ITERATIONS):
-            data.qpos[self._qpos] = q
-            mujoco.mj_kinematics(model, data)
-            mujoco.mj_comPos(model, data)
-            site = Rotation.from_matrix(data.site_xmat[self._site].reshape(3, 3))
-            error = np.r_[target - data.site_xpos[self._site],
-                          (rotation * site.inv()).as_rotvec()]  # fmt: skip
+            error = self._error(data, q, target, rotation)
             if np.abs(error).max() < IK_DONE:
                 break
             mujoco.mj_jacSite(model, data, jacp, jacr, self._site)
@@ -82,32 +79,38 @@ class ArmReach:
             step = jac.T @ np.linalg.solve(jac @ jac.T + IK_DAMPING**2 * np.eye(6), error)
             step *= min(1.0, IK_STEP / max(np.abs(step).max(), 1e-12))
             q = np.clip(q + step, self._low, self._high)
+        else:  # out of iterations: the miss of the joint positions returned
+            error = self._error(data, q, target, rotation)
         return q, float(np.linalg.norm(error[:3]) + LEVER * np.linalg.norm(error[3:]))
+
+    def _error(
+        self, data: Any, q: NDArray[np.float64], target: NDArray[np.float64], rotation: Rotation
+    ) -> NDArray[np.float64]:
+        """The grip site's position and orientation error at joint positions ``q``."""
+        data.qpos[self._qpos] = q
+        mujoco.mj_kinematics(self._model, data)
+        mujoco.mj_comPos(self._model, data)
+        site = Rotation.from_matrix(data.site_xmat[self._site].reshape(3, 3))
+        return np.r_[target - data.site_xpos[self._site], (rotation * site.inv()).as_rotvec()]
 
 
 def body_box(sim: Any, body: str) -> Box:
-    """The box around all of ``body``'s geoms, in the body's frame, at its pose now."""
+    """The box around all of ``body``'s colliding geoms, in the body's frame, at its pose now.
+
+    Each geom is bounded by MuJoCo's own box for it (``geom_aabb``, in the geom's frame).
+    """
     model, data = sim.model._model, sim.data._data
     index = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, body)
+    signs = np.array(np.meshgrid(*[[-1.0, 1.0]] * 3)).reshape(3, -1).T
     corners = []
     for geom in np.flatnonzero(model.geom_bodyid == index):
-        half = _geom_half_extents(model, int(geom))
-        signs = np.array(np.meshgrid(*[[-1.0, 1.0]] * 3)).reshape(3, -1).T
+        if not (model.geom_contype[geom] or model.geom_conaffinity[geom]):
+            continue  # drawn only: nothing collides with it
+        centre, half = model.geom_aabb[geom, :3], model.geom_aabb[geom, 3:]  # in the geom's frame
         rotation = Rotation.from_quat(model.geom_quat[geom], scalar_first=True)
-        corners.append(model.geom_pos[geom] + rotation.apply(signs * half))
+        corners.append(model.geom_pos[geom] + rotation.apply(centre + signs * half))
     points = np.concatenate(corners)
     low, high = points.min(axis=0), points.max(axis=0)
     frame = Pose(np.array(data.xpos[index]),
                  Rotation.from_quat(data.xquat[index], scalar_first=True))  # fmt: skip
     return Box(body, frame @ Pose.from_position((low + high) / 2), (high - low) / 2)
-
-
-def _geom_half_extents(model: Any, geom: int) -> NDArray[np.float64]:
-    size, kind = model.geom_size[geom], model.geom_type[geom]
-    if kind == mujoco.mjtGeom.mjGEOM_BOX:
-        return np.asarray(size, dtype=np.float64)
-    if kind == mujoco.mjtGeom.mjGEOM_CYLINDER:
-        return np.array([size[0], size[0], size[1]])
-    if kind == mujoco.mjtGeom.mjGEOM_CAPSULE:
-        return np.array([size[0], size[0], size[1] + size[0]])
-    return np.full(3, float(model.geom_rbound[geom]))  # spheres, meshes: their bounding sphere
