@@ -153,7 +153,7 @@ def main() -> None:
         f"Command: `{command.strip()}`  ",
         f"Machine: {platform.machine()}, Python {platform.python_version()}, 2 shared CPU "
         f"cores, no GPU; MuJoCo renders offscreen with EGL (images off in these runs); "
-        f"{commit_and_date()}. Each row is a kept record, made when the study reached it "
+        f"{commit_and_date()}. Each row is a kept record, made when the study reached it, "
         "often while other studies shared the cores: its wall "
         "time and steps/s are that run's, not a measure of speed (throughput.md is one).",
         "",
