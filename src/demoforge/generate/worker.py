@@ -253,13 +253,14 @@ class AttemptRunner:
         return replace(outcome, violations=violations) if violations else outcome
 
     def _check(self, actions: NDArray[np.float64]) -> tuple[Violation, ...]:
-        """The validator's findings (none when the env has no shapes for it: it says so once).
+        """The validator's findings (none when the env has no shapes for it, said once).
 
         It sees the goals as the env will command them: clipped to the task's workspace.
         """
         geometry = getattr(self.env, "plan_geometry", None)
         if geometry is None:
-            if not self._unchecked_said:
+            # said only to whoever asked for the check: on a robot it is on by default
+            if self.settings.validate_plans is not ValidateMode.OFF and not self._unchecked_said:
                 log.warning("%s has no shapes for the plan validator: its plans go unchecked",
                             self.settings.task)  # fmt: skip
                 self._unchecked_said = True
