@@ -55,7 +55,7 @@ def cost_model(
     new-annotation attempt (the ones the annotator could not make included) per annotation
     that reached a rollout; an annotator without an LLM costs nothing.
     """
-    rolled = [r for r in records if r.rolled_out and not r.refused]  # those that moved
+    rolled = [r for r in records if r.ran]
     if not rolled:
         return None
     news = [r for r in records if r.kind == JobKind.NEW]
@@ -87,11 +87,8 @@ def cost_summary(
     summary: dict[str, Any] = {"rule": rule, "hour_price_usd": None, "per_success_usd": None}
     if model is None:
         return summary
-    rollouts = sum(r.rolled_out and not r.refused for r in records)  # a refused plan moved nothing
-    rollout_usd = model.usd(model.rollout_s * rollouts)
-    llm_usd = sum(_spent(r, "llm", "cost_usd") for r in records) + model.usd(
-        sum(r.llm_s for r in records)
-    )
+    rollout_usd = model.usd(model.rollout_s * sum(r.ran for r in records))
+    llm_usd = llm_totals(records).get("cost_usd", 0.0) + model.usd(sum(r.llm_s for r in records))
     summary.update(
         hour_price_usd=model.hour_price_usd,
         rollout_s=model.rollout_s,

@@ -83,6 +83,11 @@ class AttemptRecord:
         """The validator refused the plan before it moved: no rollout ran."""
         return (self.failure or "").startswith(f"{INVALID_PLAN}:")
 
+    @property
+    def ran(self) -> bool:
+        """A rollout ran: the attempt was tried and its plan was not refused."""
+        return self.rolled_out and not self.refused
+
 
 class RunStore:
     """Reads and writes one run folder (see the module docstring for its layout)."""
