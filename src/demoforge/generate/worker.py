@@ -18,7 +18,7 @@ import threading
 import time
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, cast
 
 import numpy as np
 from numpy.typing import NDArray
@@ -35,6 +35,7 @@ from demoforge.envs.rollout import execute_actions
 from demoforge.errors import DemoforgeError
 from demoforge.generate.causes import moved_before_touched
 from demoforge.generate.store import ANNOTATION_FAILURE, INVALID_PLAN
+from demoforge.geometry.boxes import PlanGeometry
 from demoforge.retarget.base import Retargeter, RetargetMode
 from demoforge.retarget.geometric import GeometricRetargeter
 from demoforge.retarget.plan import PlanContext, planner
@@ -239,8 +240,13 @@ class AttemptRunner:
         if self.client is not None and self.retargeter.name == "llm":
             llm_s, plan_s = llm_s + plan_s, 0.0  # G's time is the LLM call
         violations: tuple[str, ...] = ()
+        solids: tuple[str, ...] = ()  # the objects whose moves a failure is put down to
         if self.settings.validate_mode is not ValidateMode.OFF:
-            violations = tuple(map(str, self._check(actions)))
+            geometry = self._plan_geometry()
+            if geometry is not None:
+                violations = tuple(map(str, self._check(actions, geometry)))
+                if self.settings.validate_mode is ValidateMode.WARN:  # the validation study's
+                    solids = tuple(box.name for box in geometry.boxes)
             plan_s += time.perf_counter() - planned  # the validator's time is planning's
         if violations and self.settings.validate_mode is ValidateMode.REJECT:
             refused = self._failed(
@@ -249,25 +255,26 @@ class AttemptRunner:
             )  # fmt: skip
             return replace(refused, violations=violations)
         outcome = self._execute_plan(job, annotation, actions, first, (reset_s, plan_s, llm_s),
-                                     usage_before)  # fmt: skip
+                                     usage_before, solids)  # fmt: skip
         return replace(outcome, violations=violations) if violations else outcome
 
-    def _check(self, actions: NDArray[np.float64]) -> tuple[Violation, ...]:
-        """The validator's findings (none when the env has no shapes for it, said once).
+    def _plan_geometry(self) -> PlanGeometry | None:
+        """The env's shapes for the validator (``None``, said once, when it has none)."""
+        shapes = getattr(self.env, "plan_geometry", None)
+        if shapes is not None:
+            return cast(PlanGeometry, shapes())
+        # said only to whoever asked for the check: on a robot it is on by default
+        if self.settings.validate_plans is not ValidateMode.OFF and not self._unchecked_said:
+            log.warning("%s has no shapes for the plan validator: its plans go unchecked",
+                        self.settings.task)  # fmt: skip
+            self._unchecked_said = True
+        return None
 
-        It sees the goals as the env will command them: clipped to the task's workspace.
-        """
-        geometry = getattr(self.env, "plan_geometry", None)
-        if geometry is None:
-            # said only to whoever asked for the check: on a robot it is on by default
-            if self.settings.validate_plans is not ValidateMode.OFF and not self._unchecked_said:
-                log.warning("%s has no shapes for the plan validator: its plans go unchecked",
-                            self.settings.task)  # fmt: skip
-                self._unchecked_said = True
-            return ()
+    def _check(self, actions: NDArray[np.float64], geometry: PlanGeometry) -> tuple[Violation, ...]:
+        """The validator's findings on the goals as the env will command them (clipped)."""
         commanded = actions.copy()
         commanded[:, :3] = self.env.spec.workspace.clip(actions[:, :3])
-        return check_plan(commanded, geometry())
+        return check_plan(commanded, geometry)
 
     def _execute_plan(
         self,
@@ -277,8 +284,13 @@ class AttemptRunner:
         first: Observation,
         times: tuple[float, float, float],
         usage_before: dict[str, float],
+        solids: tuple[str, ...] = (),
     ) -> AttemptOutcome:
-        """Roll the plan out; ``times``: the reset's, planning's and the LLM's seconds so far."""
+        """Roll the plan out.
+
+        ``times``: the reset's, planning's and the LLM's seconds so far; ``solids``: the
+        objects a failed rollout may name as moved before the arm came near them.
+        """
         reset_s, plan_s, llm_s = times
         start = time.perf_counter()
         try:
@@ -298,9 +310,7 @@ class AttemptRunner:
             failed = self._failed(
                 job, "rollout did not succeed", sim_s, plan_s, llm_s, annotation, usage_before
             )
-            geometry = getattr(self.env, "plan_geometry", None)
-            if self.settings.validate_mode is ValidateMode.WARN and geometry is not None:
-                solids = [box.name for box in geometry().boxes]  # the validation study's
+            if solids:
                 return replace(failed, scene_moved=moved_before_touched(demo, solids))
             return failed
         return AttemptOutcome(
