@@ -62,6 +62,17 @@ def test_a_goal_out_of_reach_is_refused_where_the_arm_must_get_to_it() -> None:
     assert 3 not in dwell_steps(swept)
 
 
+def test_a_retreat_out_of_reach_after_the_last_release_is_not_refused() -> None:
+    """The heuristic lift over a target at the far edge: the task is done before it."""
+    retreat = plan((0.0, 0.0, 0.2, OPEN), (0.7, 0.0, 0.05, OPEN), (0.7, 0.0, 0.05, CLOSED),
+                   (0.7, 0.0, 0.05, OPEN), (0.7, 0.0, 0.6, OPEN))  # fmt: skip
+    assert check_plan(retreat, blocks()) == ()
+    released_out_of_reach = plan((0.0, 0.0, 0.2, OPEN), (0.7, 0.0, 0.6, OPEN),
+                                 (0.7, 0.0, 0.6, CLOSED), (0.7, 0.0, 0.6, OPEN))  # fmt: skip
+    (violation,) = check_plan(released_out_of_reach, blocks())
+    assert violation.kind is ViolationKind.UNREACHABLE
+
+
 def test_fingertips_through_the_table_are_refused() -> None:
     low = plan((0.0, 0.0, 0.2, OPEN), (0.0, 0.0, -0.03, OPEN), (0.0, 0.0, 0.2, OPEN))
     (violation,) = check_plan(low, blocks())
@@ -100,7 +111,8 @@ def test_every_tasks_recorded_source_demo_passes_and_a_bad_plan_does_not(
         geometry = env.plan_geometry()
         assert check_plan(demo.actions, geometry) == ()
         far, low = demo.actions.copy(), demo.actions.copy()
-        far[-1, 0] += 1.5  # the last goal, where the arm stands, 1.5 m further out
+        released = np.flatnonzero(np.diff(np.sign(far[:, 7])) != 0)[-1] + 1
+        far[released, 0] += 1.5  # the goal of the last gripper change 1.5 m further out
         low[5:8, 2] = geometry.table_z - 0.05
         assert {v.kind for v in check_plan(far, geometry)} == {ViolationKind.UNREACHABLE}
         assert ViolationKind.BELOW_TABLE in {v.kind for v in check_plan(low, geometry)}

@@ -8,6 +8,11 @@ gives: each solid object a box, the fingers a sphere around
 the tool frame) and the arm's own inverse kinematics (``reach``), before a rollout spends
 simulator seconds or an operator's minutes. No motion planning: a plan is accepted or not.
 
+Reach is asked where the arm must get to (:func:`dwell_steps`) up to the plan's last
+gripper change. What follows it is the retreat from the finished work: a retreat goal out
+of reach only stops the arm short of it, and in simulation the rollout ends at the success
+before it (the heuristic annotation's lift over a target at the table's far edge).
+
 The object a grasp closes on is the one the fingers are in at the close command; it is
 carried (its box moves with the tool) until the next open command puts it down. The fingers
 may touch the object they are about to grasp, the one they carry, and one they have put
@@ -97,14 +102,21 @@ def dwell_steps(actions: NDArray[np.float64]) -> NDArray[np.int64]:
     still = np.flatnonzero(standing)
     offset = still - starts[runs]  # steps since its run started
     still = still[offset % DWELL_EVERY == 0]
-    grip = np.flatnonzero(np.diff(np.sign(actions[:, 7])) != 0) + 1
-    return np.unique(np.r_[still, grip, len(actions) - 1]).astype(np.int64)
+    return np.unique(np.r_[still, _grip_changes(actions), len(actions) - 1]).astype(np.int64)
+
+
+def _grip_changes(actions: NDArray[np.float64]) -> NDArray[np.int64]:
+    """The steps where the gripper command turns (open to close, or back)."""
+    return np.flatnonzero(np.diff(np.sign(actions[:, 7])) != 0) + 1
 
 
 def _unreachable(actions: NDArray[np.float64], geometry: PlanGeometry) -> list[Violation]:
     if geometry.reach is None:
         return []
     steps = dwell_steps(actions)
+    changes = _grip_changes(actions)
+    if len(changes):  # the goals after the last gripper change are the retreat: see above
+        steps = steps[steps <= changes[-1]]
     misses = np.asarray(geometry.reach(actions[steps, :7]), dtype=np.float64)
     bad = np.flatnonzero(misses > REACH_TOLERANCE)
     if not len(bad):
