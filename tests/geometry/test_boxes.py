@@ -9,7 +9,7 @@ from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation
 
 from demoforge.core import Pose
-from demoforge.geometry.boxes import Box, box_depth, sphere_depth
+from demoforge.geometry.boxes import Box, box_depth, box_overlap, sphere_depth, way_out
 
 from .strategies import FAST, points, rotations
 
@@ -39,6 +39,17 @@ def test_box_depth_stacked_side_by_side_and_crossed() -> None:
     assert box_depth(base, turned) > 0.02
 
 
+def test_the_axis_of_least_overlap_names_the_face_one_box_entered_by() -> None:
+    base = cube("base", 0.0, 0.0, 0.02)
+    depth, axis = box_overlap(cube("set down", 0.005, 0.0, 0.05), base)  # from above
+    assert depth == pytest.approx(0.01) and axis == pytest.approx([0.0, 0.0, -1.0])
+    depth, axis = box_overlap(cube("dragged", -0.03, 0.0, 0.02), base)  # from the side
+    assert depth == pytest.approx(0.01) and axis == pytest.approx([1.0, 0.0, 0.0])
+    assert way_out([0.0, 0.0, 0.05], base) == pytest.approx([0.0, 0.0, 1.0])
+    assert way_out([0.0, -0.035, 0.02], base) == pytest.approx([0.0, -1.0, 0.0])
+    assert way_out([0.015, 0.0, 0.025], base) == pytest.approx([1.0, 0.0, 0.0])  # inside
+
+
 @FAST
 @given(half, half, points, rotations, points, rotations, rotations)
 def test_depths_do_not_depend_on_the_frame(
@@ -50,6 +61,7 @@ def test_depths_do_not_depend_on_the_frame(
     a2, b2 = a.moved(moved @ a.pose), b.moved(moved @ b.pose)
     assert box_depth(a, b) == pytest.approx(box_depth(a2, b2), abs=1e-9)
     assert box_depth(a, b) == pytest.approx(box_depth(b, a), abs=1e-9)
+    assert np.linalg.norm(box_overlap(a, b)[1]) == pytest.approx(1.0)
     centre = pb * 0.2
     moved_centre = moved.position + moved.rotation.apply(centre)
     assert sphere_depth(centre, 0.01, a) == pytest.approx(

@@ -62,8 +62,8 @@ def test_a_goal_out_of_reach_is_refused_where_the_arm_must_get_to_it() -> None:
     assert 3 not in dwell_steps(swept)
 
 
-def test_a_retreat_out_of_reach_after_the_last_release_is_not_refused() -> None:
-    """The heuristic lift over a target at the far edge: the task is done before it."""
+def test_only_goals_where_the_arm_acts_must_be_reached() -> None:
+    """A retreat after the last release, or a via point in free air, may lie out of reach."""
     retreat = plan((0.0, 0.0, 0.2, OPEN), (0.7, 0.0, 0.05, OPEN), (0.7, 0.0, 0.05, CLOSED),
                    (0.7, 0.0, 0.05, OPEN), (0.7, 0.0, 0.6, OPEN))  # fmt: skip
     assert check_plan(retreat, blocks()) == ()
@@ -71,6 +71,10 @@ def test_a_retreat_out_of_reach_after_the_last_release_is_not_refused() -> None:
                                  (0.7, 0.0, 0.6, CLOSED), (0.7, 0.0, 0.6, OPEN))  # fmt: skip
     (violation,) = check_plan(released_out_of_reach, blocks())
     assert violation.kind is ViolationKind.UNREACHABLE
+    via_out_of_reach = plan((0.0, 0.0, 0.2, OPEN), (0.0, 0.2, 0.02, OPEN),
+                            (0.0, 0.2, 0.02, CLOSED), (0.7, 0.0, 0.6, CLOSED),
+                            (0.2, 0.0, 0.1, CLOSED), (0.2, 0.0, 0.1, OPEN))  # fmt: skip
+    assert check_plan(via_out_of_reach, blocks(GREEN)) == ()
 
 
 def test_fingertips_through_the_table_are_refused() -> None:
@@ -94,6 +98,26 @@ def test_a_carried_block_dragged_into_another_is_refused() -> None:
     (violation,) = check_plan(dragged, blocks(BLUE, GREEN))
     assert violation.kind is ViolationKind.COLLISION
     assert "the carried green sinks" in violation.detail and "into blue" in violation.detail
+
+
+def test_open_fingers_sliding_off_a_put_down_block_along_their_opening_push_it() -> None:
+    """MimicGen's bridge off the placed block at table height, toward the next one."""
+    put_down = plan((0.0, 0.2, 0.02, OPEN), (0.0, 0.2, 0.02, CLOSED), (0.0, 0.2, 0.1, CLOSED),
+                    (0.2, 0.0, 0.02, CLOSED), (0.2, 0.0, 0.02, OPEN))  # fmt: skip
+
+    def leave(x: float, y: float, z: float) -> np.ndarray:
+        return np.concatenate([put_down, plan((0.2, 0.0, 0.02, OPEN), (x, y, z, OPEN))])
+
+    (violation,) = check_plan(leave(0.2, -0.1, 0.02), blocks(GREEN))  # along the tool's y
+    assert violation.kind is ViolationKind.COLLISION and "push it" in violation.detail
+    assert check_plan(leave(0.3, 0.0, 0.02), blocks(GREEN)) == ()  # along the fingers' plane
+    assert check_plan(leave(0.2, 0.0, 0.15), blocks(GREEN)) == ()  # lifted off
+
+
+def test_a_carried_block_set_down_onto_another_from_above_is_not_a_collision() -> None:
+    pressed = PICK_AND_STACK.copy()
+    pressed[(pressed[:, 0] > 0.15) & (pressed[:, 2] < 0.07), 2] = 0.05  # 15 mm into blue
+    assert check_plan(pressed, blocks(BLUE, GREEN)) == ()
 
 
 # the d1 variants differ from d0 only in how scenes are drawn; their experts are slow to record

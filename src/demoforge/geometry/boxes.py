@@ -50,8 +50,32 @@ def sphere_depth(centre: ArrayLike, radius: float, box: Box) -> float:
     return radius - float(outside.max())  # inside: the way out is through the nearest face
 
 
+def way_out(centre: ArrayLike, box: Box) -> NDArray[np.float64]:
+    """The unit direction (world) from ``box`` out to the point ``centre``.
+
+    Through the face it lies outside of (or, inside, the face it would leave by soonest).
+    """
+    local = box.pose.rotation.inv().apply(np.asarray(centre, dtype=np.float64) - box.pose.position)
+    outside = np.abs(local) - box.half_extents
+    if np.any(outside > 0.0):
+        step = np.where(outside > 0.0, np.sign(local) * outside, 0.0)
+    else:
+        step = np.where(np.arange(3) == outside.argmax(), np.sign(local), 0.0)
+    direction = box.pose.rotation.apply(step)
+    return np.asarray(direction / np.linalg.norm(direction), dtype=np.float64)
+
+
 def box_depth(a: Box, b: Box) -> float:
     """How deep two boxes overlap [m] (separating axis theorem); negative: apart."""
+    return box_overlap(a, b)[0]
+
+
+def box_overlap(a: Box, b: Box) -> tuple[float, NDArray[np.float64]]:
+    """:func:`box_depth`, and the unit axis (world) the boxes overlap least along.
+
+    The axis points from ``a`` to ``b``: the way they would part soonest, so the face by
+    which one entered the other.
+    """
     axes_a = a.pose.rotation.as_matrix().T  # rows: the box's axes in the world
     axes_b = b.pose.rotation.as_matrix().T
     between = b.pose.position - a.pose.position
@@ -60,11 +84,13 @@ def box_depth(a: Box, b: Box) -> float:
         cross = np.cross(u, v)
         if cross @ cross > _PARALLEL:
             candidates.append(cross / np.linalg.norm(cross))
-    depth = np.inf
+    depth, least = np.inf, candidates[0]
     for axis in candidates:
         reach = a.half_extents @ np.abs(axes_a @ axis) + b.half_extents @ np.abs(axes_b @ axis)
-        depth = min(depth, float(reach - abs(between @ axis)))
-    return depth
+        along = float(between @ axis)
+        if reach - abs(along) < depth:
+            depth, least = float(reach - abs(along)), axis if along >= 0 else -axis
+    return depth, np.asarray(least, dtype=np.float64)
 
 
 Reach = Callable[[NDArray[np.float64]], NDArray[np.float64]]
@@ -80,6 +106,7 @@ class PlanGeometry:
     a holder is left out: a box would fill its opening). ``finger_radius`` [m]: a sphere
     around the tool frame that the fingertips fill; ``finger_depth`` [m]: how far below the
     tool frame they reach. ``reach``: the arm's inverse kinematics (``None``: not checked).
+    ``opening_axis``: the unit direction, in the tool frame, the fingers open along.
     """
 
     table_z: float
@@ -87,3 +114,4 @@ class PlanGeometry:
     finger_radius: float
     finger_depth: float
     reach: Reach | None = field(default=None, compare=False)
+    opening_axis: NDArray[np.float64] = field(default_factory=lambda: np.array([0.0, 1.0, 0.0]))

@@ -8,17 +8,23 @@ gives: each solid object a box, the fingers a sphere around
 the tool frame) and the arm's own inverse kinematics (``reach``), before a rollout spends
 simulator seconds or an operator's minutes. No motion planning: a plan is accepted or not.
 
-Reach is asked where the arm must get to (:func:`dwell_steps`) up to the plan's last
-gripper change. What follows it is the retreat from the finished work: a retreat goal out
-of reach only stops the arm short of it, and in simulation the rollout ends at the success
-before it (the heuristic annotation's lift over a target at the table's far edge).
+Reach is asked where the arm must get to (:func:`reach_steps`): where the plan stands
+still, in a plan that never works the gripper; in one that does, where the gripper opens or
+closes and where a standing goal is at an object, up to the last gripper change. A standing
+goal in free air (a lift's via point) out of reach only bends the path: the arm heads for
+it, then for the next (the heuristic annotation's lift toward a far-edge target). What
+follows the last gripper change is the retreat from the finished work: out of reach it only
+stops the arm short, and in simulation the rollout ends at the success before it.
 
 The object a grasp closes on is the one the fingers are in at the close command; it is
 carried (its box moves with the tool) until the next open command puts it down. The fingers
 may touch the object they are about to grasp, the one they carry, and one they have put
-down (they may push it on, inside a drawer they close; where it went, a box cannot tell);
-anything else they, or the carried object, sink into by more than a tolerance is a
-collision. The carried object is checked against every other object, placed ones too.
+down (they may push it on, inside a drawer they close; where it went, a box cannot tell),
+but they must not leave what they put down sideways along their opening axis: one finger
+then pushes it along (MimicGen's straight bridge at table height, off a placed block to the
+next one). Anything else they, or the carried object, sink into by more than a tolerance is
+a collision, except the carried object set down from above onto another: the one below
+stops it. The carried object is checked against every other object, placed ones too.
 """
 
 from __future__ import annotations
@@ -30,14 +36,19 @@ import numpy as np
 from numpy.typing import NDArray
 
 from demoforge.core.pose import Pose
-from demoforge.geometry.boxes import Box, PlanGeometry, box_depth, sphere_depth
+from demoforge.geometry.boxes import Box, PlanGeometry, box_overlap, sphere_depth, way_out
 
 REACH_TOLERANCE = 0.01  # [m] a goal the arm's IK misses by more is out of reach
 TABLE_TOLERANCE = 0.005  # [m] fingertips this far below the table top are through it
-COLLISION_TOLERANCE = 0.005  # [m] the fingers sunk deeper into an object collide with it
-# [m] a carried object sunk deeper into another collides: a plan that sets a block down
-# presses it a few millimetres into the one below (the source demo's goal lies below it)
-CARRIED_TOLERANCE = 0.01
+COLLISION_TOLERANCE = 0.005  # [m] the fingers or a carried object sunk deeper collide
+# A carried object entering another through its top face (least overlap within 45° of
+# vertical) is being set down on it: a plan presses it into the one below (the source
+# demo's goal lies below it, MimicGen's noise deeper); up to this deep [m] it only stops.
+SET_DOWN_COS = np.cos(np.pi / 4)
+SET_DOWN_DEPTH = 0.02
+# Open fingers leaving what they put down by a face within 45° of their opening axis push
+# it with one finger; up, or along the fingers' plane, they slide off it.
+PUSH_COS = np.cos(np.pi / 4)
 GRASP_REACH = 0.02  # [m] at a close command, an object this near the fingers is grasped
 DWELL_SPEED = 0.002  # [m/step] a goal moving slower than this is one the arm must reach
 DWELL_EVERY = 5  # of a run of standing goals, the arm's IK is asked every this many
@@ -105,6 +116,26 @@ def dwell_steps(actions: NDArray[np.float64]) -> NDArray[np.int64]:
     return np.unique(np.r_[still, _grip_changes(actions), len(actions) - 1]).astype(np.int64)
 
 
+def reach_steps(actions: NDArray[np.float64], geometry: PlanGeometry) -> NDArray[np.int64]:
+    """The steps whose goal the arm must get to for the plan to work (see the module's note).
+
+    A plan that never works the gripper: every one of its :func:`dwell_steps`. One that
+    does: up to its last gripper change, those where the gripper changes and the standing
+    goals near an object (where the fingers act on it).
+    """
+    steps = dwell_steps(actions)
+    changes = _grip_changes(actions)
+    if not len(changes):
+        return steps
+    near = np.array([
+        any(sphere_depth(actions[t, :3], geometry.finger_radius, box) > -GRASP_REACH
+            for box in geometry.boxes)
+        for t in steps
+    ], dtype=bool)  # fmt: skip
+    acts = np.isin(steps, changes) | near
+    return steps[acts & (steps <= changes[-1])]
+
+
 def _grip_changes(actions: NDArray[np.float64]) -> NDArray[np.int64]:
     """The steps where the gripper command turns (open to close, or back)."""
     return np.flatnonzero(np.diff(np.sign(actions[:, 7])) != 0) + 1
@@ -113,10 +144,7 @@ def _grip_changes(actions: NDArray[np.float64]) -> NDArray[np.int64]:
 def _unreachable(actions: NDArray[np.float64], geometry: PlanGeometry) -> list[Violation]:
     if geometry.reach is None:
         return []
-    steps = dwell_steps(actions)
-    changes = _grip_changes(actions)
-    if len(changes):  # the goals after the last gripper change are the retreat: see above
-        steps = steps[steps <= changes[-1]]
+    steps = reach_steps(actions, geometry)
     misses = np.asarray(geometry.reach(actions[steps, :7]), dtype=np.float64)
     bad = np.flatnonzero(misses > REACH_TOLERANCE)
     if not len(bad):
@@ -154,11 +182,13 @@ def _collisions(actions: NDArray[np.float64], geometry: PlanGeometry) -> list[Vi
     tools = [Pose.from_pos_quat(action[:7]) for action in actions]
     carried: str | None = None
     placed: set[str] = set()  # put down: the fingers may push it on (a drawer, a pot)
+    leaving: set[str] = set()  # put down, and the fingers not out of it yet
     grip = Pose.identity()  # the carried box's pose in the tool frame
     for t, tool in enumerate(tools):
         exempt: str | None = None
         if t and closed[t - 1] and not closed[t] and carried is not None:
             placed.add(carried)  # put down where the tool has it
+            leaving.add(carried)
             carried = None
         if t in closes:
             carried = _grasped(tool.position, boxes, geometry.finger_radius)
@@ -174,16 +204,28 @@ def _collisions(actions: NDArray[np.float64], geometry: PlanGeometry) -> list[Vi
         for name, box in boxes.items():
             if name == exempt:
                 continue
-            if (
-                carried is not None
-                and (depth := box_depth(boxes[carried], box)) > CARRIED_TOLERANCE
-            ):
-                detail = f"the carried {carried} sinks {1000 * depth:.0f} mm into {name}"
+            if carried is not None and (detail := _carried_into(boxes[carried], box)):
                 return [_collision(t, detail)]
             depth = sphere_depth(tool.position, geometry.finger_radius, box)
-            if depth > COLLISION_TOLERANCE and name not in placed:
+            if name in leaving and depth <= COLLISION_TOLERANCE:
+                leaving.discard(name)  # out of it: from now on the fingers may push it on
+                out = tool.rotation.inv().apply(way_out(tool.position, box))
+                if abs(out @ geometry.opening_axis) > PUSH_COS:
+                    detail = f"the open fingers slide off the put-down {name} and push it"
+                    return [_collision(t, detail)]
+            elif depth > COLLISION_TOLERANCE and name not in placed:
                 return [_collision(t, f"the fingers sink {1000 * depth:.0f} mm into {name}")]
     return []
+
+
+def _carried_into(carried: Box, other: Box) -> str:
+    """What is wrong with where the carried box is against ``other`` ("": nothing)."""
+    depth, axis = box_overlap(carried, other)
+    if depth <= COLLISION_TOLERANCE:
+        return ""
+    if axis[2] < -SET_DOWN_COS and depth <= SET_DOWN_DEPTH:
+        return ""  # set down onto it from above: the one below stops it
+    return f"the carried {carried.name} sinks {1000 * depth:.0f} mm into {other.name}"
 
 
 def _collision(step: int, detail: str) -> Violation:

@@ -316,7 +316,11 @@ class BlockWorld(SceneEpisodes):
         boxes = tuple(
             Box(name, self.body_pose(name), np.full(3, BLOCK_SIZE / 2)) for name in self._solids
         )
-        return PlanGeometry(0.0, boxes, FINGER_RADIUS, 0.0, self._reach)
+        left, right = (np.asarray(self.sim.get_link_position("panda", link))
+                       for link in self.robot.fingers_indices)  # fmt: skip
+        opening = self.observe(render=False).eef_pose.rotation.inv().apply(left - right)
+        return PlanGeometry(0.0, boxes, FINGER_RADIUS, 0.0, self._reach,
+                            opening / np.linalg.norm(opening))  # fmt: skip
 
     # -- helpers -------------------------------------------------------------------------------
     def observe(self, *, render: bool) -> Observation:

@@ -83,25 +83,31 @@ class ArmTool:
         if type(gripper).__name__ in SLIDING:
             qpos = self.sim.data.qpos[self.robot._ref_gripper_joint_pos_indexes["right"]]
             return float(qpos[0] - qpos[1])
-        left, right = (_geom_centre(self.sim, gripper.important_geoms[side])
-                       for side in ("left_fingerpad", "right_fingerpad"))  # fmt: skip
+        left, right = _pad_centres(self.robot, self.sim)
         return float(np.linalg.norm(left - right))
 
+    def opening_axis(self) -> NDArray[np.float64]:
+        """The unit direction, in the tool frame, the fingers open along."""
+        left, right = _pad_centres(self.robot, self.sim)
+        axis = self.tool_pose().rotation.inv().apply(left - right)
+        return np.asarray(axis / np.linalg.norm(axis))
 
-def _geom_centre(sim: Any, names: list[str]) -> NDArray[np.float64]:
-    ids = [sim.model.geom_name2id(name) for name in names]
-    return np.asarray(np.mean(sim.data.geom_xpos[ids], axis=0))
+
+def _pad_centres(robot: Any, sim: Any) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """The left and the right finger pads' centres, world frame."""
+    geoms = robot.gripper["right"].important_geoms
+    left, right = (
+        np.mean(sim.data.geom_xpos[[sim.model.geom_name2id(n) for n in geoms[side]]], axis=0)
+        for side in ("left_fingerpad", "right_fingerpad")
+    )
+    return np.asarray(left), np.asarray(right)
 
 
 def _pad_depth(robot: Any, sim: Any) -> float:
     """The pad centres' mean position along the grip site's z axis [m]."""
-    gripper = robot.gripper["right"]
     site = robot.eef_site_id["right"]
     frame = np.array(sim.data.site_xmat[site]).reshape(3, 3)
-    centres = [
-        _geom_centre(sim, gripper.important_geoms[side])
-        for side in ("left_fingerpad", "right_fingerpad")
-    ]
+    centres = _pad_centres(robot, sim)
     return float(np.mean([frame[:, 2] @ (c - sim.data.site_xpos[site]) for c in centres]))
 
 

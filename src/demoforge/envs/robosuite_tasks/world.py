@@ -294,7 +294,9 @@ class SuiteTask(SceneEpisodes):
     def plan_geometry(self) -> PlanGeometry:
         """The table top, :attr:`solid_objects` as boxes as they stand, and the arm's reach."""
         boxes = tuple(body_box(self.sim, name) for name in self.solid_objects)
-        return PlanGeometry(TABLE_TOP, boxes, FINGER_RADIUS, 0.0, ArmReach(self))
+        return PlanGeometry(
+            TABLE_TOP, boxes, FINGER_RADIUS, 0.0, ArmReach(self), self.tool.opening_axis()
+        )
 
     # -- helpers -------------------------------------------------------------------------------
     def observe(self, *, render: bool) -> Observation:
