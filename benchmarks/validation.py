@@ -24,6 +24,7 @@ import argparse
 import json
 import sys
 import time
+from collections import Counter
 from pathlib import Path
 from typing import Any
 
@@ -92,25 +93,74 @@ def _share(part: int, whole: int) -> str:
     return f"{100 * part / whole:.0f}% ({part}/{whole})" if whole else "-"
 
 
-def row(task: str, annotator: str, runs: dict[ValidateMode, dict[str, Any]]) -> str:
-    """The cell's table row."""
+# What a fault's text says it is (retarget/validate.py's wording), in the order they are told
+FAULT_KINDS = {
+    "push it": "open fingers push a put-down object",
+    "the carried": "carried object into another",
+    "the fingers sink": "fingers into an object",
+    "below the table": "fingertips through the table",
+    "unreachable": "goal out of reach",
+}
+
+
+def fault_kind(fault: str) -> str:
+    """The kind of a journaled fault (its text)."""
+    return next((kind for key, kind in FAULT_KINDS.items() if key in fault), "other")
+
+
+def figures(runs: dict[ValidateMode, dict[str, Any]]) -> dict[str, Any]:
+    """One cell's counts: failed rollouts by cause, flagged plans, the refusals' savings."""
     warned = runs[ValidateMode.WARN]["rollouts"]
     failed = [r for r in warned if not r["success"]]
-    invalid = [r for r in failed if r["faults"]]
-    moved = [r for r in failed if not r["faults"] and r["scene_moved"]]
     flagged = [r for r in warned if r["faults"]]
-    wrong = [r for r in flagged if r["success"]]
     reject, off = runs[ValidateMode.REJECT], runs[ValidateMode.OFF]
-    saved = 100 * reject["invalid_plans"] / reject["successes"] if reject["successes"] else 0.0
-    per_success = [r["wall_s"] / r["successes"] if r["successes"] else float("nan")
-                   for r in (off, reject)]  # fmt: skip
+    return {
+        "successes": off["successes"],
+        "failed": len(failed),
+        "invalid": sum(bool(r["faults"]) for r in failed),
+        "moved": sum(not r["faults"] and bool(r["scene_moved"]) for r in failed),
+        "flagged": len(flagged),
+        "wrong": sum(r["success"] for r in flagged),
+        "kinds": Counter(fault_kind(f) for r in failed for f in r["faults"]),
+        "saved": 100 * reject["invalid_plans"] / reject["successes"] if reject["successes"] else 0,
+        "per_success": [
+            r["wall_s"] / r["successes"] if r["successes"] else float("nan") for r in (off, reject)
+        ],  # fmt: skip
+    }
+
+
+def row(task: str, annotator: str, cell: dict[str, Any]) -> str:
+    """The cell's row of the main table."""
+    neither = cell["failed"] - cell["invalid"] - cell["moved"]
     return (
-        f"| {task} | {annotator} | {off['successes']} | {len(failed)} | {len(invalid)} | "
-        f"{len(moved)} | "
-        f"{len(failed) - len(invalid) - len(moved)} | {_share(len(invalid), len(failed))} | "
-        f"{_share(len(wrong), len(flagged))} | {saved:.0f} | {per_success[0]:.2f} | "
-        f"{per_success[1]:.2f} |"
+        f"| {task} | {annotator} | {cell['successes']} | {cell['failed']} | {cell['invalid']} | "
+        f"{cell['moved']} | {neither} | {_share(cell['invalid'], cell['failed'])} | "
+        f"{_share(cell['wrong'], cell['flagged'])} | {cell['saved']:.0f} | "
+        f"{cell['per_success'][0]:.2f} | {cell['per_success'][1]:.2f} |"
     )
+
+
+def verdicts(cells: dict[tuple[str, str], dict[str, Any]]) -> list[str]:
+    """What the table says of the issue's bars: false rejections, MimicGen's stack recall."""
+    shares = {key: c["wrong"] / c["flagged"] for key, c in cells.items() if c["flagged"]}
+    worst = max(shares, key=lambda key: shares[key], default=None)
+    lines = [
+        "False rejections: "
+        + ("no plan was flagged." if worst is None else
+           f"at most {100 * shares[worst]:.1f}% of the flagged plans of a cell ({worst[0]}, "
+           f"{worst[1]}): " + ("within" if shares[worst] <= 0.02 else "above") + " 2%.")
+    ]  # fmt: skip
+    stack = cells.get(("stack", "mimicgen"))
+    if stack and stack["failed"]:
+        recall = stack["invalid"] / stack["failed"]
+        kinds = ", ".join(f"{kind} {n}" for kind, n in stack["kinds"].most_common())
+        lines.append(
+            f"MimicGen on stack: {100 * recall:.0f}% of its failed rollouts caught before the "
+            f"rollout ({stack['invalid']}/{stack['failed']}; "
+            + ("at least half" if recall >= 0.5 else "less than half")
+            + f"). What was found in them: {kinds}."
+        )
+    return lines
 
 
 def main() -> None:
@@ -127,11 +177,14 @@ def main() -> None:
     if args.quick:
         args.tasks, args.num_demos = ["stack"], 3
     start = time.perf_counter()
-    rows = [
-        row(task, annotator, {mode: run(task, annotator, mode, args) for mode in ValidateMode})
+    cells = {
+        (task, annotator): figures(
+            {mode: run(task, annotator, mode, args) for mode in ValidateMode}
+        )
         for task in args.tasks
         for annotator in args.annotators
-    ]
+    }
+    kinds = list(FAULT_KINDS.values())
     lines = [
         "# The plan validator: what it catches, what it wrongly refuses"
         + (" (QUICK SMOKE RUN: not the study)" if args.quick else ""),
@@ -153,7 +206,21 @@ def main() -> None:
         "| false rejections | rollouts saved / 100 successes | s / success, off "
         "| s / success, reject |",
         "| --- | --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |",
-        *rows,
+        *(row(task, annotator, cell) for (task, annotator), cell in cells.items()),
+        "",
+        *verdicts(cells),
+        "",
+        "## What the validator found in the failed rollouts",
+        "",
+        "Per cell, the faults of the failed rollouts of the `warn` run, by kind (a plan can "
+        "have several kinds).",
+        "",
+        "| task | annotator | " + " | ".join(kinds) + " |",
+        "| --- | --- | " + " | ".join("---:" for _ in kinds) + " |",
+        *(
+            f"| {task} | {annotator} | " + " | ".join(str(cell["kinds"][k]) for k in kinds) + " |"
+            for (task, annotator), cell in cells.items()
+        ),  # fmt: skip
         "",
     ]
     write_table(out, lines)
