@@ -38,9 +38,6 @@ from demoforge.retarget.validate import ValidateMode
 TASKS = ("pick-place", "stack", "stack-flipped", "stack-walking", "coffee", "mug-cleanup",
          "kitchen")  # fmt: skip
 ANNOTATORS = ("heuristic", "mimicgen")
-# kitchen's episodes are 3.5 times coffee's (robosuite_tasks.md): fewer successes keep its
-# six runs within a session's two cores
-DEMOS = {"kitchen": 20}
 
 
 def _source(task: str, args: argparse.Namespace) -> Path:
@@ -51,10 +48,6 @@ def _source(task: str, args: argparse.Namespace) -> Path:
     return path
 
 
-def _demos(task: str, args: argparse.Namespace) -> int:
-    return min(DEMOS.get(task, args.num_demos), args.num_demos)
-
-
 def run(task: str, annotator: str, mode: ValidateMode, args: argparse.Namespace) -> dict[str, Any]:
     """One generation run (or its kept record): its stats and, per rollout, what happened."""
     record_path = args.results / f"{task}-{annotator}-{mode.value}.json"
@@ -63,7 +56,7 @@ def run(task: str, annotator: str, mode: ValidateMode, args: argparse.Namespace)
     out = args.work / f"{task}-{annotator}-{mode.value}"
     print(f"[{time.strftime('%H:%M:%S')}] {task}, {annotator}, --validate {mode}", flush=True)
     config = GenerateConfig(
-        task=task, source=_source(task, args), out=out, num_demos=_demos(task, args),
+        task=task, source=_source(task, args), out=out, num_demos=args.num_demos,
         annotator=annotator, seed=0, validate_plans=mode,
     )  # fmt: skip
     stats = generate(config, resume=(out / "run.json").exists()).stats
@@ -191,8 +184,7 @@ def main() -> None:
         "",
         *study_header("validation.py", sys.argv[1:], start),
         "",
-        f"Per cell: {args.num_demos} successes (kitchen: {DEMOS['kitchen']}) from the "
-        "scripted source demo of seed 0, run "
+        f"Per cell: {args.num_demos} successes from the scripted source demo of seed 0, run "
         "seed 0, three times: `--validate off`, `warn` and `reject`. Failed rollouts (in the "
         "`warn` run, which rolls every plan out) by cause: an invalid plan (the validator "
         "found fault with it), the scene moved (an object moved before the arm came near "
