@@ -57,7 +57,7 @@ def run(task: str, annotator: str, mode: ValidateMode, args: argparse.Namespace)
     print(f"[{time.strftime('%H:%M:%S')}] {task}, {annotator}, --validate {mode}", flush=True)
     config = GenerateConfig(
         task=task, source=_source(task, args), out=out, num_demos=args.num_demos,
-        annotator=annotator, seed=0, validate_plans=mode,
+        annotator=annotator, seed=0, validate_plans=mode, max_attempts=args.max_attempts,
     )  # fmt: skip
     stats = generate(config, resume=(out / "run.json").exists()).stats
     journal = [json.loads(line) for line in (out / "journal.jsonl").open()]
@@ -163,6 +163,10 @@ def main() -> None:
     parser.add_argument("--tasks", nargs="+", default=list(TASKS), choices=TASKS)
     parser.add_argument("--annotators", nargs="+", default=list(ANNOTATORS), choices=ANNOTATORS)
     parser.add_argument("--num-demos", type=int, default=50)
+    parser.add_argument(
+        "--max-attempts", type=int, default=150,
+        help="attempts a run, at most (MimicGen's stack-flipped and stack-walking succeed 1 in 6)",
+    )  # fmt: skip
     parser.add_argument("--quick", action="store_true", help="stack, 3 demos")
     add_study_options(parser, "validation")
     args = parser.parse_args()
@@ -184,7 +188,8 @@ def main() -> None:
         "",
         *study_header("validation.py", sys.argv[1:], start),
         "",
-        f"Per cell: {args.num_demos} successes from the scripted source demo of seed 0, run "
+        f"Per cell: {args.num_demos} successes in at most {args.max_attempts} attempts, from "
+        "the scripted source demo of seed 0, run "
         "seed 0, three times: `--validate off`, `warn` and `reject`. Failed rollouts (in the "
         "`warn` run, which rolls every plan out) by cause: an invalid plan (the validator "
         "found fault with it), the scene moved (an object moved before the arm came near "
