@@ -193,10 +193,13 @@ def main() -> None:
         "seed 0, three times: `--validate off`, `warn` and `reject`. Failed rollouts (in the "
         "`warn` run, which rolls every plan out) by cause: an invalid plan (the validator "
         "found fault with it), the scene moved (an object moved before the arm came near "
-        "it), or neither (a miss the shapes cannot see, such as the wrong order). Recall: "
+        "it), or neither (a miss the shapes cannot see, such as the wrong order). Only the "
+        "first a check before the rollout can catch: a scene that moves does so after the "
+        "plan is made, and a semantic miss is a sound motion toward the wrong goal. Recall: "
         "the failed rollouts the validator would have refused. False rejections: the plans it "
         "found fault with that succeeded. Rollouts saved: refused plans per 100 successes in "
-        "the `reject` run. Wall time per success [s]: `off` against `reject`.",
+        "the `reject` run. Wall time per success [s]: `off` against `reject`, each that run's "
+        "own (the runs shared the two cores with other studies, so they are rough).",
         "",
         "| task | annotator | successes | failed rollouts | invalid plan | scene moved | neither "
         "| recall "
