@@ -22,12 +22,14 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 import time
 from collections import Counter
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 from provenance import add_study_options, study_header, study_paths, write_table
 
 from demoforge.data.sources import record_expert_demos, write_source_dataset
@@ -72,6 +74,8 @@ def run(task: str, annotator: str, mode: ValidateMode, args: argparse.Namespace)
                 "refused": str(r["failure"] or "").startswith("invalid_plan"),
                 "faults": r["extra"].get("validation", []),
                 "scene_moved": r["extra"].get("scene_moved", []),
+                "plan_s": r["plan_s"],  # the validator's time is in it
+                "sim_s": r["sim_s"],  # the reset's and the rollout's (a refused plan's: reset)
             }
             for r in journal
             if not str(r["failure"] or "").startswith("annotation")
@@ -108,6 +112,7 @@ def figures(runs: dict[ValidateMode, dict[str, Any]]) -> dict[str, Any]:
     flagged = [r for r in warned if r["faults"]]
     reject, off = runs[ValidateMode.REJECT], runs[ValidateMode.OFF]
     return {
+        **_times(warned, off["rollouts"], reject["rollouts"]),
         "successes": off["successes"],
         "failed": len(failed),
         "invalid": sum(bool(r["faults"]) for r in failed),
@@ -116,10 +121,24 @@ def figures(runs: dict[ValidateMode, dict[str, Any]]) -> dict[str, Any]:
         "wrong": sum(r["success"] for r in flagged),
         "kinds": Counter(fault_kind(f) for r in failed for f in r["faults"]),
         "saved": 100 * reject["invalid_plans"] / reject["successes"] if reject["successes"] else 0,
-        "per_success": [
-            r["wall_s"] / r["successes"] if r["successes"] else float("nan") for r in (off, reject)
-        ],  # fmt: skip
+        "off_per_success": off["wall_s"] / off["successes"] if off["successes"] else math.nan,
     }
+
+
+def _times(warned: list[dict[str, Any]], off: list[dict[str, Any]],
+           reject: list[dict[str, Any]]) -> dict[str, float]:  # fmt: skip
+    """The validator's seconds per plan, and time per success with ``reject`` over ``off``.
+
+    The ratio is the ``warn`` run's own times (one run, one load): every plan checked and
+    rolled out, so with ``reject`` a flagged plan costs its reset, not its rollout.
+    """
+    check_s = np.mean([r["plan_s"] for r in warned]) - np.mean([r["plan_s"] for r in off])
+    resets = [r["sim_s"] for r in reject if r["refused"]]
+    reset_s = float(np.mean(resets)) if resets else 0.0
+    planning = sum(r["plan_s"] for r in warned)
+    without = planning - len(warned) * check_s + sum(r["sim_s"] for r in warned)
+    refusing = planning + sum(reset_s if r["faults"] else r["sim_s"] for r in warned)
+    return {"check_s": float(check_s), "ratio": refusing / without if without else math.nan}
 
 
 def row(task: str, annotator: str, cell: dict[str, Any]) -> str:
@@ -129,7 +148,7 @@ def row(task: str, annotator: str, cell: dict[str, Any]) -> str:
         f"| {task} | {annotator} | {cell['successes']} | {cell['failed']} | {cell['invalid']} | "
         f"{cell['moved']} | {neither} | {_share(cell['invalid'], cell['failed'])} | "
         f"{_share(cell['wrong'], cell['flagged'])} | {cell['saved']:.0f} | "
-        f"{cell['per_success'][0]:.2f} | {cell['per_success'][1]:.2f} |"
+        f"{cell['off_per_success']:.2f} | {1000 * cell['check_s']:.0f} | {cell['ratio']:.2f} |"
     )
 
 
@@ -198,13 +217,16 @@ def main() -> None:
         "plan is made, and a semantic miss is a sound motion toward the wrong goal. Recall: "
         "the failed rollouts the validator would have refused. False rejections: the plans it "
         "found fault with that succeeded. Rollouts saved: refused plans per 100 successes in "
-        "the `reject` run. Wall time per success [s]: `off` against `reject`, each that run's "
-        "own (the runs shared the two cores with other studies, so they are rough).",
+        "the `reject` run. Wall time per success [s] of the `off` run (it shared the two "
+        "cores with other studies: a rough figure); the validator's time per plan [ms], the "
+        "`warn` run's planning time over the `off` run's; and time per success with `reject` "
+        "over `off`, from the `warn` run's own times (a refused plan costs its reset, not its "
+        "rollout).",
         "",
         "| task | annotator | successes | failed rollouts | invalid plan | scene moved | neither "
         "| recall "
         "| false rejections | rollouts saved / 100 successes | s / success, off "
-        "| s / success, reject |",
+        "| validator ms / plan | time / success, reject ÷ off |",
         "| --- | --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |",
         *(row(task, annotator, cell) for (task, annotator), cell in cells.items()),
         "",

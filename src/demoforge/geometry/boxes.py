@@ -10,14 +10,14 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from itertools import product
+from functools import cached_property
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from demoforge.core import Pose
 
-_PARALLEL = 1e-9  # |a x b|² below this: the edges are parallel, their cross gives no axis
+_PARALLEL = 1e-9  # |a x b|² below this: the edges are parallel
 
 
 @dataclass(frozen=True)
@@ -35,6 +35,11 @@ class Box:
         half.setflags(write=False)
         object.__setattr__(self, "half_extents", half)
 
+    @cached_property
+    def axes(self) -> NDArray[np.float64]:
+        """The box's axes in the world, one a row (its rotation's matrix, transposed)."""
+        return np.asarray(self.pose.rotation.as_matrix().T)
+
     def moved(self, pose: Pose) -> Box:
         """The same box at ``pose``."""
         return Box(self.name, pose, self.half_extents)
@@ -42,7 +47,7 @@ class Box:
 
 def sphere_depth(centre: ArrayLike, radius: float, box: Box) -> float:
     """How deep a sphere sinks into ``box`` [m]; negative: the gap between them."""
-    local = box.pose.rotation.inv().apply(np.asarray(centre, dtype=np.float64) - box.pose.position)
+    local = box.axes @ (np.asarray(centre, dtype=np.float64) - box.pose.position)
     outside = np.abs(local) - box.half_extents
     gap = float(np.linalg.norm(np.maximum(outside, 0.0)))
     if gap > 0.0:
@@ -55,13 +60,13 @@ def way_out(centre: ArrayLike, box: Box) -> NDArray[np.float64]:
 
     Through the face it lies outside of (or, inside, the face it would leave by soonest).
     """
-    local = box.pose.rotation.inv().apply(np.asarray(centre, dtype=np.float64) - box.pose.position)
+    local = box.axes @ (np.asarray(centre, dtype=np.float64) - box.pose.position)
     outside = np.abs(local) - box.half_extents
     if np.any(outside > 0.0):
         step = np.where(outside > 0.0, np.sign(local) * outside, 0.0)
     else:
         step = np.where(np.arange(3) == outside.argmax(), np.sign(local), 0.0)
-    direction = box.pose.rotation.apply(step)
+    direction = step @ box.axes
     return np.asarray(direction / np.linalg.norm(direction), dtype=np.float64)
 
 
@@ -76,21 +81,18 @@ def box_overlap(a: Box, b: Box) -> tuple[float, NDArray[np.float64]]:
     The axis points from ``a`` to ``b``: the way they would part soonest, so the face by
     which one entered the other.
     """
-    axes_a = a.pose.rotation.as_matrix().T  # rows: the box's axes in the world
-    axes_b = b.pose.rotation.as_matrix().T
-    between = b.pose.position - a.pose.position
-    candidates = [*axes_a, *axes_b]
-    for u, v in product(axes_a, axes_b):
-        cross = np.cross(u, v)
-        if cross @ cross > _PARALLEL:
-            candidates.append(cross / np.linalg.norm(cross))
-    depth, least = np.inf, candidates[0]
-    for axis in candidates:
-        reach = a.half_extents @ np.abs(axes_a @ axis) + b.half_extents @ np.abs(axes_b @ axis)
-        along = float(between @ axis)
-        if reach - abs(along) < depth:
-            depth, least = float(reach - abs(along)), axis if along >= 0 else -axis
-    return depth, np.asarray(least, dtype=np.float64)
+    axes_a, axes_b = a.axes, b.axes
+    crosses = np.cross(axes_a[:, None, :], axes_b[None, :, :]).reshape(9, 3)
+    lengths = np.linalg.norm(crosses, axis=1)
+    apart = lengths**2 > _PARALLEL  # parallel edges' cross gives no axis
+    candidates = np.concatenate([axes_a, axes_b, crosses[apart] / lengths[apart, None]])
+    reach_a = np.abs(candidates @ axes_a.T) @ a.half_extents  # each box's extent along each
+    reach = reach_a + np.abs(candidates @ axes_b.T) @ b.half_extents
+    along = candidates @ (b.pose.position - a.pose.position)
+    depths = reach - np.abs(along)
+    least = int(np.argmin(depths))
+    axis = candidates[least] if along[least] >= 0 else -candidates[least]
+    return float(depths[least]), np.asarray(axis, dtype=np.float64)
 
 
 Reach = Callable[[NDArray[np.float64]], NDArray[np.float64]]

@@ -184,6 +184,7 @@ def _collisions(actions: NDArray[np.float64], geometry: PlanGeometry) -> list[Vi
     placed: set[str] = set()  # put down: the fingers may push it on (a drawer, a pot)
     leaving: set[str] = set()  # put down, and the fingers not out of it yet
     grip = Pose.identity()  # the carried box's pose in the tool frame
+    upcoming: dict[int, str | None] = {}  # a close command's step: what it will grasp
     for t, tool in enumerate(tools):
         exempt: str | None = None
         if t and closed[t - 1] and not closed[t] and carried is not None:
@@ -199,8 +200,11 @@ def _collisions(actions: NDArray[np.float64], geometry: PlanGeometry) -> list[Vi
             exempt = carried
         else:  # the fingers may touch what the next close command will grasp
             later = closes[closes >= t]
-            exempt = (_grasped(tools[int(later[0])].position, boxes, geometry.finger_radius)
-                      if len(later) else None)  # fmt: skip
+            if len(later) and int(later[0]) not in upcoming:  # boxes stand still till then
+                upcoming[int(later[0])] = _grasped(
+                    tools[int(later[0])].position, boxes, geometry.finger_radius
+                )
+            exempt = upcoming[int(later[0])] if len(later) else None
         for name, box in boxes.items():
             if name == exempt:
                 continue
