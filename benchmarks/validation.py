@@ -53,16 +53,15 @@ def _source(task: str, args: argparse.Namespace) -> Path:
 def run(task: str, annotator: str, mode: ValidateMode, args: argparse.Namespace) -> dict[str, Any]:
     """One generation run (or its kept record): its stats and, per rollout, what happened."""
     record_path = args.results / f"{task}-{annotator}-{mode.value}.json"
-    if record_path.exists():
-        return dict(json.loads(record_path.read_text()))
     out = args.work / f"{task}-{annotator}-{mode.value}"
+    if record_path.exists():
+        return _with_times(dict(json.loads(record_path.read_text())), record_path, out)
     print(f"[{time.strftime('%H:%M:%S')}] {task}, {annotator}, --validate {mode}", flush=True)
     config = GenerateConfig(
         task=task, source=_source(task, args), out=out, num_demos=args.num_demos,
         annotator=annotator, seed=0, validate_plans=mode, max_attempts=args.max_attempts,
     )  # fmt: skip
     stats = generate(config, resume=(out / "run.json").exists()).stats
-    journal = [json.loads(line) for line in (out / "journal.jsonl").open()]
     record = {
         "successes": stats["successes"],
         "attempts": stats["attempts"],
@@ -77,12 +76,31 @@ def run(task: str, annotator: str, mode: ValidateMode, args: argparse.Namespace)
                 "plan_s": r["plan_s"],  # the validator's time is in it
                 "sim_s": r["sim_s"],  # the reset's and the rollout's (a refused plan's: reset)
             }
-            for r in journal
-            if not str(r["failure"] or "").startswith("annotation")
+            for r in _rollouts(out)
         ],
     }
     args.results.mkdir(parents=True, exist_ok=True)
     record_path.write_text(json.dumps(record, indent=1))
+    return record
+
+
+def _rollouts(out: Path) -> list[dict[str, Any]]:
+    """The run's journaled attempts that got as far as a plan."""
+    journal = [json.loads(line) for line in (out / "journal.jsonl").open()]
+    return [r for r in journal if not str(r["failure"] or "").startswith("annotation")]
+
+
+def _with_times(record: dict[str, Any], path: Path, out: Path) -> dict[str, Any]:
+    """A record kept before records held each rollout's times, given them from its run's
+    journal (and kept so) when the run is still in ``--work``."""
+    if all("plan_s" in r for r in record["rollouts"]) or not (out / "journal.jsonl").exists():
+        return record
+    journaled = _rollouts(out)
+    if [r["success"] for r in journaled] != [r["success"] for r in record["rollouts"]]:
+        raise SystemExit(f"{out} is not the run {path} was made from")
+    for kept, r in zip(record["rollouts"], journaled, strict=True):
+        kept["plan_s"], kept["sim_s"] = r["plan_s"], r["sim_s"]
+    path.write_text(json.dumps(record, indent=1))
     return record
 
 
