@@ -50,12 +50,17 @@ def _source(task: str, args: argparse.Namespace) -> Path:
     return path
 
 
-def run(task: str, annotator: str, mode: ValidateMode, args: argparse.Namespace) -> dict[str, Any]:
-    """One generation run (or its kept record): its stats and, per rollout, what happened."""
+def run(
+    task: str, annotator: str, mode: ValidateMode, args: argparse.Namespace
+) -> dict[str, Any] | None:
+    """One generation run (or its kept record): its stats and, per rollout, what happened
+    (``None``: not made yet, and ``--only-recorded``)."""
     record_path = args.results / f"{task}-{annotator}-{mode.value}.json"
     out = args.work / f"{task}-{annotator}-{mode.value}"
     if record_path.exists():
         return _with_times(dict(json.loads(record_path.read_text())), record_path, out)
+    if args.only_recorded:
+        return None
     print(f"[{time.strftime('%H:%M:%S')}] {task}, {annotator}, --validate {mode}", flush=True)
     config = GenerateConfig(
         task=task, source=_source(task, args), out=out, num_demos=args.num_demos,
@@ -159,8 +164,10 @@ def _times(warned: list[dict[str, Any]], off: list[dict[str, Any]],
     return {"check_s": float(check_s), "ratio": refusing / without if without else math.nan}
 
 
-def row(task: str, annotator: str, cell: dict[str, Any]) -> str:
+def row(task: str, annotator: str, cell: dict[str, Any] | None) -> str:
     """The cell's row of the main table."""
+    if cell is None:
+        return f"| {task} | {annotator} | pending |" + " |" * 10
     neither = cell["failed"] - cell["invalid"] - cell["moved"]
     return (
         f"| {task} | {annotator} | {cell['successes']} | {cell['failed']} | {cell['invalid']} | "
@@ -170,16 +177,24 @@ def row(task: str, annotator: str, cell: dict[str, Any]) -> str:
     )
 
 
+def pending(cells: dict[tuple[str, str], Any], done: dict[tuple[str, str], Any]) -> list[str]:
+    """A line naming the cells not made yet, if any."""
+    missing = [f"{task} {annotator}" for task, annotator in cells if (task, annotator) not in done]
+    return [f"Pending (not made yet): {', '.join(missing)}."] if missing else []
+
+
 def verdicts(cells: dict[tuple[str, str], dict[str, Any]]) -> list[str]:
     """What the table says of the issue's bars: false rejections, MimicGen's stack recall."""
     shares = {key: c["wrong"] / c["flagged"] for key, c in cells.items() if c["flagged"]}
     worst = max(shares, key=lambda key: shares[key], default=None)
-    lines = [
-        "False rejections: "
-        + ("no plan was flagged." if worst is None else
-           f"at most {100 * shares[worst]:.1f}% of the flagged plans of a cell ({worst[0]}, "
-           f"{worst[1]}): " + ("within" if shares[worst] <= 0.02 else "above") + " 2%.")
-    ]  # fmt: skip
+    flagged = sum(c["flagged"] for c in cells.values())
+    if worst is None or not shares[worst]:
+        said = f"none of the {flagged} flagged plans succeeded when rolled out, in any cell."
+    else:
+        share = shares[worst]
+        said = (f"at most {100 * share:.1f}% of the flagged plans of a cell ({worst[0]}, "
+                f"{worst[1]}): " + ("within" if share <= 0.02 else "above") + " 2%.")  # fmt: skip
+    lines = ["False rejections: " + said]
     stack = cells.get(("stack", "mimicgen"))
     if stack and stack["failed"]:
         recall = stack["invalid"] / stack["failed"]
@@ -205,19 +220,24 @@ def main() -> None:
         help="attempts a run, at most (MimicGen's stack-flipped and stack-walking succeed 1 in 6)",
     )  # fmt: skip
     parser.add_argument("--quick", action="store_true", help="stack, 3 demos")
+    parser.add_argument(
+        "--only-recorded", action="store_true",
+        help="make nothing: the table of the records there are, the rest 'pending'",
+    )  # fmt: skip
     add_study_options(parser, "validation")
     args = parser.parse_args()
     out = study_paths(args, "validation")
     if args.quick:
         args.tasks, args.num_demos = ["stack"], 3
     start = time.perf_counter()
-    cells = {
-        (task, annotator): figures(
-            {mode: run(task, annotator, mode, args) for mode in ValidateMode}
-        )
+    made = {
+        (task, annotator): {mode: run(task, annotator, mode, args) for mode in ValidateMode}
         for task in args.tasks
         for annotator in args.annotators
     }
+    cells = {key: figures(runs) if None not in runs.values() else None  # type: ignore[arg-type]
+             for key, runs in made.items()}  # fmt: skip
+    done = {key: cell for key, cell in cells.items() if cell is not None}
     kinds = list(FAULT_KINDS.values())
     lines = [
         "# The plan validator: what it catches, what it wrongly refuses"
@@ -245,10 +265,11 @@ def main() -> None:
         "| recall "
         "| false rejections | rollouts saved / 100 successes | s / success, off "
         "| validator ms / plan | time / success, reject ÷ off |",
-        "| --- | --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |",
+        "| --- | --- |" + " ---: |" * 11,
         *(row(task, annotator, cell) for (task, annotator), cell in cells.items()),
         "",
-        *verdicts(cells),
+        *verdicts(done),
+        *pending(cells, done),
         "",
         "## What the validator found in the failed rollouts",
         "",
@@ -259,7 +280,7 @@ def main() -> None:
         "| --- | --- | " + " | ".join("---:" for _ in kinds) + " |",
         *(
             f"| {task} | {annotator} | " + " | ".join(str(cell["kinds"][k]) for k in kinds) + " |"
-            for (task, annotator), cell in cells.items()
+            for (task, annotator), cell in done.items()
         ),  # fmt: skip
         "",
     ]
