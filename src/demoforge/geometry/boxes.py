@@ -116,4 +116,6 @@ class PlanGeometry:
     finger_radius: float
     finger_depth: float
     reach: Reach | None = field(default=None, compare=False)
-    opening_axis: NDArray[np.float64] = field(default_factory=lambda: np.array([0.0, 1.0, 0.0]))
+    opening_axis: NDArray[np.float64] = field(
+        default_factory=lambda: np.array([0.0, 1.0, 0.0]), compare=False
+    )
