@@ -45,10 +45,15 @@ class Box:
         return Box(self.name, pose, self.half_extents)
 
 
+def _outside(centre: ArrayLike, box: Box) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """A point in ``box``'s frame, and how far beyond each pair of faces it lies (< 0: in)."""
+    local = box.axes @ (np.asarray(centre, dtype=np.float64) - box.pose.position)
+    return local, np.abs(local) - box.half_extents
+
+
 def sphere_depth(centre: ArrayLike, radius: float, box: Box) -> float:
     """How deep a sphere sinks into ``box`` [m]; negative: the gap between them."""
-    local = box.axes @ (np.asarray(centre, dtype=np.float64) - box.pose.position)
-    outside = np.abs(local) - box.half_extents
+    _, outside = _outside(centre, box)
     gap = float(np.linalg.norm(np.maximum(outside, 0.0)))
     if gap > 0.0:
         return radius - gap
@@ -60,8 +65,7 @@ def way_out(centre: ArrayLike, box: Box) -> NDArray[np.float64]:
 
     Through the face it lies outside of (or, inside, the face it would leave by soonest).
     """
-    local = box.axes @ (np.asarray(centre, dtype=np.float64) - box.pose.position)
-    outside = np.abs(local) - box.half_extents
+    local, outside = _outside(centre, box)
     if np.any(outside > 0.0):
         step = np.where(outside > 0.0, np.sign(local) * outside, 0.0)
     else:

@@ -318,25 +318,28 @@ class BlockWorld(SceneEpisodes):
         )
         left, right = (np.asarray(self.sim.get_link_position("panda", link))
                        for link in self.robot.fingers_indices)  # fmt: skip
-        opening = self.observe(render=False).eef_pose.rotation.inv().apply(left - right)
+        opening = self.eef_pose().rotation.inv().apply(left - right)
         return PlanGeometry(0.0, boxes, FINGER_RADIUS, 0.0, self._reach,
                             opening / np.linalg.norm(opening))  # fmt: skip
 
     # -- helpers -------------------------------------------------------------------------------
     def observe(self, *, render: bool) -> Observation:
         """The current observation; images only when ``render``."""
-        ee = Pose.from_pos_quat(
-            np.concatenate(
-                [self.ee_position(), self.sim.get_link_orientation("panda", self.robot.ee_link)]
-            )
-        )
         images = {"overview": self.render()} if render else {}
         return Observation(
             step=self._step,
-            eef_pose=ee,
+            eef_pose=self.eef_pose(),
             gripper_width=float(self.robot.get_fingers_width()),
             object_poses=self._object_poses(),
             images=images,
+        )
+
+    def eef_pose(self) -> Pose:
+        """The end-effector's (grasp point's) world pose."""
+        return Pose.from_pos_quat(
+            np.concatenate(
+                [self.ee_position(), self.sim.get_link_orientation("panda", self.robot.ee_link)]
+            )
         )
 
     def ee_position(self) -> NDArray[np.float64]:
