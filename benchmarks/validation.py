@@ -58,7 +58,7 @@ def run(
     record_path = args.results / f"{task}-{annotator}-{mode.value}.json"
     out = args.work / f"{task}-{annotator}-{mode.value}"
     if record_path.exists():
-        return _with_times(dict(json.loads(record_path.read_text())), record_path, out)
+        return dict(json.loads(record_path.read_text()))
     if args.only_recorded:
         return None
     print(f"[{time.strftime('%H:%M:%S')}] {task}, {annotator}, --validate {mode}", flush=True)
@@ -93,20 +93,6 @@ def _rollouts(out: Path) -> list[dict[str, Any]]:
     """The run's journaled attempts that got as far as a plan."""
     journal = [json.loads(line) for line in (out / "journal.jsonl").open()]
     return [r for r in journal if not str(r["failure"] or "").startswith("annotation")]
-
-
-def _with_times(record: dict[str, Any], path: Path, out: Path) -> dict[str, Any]:
-    """A record kept before records held each rollout's times, given them from its run's
-    journal (and kept so) when the run is still in ``--work``."""
-    if all("plan_s" in r for r in record["rollouts"]) or not (out / "journal.jsonl").exists():
-        return record
-    journaled = _rollouts(out)
-    if [r["success"] for r in journaled] != [r["success"] for r in record["rollouts"]]:
-        raise SystemExit(f"{out} is not the run {path} was made from")
-    for kept, r in zip(record["rollouts"], journaled, strict=True):
-        kept["plan_s"], kept["sim_s"] = r["plan_s"], r["sim_s"]
-    path.write_text(json.dumps(record, indent=1))
-    return record
 
 
 def _share(part: int, whole: int) -> str:
