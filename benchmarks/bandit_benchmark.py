@@ -23,19 +23,21 @@ real run measures its own.
 from __future__ import annotations
 
 import argparse
+import json
 import math
 import os
 import platform
-import shlex
 import statistics
 import sys
+import tempfile
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 from pathlib import Path
 
 import numpy as np
+from provenance import study_header
 
 from demoforge.generate.bandit import (
     BanditConfig,
@@ -44,7 +46,6 @@ from demoforge.generate.bandit import (
     VirtualSampler,
     decide,
     record_new_annotation,
-    select_arm,
     update,
 )
 from demoforge.generate.bandit.cost import ROBOT_HOUR_PRICE_USD, SIMULATION_HOUR_PRICE_USD
@@ -148,16 +149,40 @@ class AnnotationPool:
     def rollout(self, annotation: int) -> bool:
         return bool(self._outcomes[annotation].random() < self.rates[annotation])
 
+    def thompson(self, state: BanditState, arms: list[int], step: int) -> int:
+        """Thompson sampling with per-annotation common random numbers.
+
+        The same draw as :func:`select_arm` in distribution (the argmax of posterior samples),
+        but each arm's sample is the Beta quantile of a uniform fixed by the seed, the step
+        and the arm's annotation: two rules whose arms differ by one annotation still draw
+        the same samples for the arms they share, so their runs stay paired.
+        """
+        from scipy import stats
+
+        alpha, beta = state.posterior_params()
+        u = np.array([np.random.default_rng([self._seed, 2, step, a]).random() for a in arms])
+        return int(np.argmax(stats.beta.ppf(u, alpha, beta)))
+
 
 @dataclass(frozen=True)
 class RunResult:
+    """One run's record (a line of the records' ``runs.jsonl``)."""
+
     method: str
     population: str
     seed: int
     successes: int
     rollouts: int
     annotations: int
-    annotation_cost: float = 0.0  # what the rule charged a new annotation, in rollouts
+    annotation_cost: float  # what the rule charged a new annotation, in rollouts
+    k: int  # the bandit's virtual runs per decision
+    max_steps: int  # its max_simulated_steps
+
+    @property
+    def key(self) -> tuple[str, str, int, int, float, int, int]:
+        return job_key(Job(self.method, self.population, self.seed, self.successes,
+                           BanditConfig(self.k, max_simulated_steps=self.max_steps),
+                           self.annotation_cost))  # fmt: skip
 
     def cost_per_success(self, cost: float) -> float:
         """Rollouts plus annotations at ``cost`` rollouts each, per success."""
@@ -181,10 +206,9 @@ def run_ts_fixed(
 ) -> tuple[int, int]:
     arms = [pool.new() for _ in range(3)]
     state = BanditState((0,) * 3, (0,) * 3)
-    rng = np.random.default_rng([seed, 2])
     rollouts = successes = 0
     while successes < goal:
-        arm = select_arm(state, rng)
+        arm = pool.thompson(state, arms, rollouts)
         ok = pool.rollout(arms[arm])
         state = update(state, arm, ok)
         rollouts += 1
@@ -197,9 +221,10 @@ def run_full(
 ) -> tuple[int, int]:
     arms: list[int] = []
     state = BanditState()
-    rng = np.random.default_rng([seed, 3])
     rollouts = successes = 0
     while successes < goal:
+        # A generator per step: two rules in the same state decide alike.
+        rng = np.random.default_rng([seed, 3, rollouts])
         decision = decide(state, goal - successes, rng, config, annotation_cost)
         if decision.arm is None:
             annotation = pool.new()
@@ -208,8 +233,9 @@ def run_full(
             if ok:
                 arms.append(annotation)
         else:
-            ok = pool.rollout(arms[decision.arm])
-            state = update(state, decision.arm, ok)
+            arm = pool.thompson(state, arms, rollouts)
+            ok = pool.rollout(arms[arm])
+            state = update(state, arm, ok)
         rollouts += 1
         successes += ok
     return rollouts, len(pool.rates)
@@ -222,14 +248,54 @@ RUNNERS: dict[str, Callable[[AnnotationPool, int, int, BanditConfig], tuple[int,
 }
 
 
-def run_one(job: tuple[str, str, int, int, BanditConfig, float]) -> RunResult:
-    method, population, seed, goal, config, annotation_cost = job
-    pool = AnnotationPool(POPULATIONS[population], seed)
-    if annotation_cost:
-        rollouts, annotations = run_full(pool, goal, seed, config, annotation_cost)
+@dataclass(frozen=True)
+class Job:
+    """One run to make: a method on a population's seed, until ``goal`` successes."""
+
+    method: str
+    population: str
+    seed: int
+    goal: int
+    config: BanditConfig
+    annotation_cost: float = 0.0
+
+
+def job_key(job: Job) -> tuple[str, str, int, int, float, int, int]:
+    """What identifies a run among the records (the cost rounded: it is recomputed)."""
+    return (job.method, job.population, job.seed, job.goal, round(job.annotation_cost, 6),
+            job.config.n_virtual_runs, job.config.max_simulated_steps)  # fmt: skip
+
+
+def run_one(job: Job) -> RunResult:
+    pool = AnnotationPool(POPULATIONS[job.population], job.seed)
+    if job.annotation_cost:
+        rollouts, annotations = run_full(pool, job.goal, job.seed, job.config, job.annotation_cost)
     else:
-        rollouts, annotations = RUNNERS[method](pool, goal, seed, config)
-    return RunResult(method, population, seed, goal, rollouts, annotations, annotation_cost)
+        rollouts, annotations = RUNNERS[job.method](pool, job.goal, job.seed, job.config)
+    return RunResult(job.method, job.population, job.seed, job.goal, rollouts, annotations,
+                     job.annotation_cost, job.config.n_virtual_runs,
+                     job.config.max_simulated_steps)  # fmt: skip
+
+
+def read_records(path: Path) -> dict[tuple[str, str, int, int, float, int, int], RunResult]:
+    """The runs recorded at ``path``, by key; a line torn by a crash is skipped."""
+    records = {}
+    if path.exists():
+        for line in path.read_text().splitlines():
+            try:
+                result = RunResult(**json.loads(line))
+            except (json.JSONDecodeError, TypeError):
+                continue
+            records[result.key] = result
+    return records
+
+
+def append_record(path: Path, result: RunResult) -> None:
+    """Add one run to the records, on disk before the next one starts."""
+    with path.open("a") as f:
+        f.write(json.dumps(asdict(result)) + "\n")
+        f.flush()
+        os.fsync(f.fileno())
 
 
 # -- latency -------------------------------------------------------------------------------
@@ -300,25 +366,23 @@ def mean_std(values: list[float], digits: int = 3) -> str:
 
 
 def render(
-    command: str,
+    arguments: Sequence[str],
     args: argparse.Namespace,
     latency: list[tuple[int, VirtualSampler, int, dict[str, float]]],
     results: list[RunResult],
-    elapsed_s: float,
+    started: float,
     prices: dict[str, CostModel],
     prompt_tokens: int,
 ) -> str:
     lines = [
-        "# Annotation bandit benchmark (paper §III-D)",
+        "# Annotation bandit benchmark (paper §III-D)"
+        + (" (QUICK SMOKE RUN: not the study)" if args.quick else ""),
         "",
-        f"Command: `{command}`",
-        "",
-        f"Machine: {machine_description()}",
-        "",
-        f"Total wall time: {elapsed_s:.0f} s.",
+        *study_header("bandit_benchmark.py", arguments, started),
         "",
         "## Decision latency",
         "",
+        f"Measured by this invocation on {machine_description()}. "
         "One `decide()` call (k = 1000 virtual runs, T = 1000 simulated steps, m = 200 prior "
         "samples), arms with random counts s, f in [0, 30); median of the repeats, one process.",
         "",
@@ -380,8 +444,9 @@ def cost_table(
         "## What it costs: the paper's rule against the cost-aware rule",
         "",
         f"The same runs as above (until {args.goal} successes, {args.seeds} seeds), the "
-        "cost-aware rule (`--bandit cost-aware`: a new annotation iff E_add > E_T + c r, c its "
-        "cost in rollouts, r what one more pull returns at the end of the horizon) beside the "
+        "cost-aware rule (`--bandit cost-aware`: a new annotation iff "
+        "E_add > E_T + max(0, c r - 2 σ), c its cost in rollouts, r what one more pull returns "
+        "at the end of the horizon, σ the Monte-Carlo error of E_add - E_T) beside the "
         "paper's. An annotation is "
         f"{F_CALLS} LLM calls (F's two queries) of about {prompt_tokens} prompt tokens "
         f"(estimated from our prompts on the stack demo) and {F_COMPLETION_TOKENS} completion "
@@ -390,7 +455,7 @@ def cost_table(
         f"{SIM_ROLLOUT_S * 1000:.0f} ms in simulation (the median of throughput.md) at "
         f"${SIMULATION_HOUR_PRICE_USD:g} an hour, or 60 s of an operator's time at "
         f"${ROBOT_HOUR_PRICE_USD:g} an hour. Cost per success: rollouts plus annotations, in "
-        "USD; mean ± std over the seeds.",
+        "USD; mean ± std over the seeds, and the paired change's mean ± its standard error.",
         "",
         "| population | prices | annotation [rollouts] | cost / success, paper [USD] "
         "| cost / success, cost-aware [USD] | cost-aware - paper, paired [%] "
@@ -450,18 +515,31 @@ def cost_table(
 
 
 def main(argv: list[str] | None = None) -> None:
-    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     parser.add_argument("--quick", action="store_true", help="small smoke run (~10 s)")
-    parser.add_argument("--seeds", type=int, default=None, help="seeds per population")
+    parser.add_argument("--seeds", type=int, default=None, help="seeds per cell (default 60)")
     parser.add_argument("--goal", type=int, default=None, help="successes per run")
     parser.add_argument("--k", type=int, default=1000, help="virtual runs per decision")
     parser.add_argument("--max-steps", type=int, default=1000, help="max_simulated_steps")
     parser.add_argument("--workers", type=int, default=min(2, os.cpu_count() or 1))
-    parser.add_argument("--out", type=Path, default=Path("benchmarks/results/bandit.md"))
+    parser.add_argument("--nice", action="store_true", help="run at the lowest CPU priority")
+    parser.add_argument(
+        "--results", type=Path,
+        help="the records, a run a line, read back and added to (default: results/bandit/)",
+    )  # fmt: skip
+    parser.add_argument("--out", type=Path, help="the report (default: results/bandit.md)")
     args = parser.parse_args(argv)
-    args.seeds = args.seeds or (3 if args.quick else 30)
+    if args.nice:
+        os.nice(19)
+    args.seeds = args.seeds or (3 if args.quick else 60)
     args.goal = args.goal or (30 if args.quick else 100)
-    command = "python " + " ".join(shlex.quote(a) for a in sys.argv)
+    scratch = Path(tempfile.gettempdir()) / "demoforge-bandit-quick"
+    results_dir = args.results or (scratch if args.quick else Path("benchmarks/results/bandit"))
+    out = args.out or (
+        scratch / "bandit.md" if args.quick else Path("benchmarks/results/bandit.md")
+    )
     start = time.perf_counter()
     print(f"machine: {machine_description()}", flush=True)
 
@@ -479,32 +557,36 @@ def main(argv: list[str] | None = None) -> None:
     prices = scenarios(prompt_tokens)
     config = BanditConfig(n_virtual_runs=args.k, max_simulated_steps=args.max_steps)
     jobs = [
-        (m, p, s, args.goal, config, 0.0)
+        Job(m, p, s, args.goal, config)
         for p in POPULATIONS
         for s in range(args.seeds)
         for m in reversed(METHODS)
     ]  # the slow full runs first
     jobs += [
-        ("cost_aware", p, s, args.goal, config, model.annotation_cost)
+        Job("cost_aware", p, s, args.goal, config, model.annotation_cost)
         for p in POPULATIONS
         for model in prices.values()
         for s in range(args.seeds)
     ]
-    results = []
+    results_dir.mkdir(parents=True, exist_ok=True)
+    records_path = results_dir / "runs.jsonl"
+    records = read_records(records_path)
+    pending = [job for job in jobs if job_key(job) not in records]
+    print(f"{len(jobs) - len(pending)} of {len(jobs)} runs recorded in {records_path}", flush=True)
     with ProcessPoolExecutor(max_workers=args.workers) as ex:
-        for i, result in enumerate(ex.map(run_one, jobs), 1):
-            results.append(result)
+        for i, result in enumerate(ex.map(run_one, pending), 1):
+            append_record(records_path, result)
+            records[result.key] = result
             print(
-                f"[{i}/{len(jobs)}] {result.method} {result.population} seed {result.seed}: "
+                f"[{i}/{len(pending)}] {result.method} {result.population} seed {result.seed}: "
                 f"{result.success_rate:.3f} ({result.rollouts} rollouts)",
                 flush=True,
             )
-
-    report = render(
-        command, args, latency, results, time.perf_counter() - start, prices, prompt_tokens
-    )
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    args.out.write_text(report)
+    results = [records[job_key(job)] for job in jobs]
+    arguments = argv if argv is not None else sys.argv[1:]
+    report = render(arguments, args, latency, results, start, prices, prompt_tokens)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(report)
     print(report)
 
 

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from demoforge.generate.bandit import BanditConfig, BanditState, CostModel, DecisionKind, decide
+from demoforge.generate.bandit.decision import CHARGE_Z
 from demoforge.generate.stats import cost_model, cost_summary
 from demoforge.generate.store import AttemptRecord
 
@@ -27,12 +28,36 @@ def test_stops_adding_when_an_annotation_costs_more_than_it_can_return() -> None
     rate = paper.marginal_rate  # what one more pull returns, late in the run
     assert 0 < rate < 1
     affordable = 0.5 * gain / rate
-    too_dear = 2.0 * gain / rate
+    too_dear = 2.0 * (gain + CHARGE_Z * paper.gain_se) / rate
     cheap = decide(POOR, 100, np.random.default_rng(0), FAST, annotation_cost=affordable)
     dear = decide(POOR, 100, np.random.default_rng(0), FAST, annotation_cost=too_dear)
     assert cheap.kind is DecisionKind.NEW_ANNOTATION
     assert dear.kind is DecisionKind.PULL and dear.arm == 0
     assert dear.annotation_cost == too_dear
+
+
+def test_the_gain_standard_error_matches_the_spread_of_the_gain() -> None:
+    gains, errors = [], []
+    for seed in range(40):
+        d = decide(POOR, 100, np.random.default_rng(seed), FAST)
+        gains.append(d.e_add - d.e_t)
+        errors.append(d.gain_se)
+    assert 0.6 < float(np.std(gains, ddof=1)) / float(np.mean(errors)) < 1.6
+
+
+def test_a_charge_within_the_estimates_noise_leaves_the_papers_decision() -> None:
+    near = BanditState((20,), (20,), annotation_attempts=10, annotation_successes=3)
+    refused_but_for_the_noise = 0
+    for seed in range(6):
+        paper = decide(near, 30, np.random.default_rng(seed), FAST)
+        cost = 0.9 * CHARGE_Z * paper.gain_se / paper.marginal_rate
+        charged = decide(near, 30, np.random.default_rng(seed), FAST, annotation_cost=cost)
+        assert charged.kind is paper.kind
+        gain = paper.e_add - paper.e_t
+        refused_but_for_the_noise += (
+            paper.kind is DecisionKind.NEW_ANNOTATION and cost * paper.marginal_rate > gain
+        )
+    assert refused_but_for_the_noise >= 2  # an exact charge would have changed these
 
 
 def test_a_negative_or_nan_cost_is_refused() -> None:

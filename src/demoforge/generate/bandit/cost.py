@@ -10,8 +10,10 @@ hardware), so an annotation costs ``annotation_cost`` rollouts on top of its fir
 The cost-aware rule (:func:`~demoforge.generate.bandit.decision.decide` with that cost)
 compares what the same spend buys: a new annotation iff ``E_add > E_T(P) + c r``, ``r`` the
 successes one more pull of the arms at hand returns at the end of the horizon, i.e. iff
-what the annotation adds beats what its cost would buy as ``c`` more pulls. With ``c = 0``
-it is the paper's rule.
+what the annotation adds beats what its cost would buy as ``c`` more pulls. The charge
+``c r`` is lessened by twice the Monte-Carlo error of ``E_add - E_T(P)``: where the
+estimate cannot tell the annotation's shortfall from its noise (a cheap annotation, on a
+robot) the paper's decision stands. With ``c = 0`` it is the paper's rule.
 """
 
 from __future__ import annotations

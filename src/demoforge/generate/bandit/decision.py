@@ -12,6 +12,12 @@ from demoforge.generate.bandit.state import BanditConfig, BanditState, require_i
 from demoforge.generate.bandit.thompson import select_arm
 from demoforge.generate.bandit.values import estimate_values, planning_horizon
 
+# The cost-aware rule overrides the paper's "add" only where the virtual runs tell the
+# annotation's shortfall from their own noise: by more than this many standard errors.
+# Below that, a charge shifts decisions the estimate cannot resolve, and the runs that
+# lose by it are the ones that stop searching just before a rare good annotation.
+CHARGE_Z = 2.0
+
 
 class DecisionKind(StrEnum):
     """What :func:`decide` tells the caller to do next."""
@@ -27,7 +33,8 @@ class Decision:
     ``arm`` is the arm to pull for ``PULL`` and ``None`` for ``NEW_ANNOTATION``. With no
     arms there is nothing to estimate: the estimates are NaN and ``horizon`` is 0.
     ``annotation_cost`` is the cost a new annotation was charged, in rollouts (0: the paper's
-    rule), and ``marginal_rate`` what one more pull returns at the end of the horizon.
+    rule), ``marginal_rate`` what one more pull returns at the end of the horizon and
+    ``gain_se`` the Monte-Carlo standard error of ``e_add - e_t``.
     """
 
     kind: DecisionKind
@@ -43,6 +50,7 @@ class Decision:
     prior_beta: float
     annotation_cost: float = 0.0
     marginal_rate: float = math.nan
+    gain_se: float = math.nan
 
 
 def decide(
@@ -60,9 +68,10 @@ def decide(
 
     ``annotation_cost`` ``c`` > 0 (in rollouts, from
     :class:`~demoforge.generate.bandit.cost.CostModel`) makes the rule cost-aware: new iff
-    ``E_add > E_T(P) + c r``, ``r`` the successes one more pull returns at the end of the
-    horizon: the annotation must add more than ``c`` more pulls would. At 0 it is the paper's
-    rule.
+    ``E_add > E_T(P) + max(0, c r - z σ)``, ``r`` the successes one more pull returns at the
+    end of the horizon, ``σ`` the standard error of ``E_add - E_T(P)`` and ``z`` =
+    :data:`CHARGE_Z`: the annotation must add more than ``c`` more pulls would, by more than
+    the estimate's own noise. At 0, or a charge within the noise, it is the paper's rule.
     """
     require_int("decide", "n_remaining_successes", n_remaining_successes, 1)
     if not (math.isfinite(annotation_cost) and annotation_cost >= 0):
@@ -87,10 +96,9 @@ def decide(
     horizon = planning_horizon(state, n_remaining_successes)
     est = estimate_values(state, horizon, rng, config)
     e_add = est.e_add(p_add)
-    if annotation_cost:
-        new = e_add > est.e_t + annotation_cost * est.marginal_rate
-    else:
-        new = e_add > est.e_t
+    gain_se = est.gain_se(p_add)
+    charge = max(0.0, annotation_cost * est.marginal_rate - CHARGE_Z * gain_se)
+    new = e_add > est.e_t + charge
     return Decision(
         kind=DecisionKind.NEW_ANNOTATION if new else DecisionKind.PULL,
         arm=None if new else select_arm(state, rng),
@@ -105,6 +113,7 @@ def decide(
         prior_beta=est.prior.beta,
         annotation_cost=annotation_cost,
         marginal_rate=est.marginal_rate,
+        gain_se=gain_se,
     )
 
 

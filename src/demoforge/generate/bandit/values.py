@@ -35,6 +35,9 @@ class ValueEstimates:
         prior: the fitted new-arm prior ``p_new ~ Beta(α̂, β̂)``.
         marginal_rate: the expected successes of one more pull of ``P`` at the end of the
             horizon (run 0's mean reward per step over its last simulated steps).
+        lane_moments: over the ``k`` runs, the variances of ``E_{T-1}(P ∪ {p_new}) -
+            E_{T-1}(P)`` and of ``E_{T-1}(P) - E_T(P)`` and their covariance, per run: what
+            :meth:`gain_se` needs.
     """
 
     e_t: float
@@ -44,10 +47,18 @@ class ValueEstimates:
     simulated_steps: int
     prior: BetaPrior
     marginal_rate: float = math.nan
+    lane_moments: tuple[float, float, float] = (math.nan, math.nan, math.nan)
+    n_runs: int = 0
 
     def e_add(self, p_add: float) -> float:
         """``E_add = P_add (1 + E_{T-1}(P ∪ {p_new})) + (1 - P_add) E_{T-1}(P)``."""
         return p_add * (1.0 + self.e_t_minus_1_with_new) + (1.0 - p_add) * self.e_t_minus_1
+
+    def gain_se(self, p_add: float) -> float:
+        """The Monte-Carlo standard error of ``E_add - E_T(P)`` (the runs are paired)."""
+        new_var, last_var, cov = self.lane_moments
+        var = p_add**2 * new_var + last_var + 2.0 * p_add * cov
+        return math.sqrt(max(var, 0.0) / self.n_runs) if self.n_runs else math.nan
 
 
 # -- virtual Thompson-sampling runs ---------------------------------------------------------
@@ -175,6 +186,7 @@ def estimate_values(
         e_t = runs.last[0] + extra * runs.tail_rate[0]
         e_t1 = runs.last[0] + (extra - 1) * runs.tail_rate[0]
         e_new = runs.last[1] + (extra - 1) * runs.tail_rate[1]
+    moments = np.cov(e_new - e_t1, e_t1 - e_t) if k > 1 else np.zeros((2, 2))
     return ValueEstimates(
         float(e_t.mean()),
         float(e_t1.mean()),
@@ -183,4 +195,6 @@ def estimate_values(
         steps,
         prior,
         float(runs.tail_rate[0].mean()),
+        (float(moments[0, 0]), float(moments[1, 1]), float(moments[0, 1])),
+        k,
     )
