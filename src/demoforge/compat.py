@@ -32,6 +32,9 @@ def make_torchvision_importable() -> None:
         DependencyNotInstalled: torchvision is not installed.
     """
     global _torchvision_ops
+    if "torchvision" in sys.modules and sys.modules["torchvision"] is None:
+        # hidden as broken from transformers (perception.deps): mend it here instead
+        del sys.modules["torchvision"]
     try:
         importlib.import_module("torchvision")
         return

@@ -121,6 +121,22 @@ def test_lerobot_loads_the_export(tmp_path: Path, source: Path, demos: list[Demo
     assert [e["num_frames"] for e in provenance["episodes"]] == [5, 9, 7]
 
 
+def test_the_loader_imports_after_perception_hid_a_broken_torchvision() -> None:
+    """Perception hides a torchvision it cannot import from transformers; the lerobot loader,
+    which needs torchvision's Python part, must still get it (in a fresh interpreter)."""
+    pytest.importorskip("lerobot")
+    pytest.importorskip("transformers")
+    script = (
+        "from demoforge.perception.deps import require_transformers\n"
+        "require_transformers('a test')\n"
+        "from demoforge.data.export_lerobot import import_lerobot_dataset\n"
+        "import_lerobot_dataset()\n"
+        "import torchvision.transforms\n"
+    )
+    done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr[-2000:]
+
+
 def test_lerobot_video_export(tmp_path: Path, source: Path, demos: list[Demo]) -> None:
     pytest.importorskip("lerobot")
     av = pytest.importorskip("av")
