@@ -55,12 +55,12 @@ def test_ctrl_c_in_generate_says_how_many_demos_were_kept(
 def test_ctrl_c_in_record_writes_nothing(tmp_path: Path) -> None:
     code, stderr = interrupt_when(
         ["record", "--task", "stack", "--num", "50", "--out", "s.hdf5"],
-        lambda: time.sleep(6) is None,
+        lambda: any(tmp_path.glob(".s.hdf5.*.tmp")),  # recording: its partial file is open
         tmp_path,
     )
     assert code == 130 and stderr.strip().startswith("interrupted"), stderr
     assert stderr.strip().endswith("nothing written to s.hdf5") and len(stderr.splitlines()) == 1
-    assert not (tmp_path / "s.hdf5").exists()
+    assert list(tmp_path.iterdir()) == []  # neither the file nor its partial one
 
 
 def test_ctrl_c_wrapped_by_a_c_extension_is_still_an_interruption() -> None:
