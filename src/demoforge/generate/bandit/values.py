@@ -38,6 +38,7 @@ class ValueEstimates:
         lane_moments: over the ``k`` runs, the variances of ``E_{T-1}(P ∪ {p_new}) -
             E_{T-1}(P)`` and of ``E_{T-1}(P) - E_T(P)`` and their covariance, per run: what
             :meth:`gain_se` needs.
+        n_runs: ``k``.
     """
 
     e_t: float
@@ -46,9 +47,9 @@ class ValueEstimates:
     horizon: int
     simulated_steps: int
     prior: BetaPrior
-    marginal_rate: float = math.nan
-    lane_moments: tuple[float, float, float] = (math.nan, math.nan, math.nan)
-    n_runs: int = 0
+    marginal_rate: float
+    lane_moments: tuple[float, float, float]
+    n_runs: int
 
     def e_add(self, p_add: float) -> float:
         """``E_add = P_add (1 + E_{T-1}(P ∪ {p_new})) + (1 - P_add) E_{T-1}(P)``."""
@@ -58,7 +59,7 @@ class ValueEstimates:
         """The Monte-Carlo standard error of ``E_add - E_T(P)`` (the runs are paired)."""
         new_var, last_var, cov = self.lane_moments
         var = p_add**2 * new_var + last_var + 2.0 * p_add * cov
-        return math.sqrt(max(var, 0.0) / self.n_runs) if self.n_runs else math.nan
+        return math.sqrt(max(var, 0.0) / self.n_runs)
 
 
 # -- virtual Thompson-sampling runs ---------------------------------------------------------
