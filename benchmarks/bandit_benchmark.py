@@ -49,6 +49,7 @@ from demoforge.generate.bandit import (
     update,
 )
 from demoforge.generate.bandit.cost import ROBOT_HOUR_PRICE_USD, SIMULATION_HOUR_PRICE_USD
+from demoforge.generate.bandit.decision import CHARGE_Z
 from demoforge.llm.cost import estimate_cost
 
 POPULATIONS: dict[str, tuple[float, float]] = {
@@ -164,6 +165,10 @@ class AnnotationPool:
         return int(np.argmax(stats.beta.ppf(u, alpha, beta)))
 
 
+# method, population, seed, goal, annotation cost, k, max_simulated_steps, CHARGE_Z
+RunKey = tuple[str, str, int, int, float, int, int, float]
+
+
 @dataclass(frozen=True)
 class RunResult:
     """One run's record (a line of the records' ``runs.jsonl``)."""
@@ -177,12 +182,12 @@ class RunResult:
     annotation_cost: float  # what the rule charged a new annotation, in rollouts
     k: int  # the bandit's virtual runs per decision
     max_steps: int  # its max_simulated_steps
+    charge_z: float  # the cost-aware rule's CHARGE_Z when the run was made
 
     @property
-    def key(self) -> tuple[str, str, int, int, float, int, int]:
-        return job_key(Job(self.method, self.population, self.seed, self.successes,
-                           BanditConfig(self.k, max_simulated_steps=self.max_steps),
-                           self.annotation_cost))  # fmt: skip
+    def key(self) -> RunKey:
+        return (self.method, self.population, self.seed, self.successes,
+                round(self.annotation_cost, 6), self.k, self.max_steps, self.charge_z)  # fmt: skip
 
     def cost_per_success(self, cost: float) -> float:
         """Rollouts plus annotations at ``cost`` rollouts each, per success."""
@@ -260,10 +265,10 @@ class Job:
     annotation_cost: float = 0.0
 
 
-def job_key(job: Job) -> tuple[str, str, int, int, float, int, int]:
+def job_key(job: Job) -> RunKey:
     """What identifies a run among the records (the cost rounded: it is recomputed)."""
     return (job.method, job.population, job.seed, job.goal, round(job.annotation_cost, 6),
-            job.config.n_virtual_runs, job.config.max_simulated_steps)  # fmt: skip
+            job.config.n_virtual_runs, job.config.max_simulated_steps, CHARGE_Z)  # fmt: skip
 
 
 def run_one(job: Job) -> RunResult:
@@ -274,11 +279,12 @@ def run_one(job: Job) -> RunResult:
         rollouts, annotations = RUNNERS[job.method](pool, job.goal, job.seed, job.config)
     return RunResult(job.method, job.population, job.seed, job.goal, rollouts, annotations,
                      job.annotation_cost, job.config.n_virtual_runs,
-                     job.config.max_simulated_steps)  # fmt: skip
+                     job.config.max_simulated_steps, CHARGE_Z)  # fmt: skip
 
 
-def read_records(path: Path) -> dict[tuple[str, str, int, int, float, int, int], RunResult]:
-    """The runs recorded at ``path``, by key; a line torn by a crash is skipped."""
+def read_records(path: Path) -> dict[RunKey, RunResult]:
+    """The runs recorded at ``path``, by key; a line torn by a crash is skipped, and so is
+    one of an older layout."""
     records = {}
     if path.exists():
         for line in path.read_text().splitlines():
@@ -458,10 +464,10 @@ def cost_table(
         "USD; mean ± std over the seeds, and the paired change's mean ± its standard error.",
         "",
         "| population | prices | annotation [rollouts] | cost / success, paper [USD] "
-        "| cost / success, cost-aware [USD] | cost-aware - paper, paired [%] "
+        "| cost / success, cost-aware [USD] | cost-aware - paper, paired [%] | seeds that differ "
         "| LLM calls, paper | LLM calls, cost-aware "
         "| success / rollout, paper | success / rollout, cost-aware |",
-        "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|",
+        "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
     ]
     cheaper, ties, worst_loss = 0, 0, 0.0
     cells = 0
@@ -491,7 +497,8 @@ def cost_table(
             worst_loss = max(worst_loss, loss)
             lines.append(
                 f"| {population} | {name} | {cost:.3g} | {dollars(theirs)} | "
-                f"{dollars(ours)} | {statistics.mean(change):+.1f} ± {error:.1f} | "
+                f"{dollars(ours)} | {statistics.mean(change):+.2f} ± {error:.2f} | "
+                f"{sum(c != 0 for c in change)} / {len(change)} | "
                 f"{mean_std([F_CALLS * r.annotations for r in paper], 1)} | "
                 f"{mean_std([F_CALLS * r.annotations for r in aware], 1)} | "
                 f"{mean_std([r.success_rate for r in paper])} | "
