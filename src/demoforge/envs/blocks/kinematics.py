@@ -11,6 +11,8 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
+from demoforge.envs.quiet import ctrl_c_deferred
+
 EE_LINK = 11  # panda-gym's end-effector link (between the fingertips)
 ARM_JOINTS = 7  # the first seven joints move the arm; the fingers follow
 DOWN = (1.0, 0.0, 0.0, 0.0)  # xyzw: the gripper pointing down, as panda-gym commands it
@@ -24,7 +26,8 @@ class PandaReach:
         import pybullet as p
         from pybullet_utils.bullet_client import BulletClient
 
-        self._client = BulletClient(connection_mode=p.DIRECT)
+        with ctrl_c_deferred():  # a half-made client complains when it is collected
+            self._client = BulletClient(connection_mode=p.DIRECT)
         self._robot = self._client.loadURDF(
             urdf, basePosition=base_position.tolist(), useFixedBase=True
         )

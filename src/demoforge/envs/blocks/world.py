@@ -26,7 +26,7 @@ from demoforge.core.demo import ACTION_DIM
 from demoforge.envs.base import SceneEpisodes, TaskSpec
 from demoforge.envs.blocks.kinematics import PandaReach
 from demoforge.envs.controller import PGainConfig, goal_to_displacement_action
-from demoforge.envs.quiet import c_output_silenced
+from demoforge.envs.quiet import c_output_silenced, ctrl_c_deferred
 from demoforge.geometry.boxes import Box, PlanGeometry
 
 BLOCK_SIZE = 0.04  # [m] edge of every cube
@@ -148,7 +148,7 @@ class BlockWorld(SceneEpisodes):
         Every episode gets a fresh world: ``restoreState`` leaves solver and contact caches
         from the previous episode behind, so a replay would drift from its recording.
         """
-        with c_output_silenced():
+        with c_output_silenced(), ctrl_c_deferred():
             from panda_gym.pybullet import PyBullet
 
             self.sim = PyBullet(render_mode="rgb_array", renderer="Tiny")
