@@ -2,15 +2,19 @@
 
 Run from the repository root:
 
-    .venv/bin/python benchmarks/bandit_benchmark.py            # full study (~2.5 min on 2 cores)
-    .venv/bin/python benchmarks/bandit_benchmark.py --quick    # smoke run (~10 s)
+    .venv/bin/python benchmarks/bandit_benchmark.py --nice   # the study (~40 min on 2 cores)
+    .venv/bin/python benchmarks/bandit_benchmark.py --quick  # smoke run (~10 s)
 
-Writes a markdown report (default ``benchmarks/results/bandit.md``).
+Writes a markdown report (default ``benchmarks/results/bandit.md``). Every run is a line of
+``benchmarks/results/bandit/runs.jsonl``, written as it ends: a stopped study goes on where it
+stopped, and the report is rebuilt from the records (only the latency is measured anew).
 
 Simulated annotations: annotation ``j`` of seed ``s`` has a true success rate drawn from a
 population ``Beta(a, b)``; its ``i``-th rollout succeeds iff the ``i``-th uniform of its
 own stream is below that rate. All methods see the same annotations in the same order and
-the same outcome streams (common random numbers), and run until ``--goal`` successes.
+the same outcome streams (common random numbers), and run until ``--goal`` successes. Each
+decision has a generator of its own step, and a Thompson draw takes each arm's sample from a
+uniform of its step and annotation: two rules stay paired until their arms differ.
 
 The cost table prices the paper's rule and the cost-aware one (``--bandit cost-aware``) at
 three price ratios (:data:`SCENARIOS`): what a new annotation costs, in rollouts, decides
@@ -526,7 +530,7 @@ def main(argv: list[str] | None = None) -> None:
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
     parser.add_argument("--quick", action="store_true", help="small smoke run (~10 s)")
-    parser.add_argument("--seeds", type=int, default=None, help="seeds per cell (default 60)")
+    parser.add_argument("--seeds", type=int, default=None, help="seeds per cell (default 200)")
     parser.add_argument("--goal", type=int, default=None, help="successes per run")
     parser.add_argument("--k", type=int, default=1000, help="virtual runs per decision")
     parser.add_argument("--max-steps", type=int, default=1000, help="max_simulated_steps")
@@ -540,7 +544,7 @@ def main(argv: list[str] | None = None) -> None:
     args = parser.parse_args(argv)
     if args.nice:
         os.nice(19)
-    args.seeds = args.seeds or (3 if args.quick else 60)
+    args.seeds = args.seeds or (3 if args.quick else 200)
     args.goal = args.goal or (30 if args.quick else 100)
     scratch = Path(tempfile.gettempdir()) / "demoforge-bandit-quick"
     results_dir = args.results or (scratch if args.quick else Path("benchmarks/results/bandit"))
