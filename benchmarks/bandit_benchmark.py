@@ -473,8 +473,9 @@ def cost_table(
         "| success / rollout, paper | success / rollout, cost-aware |",
         "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
     ]
-    cheaper, ties, worst_loss = 0, 0, 0.0
-    cells = 0
+    changes: list[tuple[float, float]] = []  # each cell's paired change [%]: mean, its SE
+    cheap: list[int] = []  # per seed where an annotation costs less than a rollout: 1 if differ
+    worst_loss = 0.0
     for population in POPULATIONS:
         paper = sorted((r for r in results if (r.method, r.population) == ("full", population)),
                        key=lambda r: r.seed)  # fmt: skip
@@ -490,11 +491,11 @@ def cost_table(
             usd = model.usd(model.rollout_cost_s)
             ours = [usd * r.cost_per_success(cost) for r in aware]
             theirs = [usd * r.cost_per_success(cost) for r in paper]
-            cells += 1
             change = [100 * (o / t - 1) for o, t in zip(ours, theirs, strict=True)]
             error = statistics.stdev(change) / math.sqrt(len(change)) if len(change) > 1 else 0.0
-            cheaper += statistics.mean(change) <= 0
-            ties += 0 < statistics.mean(change) <= 2 * error  # dearer, within the noise
+            changes.append((statistics.mean(change), error))
+            if cost < 1:
+                cheap += [c != 0 for c in change]
             loss = statistics.mean(r.success_rate for r in paper) - statistics.mean(
                 r.success_rate for r in aware
             )
@@ -508,11 +509,34 @@ def cost_table(
                 f"{mean_std([r.success_rate for r in paper])} | "
                 f"{mean_std([r.success_rate for r in aware])} |"
             )
+    below = sum(mean <= 0 for mean, _ in changes)
+    ties = [(mean, error) for mean, error in changes if 0 < mean <= 2 * error]
+    dearer = len(changes) - below - len(ties)
     lines += [
         "",
-        "Paired by seed (each seed's change of cost per success), the cost-aware rule costs "
-        f"at most the paper's in {cheaper} of {cells} cells; of the {cells - cheaper} where it "
-        f"costs more, {ties} do by less than two standard errors of that change: a tie. Its "
+        "Paired by seed (each seed's change of cost per success), the cost-aware rule "
+        + (
+            "is at or below the paper's cost in every cell: "
+            if not dearer
+            else f"costs more than the paper's, beyond the noise, in {dearer} of {len(changes)} "
+            "cells; "
+        )
+        + f"its mean change is at most 0 in {below} of {len(changes)}"
+        + (
+            f", and in {len(ties)} above 0 by less than two standard errors (a tie: at most "
+            f"{max(mean + 2 * error for mean, error in ties):+.2f} % at two standard errors)"
+            if ties
+            else ""
+        )
+        + ". "
+        + (
+            f"Where an annotation costs less than a rollout, the two rules make different runs "
+            f"in {sum(cheap)} of {len(cheap)} seeds: most of the charge lies within the "
+            "Monte-Carlo error of E_add - E_T, and there the paper's decision stands. "
+            if cheap
+            else ""
+        )
+        + "Its "
         f"largest loss of success per rollout is {100 * worst_loss:.1f} points, "
         + (
             "within 1 point: it could be the default."
