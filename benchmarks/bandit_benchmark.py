@@ -53,7 +53,6 @@ from demoforge.generate.bandit import (
     update,
 )
 from demoforge.generate.bandit.cost import ROBOT_HOUR_PRICE_USD, SIMULATION_HOUR_PRICE_USD
-from demoforge.generate.bandit.decision import CHARGE_Z
 from demoforge.llm.cost import estimate_cost
 
 POPULATIONS: dict[str, tuple[float, float]] = {
@@ -169,7 +168,7 @@ class AnnotationPool:
         return int(np.argmax(stats.beta.ppf(u, alpha, beta)))
 
 
-# method, population, seed, goal, annotation cost, k, max_simulated_steps, CHARGE_Z
+# method, population, seed, goal, annotation cost, k, max_simulated_steps, charge_z
 RunKey = tuple[str, str, int, int, float, int, int, float]
 
 
@@ -186,7 +185,7 @@ class RunResult:
     annotation_cost: float  # what the rule charged a new annotation, in rollouts
     k: int  # the bandit's virtual runs per decision
     max_steps: int  # its max_simulated_steps
-    charge_z: float  # the cost-aware rule's CHARGE_Z when the run was made
+    charge_z: float  # the cost-aware rule's noise allowance (BanditConfig.charge_z)
 
     @property
     def key(self) -> RunKey:
@@ -272,7 +271,8 @@ class Job:
 def job_key(job: Job) -> RunKey:
     """What identifies a run among the records (the cost rounded: it is recomputed)."""
     return (job.method, job.population, job.seed, job.goal, round(job.annotation_cost, 6),
-            job.config.n_virtual_runs, job.config.max_simulated_steps, CHARGE_Z)  # fmt: skip
+            job.config.n_virtual_runs, job.config.max_simulated_steps,
+            job.config.charge_z)  # fmt: skip
 
 
 def run_one(job: Job) -> RunResult:
@@ -283,7 +283,7 @@ def run_one(job: Job) -> RunResult:
         rollouts, annotations = RUNNERS[job.method](pool, job.goal, job.seed, job.config)
     return RunResult(job.method, job.population, job.seed, job.goal, rollouts, annotations,
                      job.annotation_cost, job.config.n_virtual_runs,
-                     job.config.max_simulated_steps, CHARGE_Z)  # fmt: skip
+                     job.config.max_simulated_steps, job.config.charge_z)  # fmt: skip
 
 
 def read_records(path: Path) -> dict[RunKey, RunResult]:
@@ -439,6 +439,7 @@ def render(
         f"max_simulated_steps = {args.max_steps}, sampler = logit_normal.",
         "",
         *cost_table(args, results, prices, prompt_tokens),
+        *noise_allowance_table(args, results, prices),
     ]
     return "\n".join(lines)
 
@@ -482,8 +483,8 @@ def cost_table(
         for name, model in prices.items():
             cost = model.annotation_cost
             aware = sorted(
-                (r for r in results if (r.method, r.population, r.annotation_cost)
-                 == ("cost_aware", population, cost)),
+                (r for r in results if (r.method, r.population, r.annotation_cost, r.charge_z)
+                 == ("cost_aware", population, cost, BanditConfig().charge_z)),
                 key=lambda r: r.seed,
             )  # fmt: skip
             if not aware:
@@ -549,6 +550,55 @@ def cost_table(
     return lines
 
 
+def noise_allowance_table(
+    args: argparse.Namespace, results: list[RunResult], prices: dict[str, CostModel]
+) -> list[str]:
+    """The ablation: where annotations cost less than a rollout, the rule with and without
+    its allowance for the estimate's noise, each against the paper's rule."""
+    cheap = {name: model.annotation_cost for name, model in prices.items()
+             if model.annotation_cost < 1}  # fmt: skip
+    rows = []
+    for population in POPULATIONS:
+        paper = sorted((r for r in results if (r.method, r.population) == ("full", population)),
+                       key=lambda r: r.seed)  # fmt: skip
+        for name, cost in cheap.items():
+            for z in sorted({r.charge_z for r in results if r.method == "cost_aware"}):
+                aware = sorted(
+                    (r for r in results if (r.method, r.population, r.annotation_cost, r.charge_z)
+                     == ("cost_aware", population, cost, z)),
+                    key=lambda r: r.seed,
+                )  # fmt: skip
+                if not aware:
+                    continue
+                change = [100 * (o.cost_per_success(cost) / t.cost_per_success(cost) - 1)
+                          for o, t in zip(aware, paper, strict=True)]  # fmt: skip
+                error = statistics.stdev(change) / math.sqrt(len(change))
+                rows.append(
+                    f"| {population} | {name} | {z:g} | {statistics.mean(change):+.2f} ± "
+                    f"{error:.2f} | {sum(c != 0 for c in change)} / {len(change)} | "
+                    f"{sum(c < 0 for c in change)} | {sum(c > 10 for c in change)} | "
+                    f"{max(change):+.1f} |"
+                )
+    if not rows:
+        return []
+    return [
+        "## Why the charge allows for the estimate's noise",
+        "",
+        f"Where an annotation costs less than a rollout, the cost-aware rule with its charge "
+        f"lessened by charge_z standard errors of E_add - E_T (the default, "
+        f"{BanditConfig().charge_z:g}) and with the bare charge (0), each against the paper's "
+        f"rule on the same {args.seeds} seeds: the paired change of cost per success [%], "
+        "mean ± its standard error, how many seeds differ from the paper's run, are cheaper, "
+        "or dearer by more than 10 %, and the worst seed.",
+        "",
+        "| population | prices | charge_z | cost-aware - paper, paired [%] | seeds that differ "
+        "| cheaper | dearer by > 10 % | worst seed [%] |",
+        "|---|---|---:|---:|---:|---:|---:|---:|",
+        *rows,
+        "",
+    ]
+
+
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
@@ -601,6 +651,15 @@ def main(argv: list[str] | None = None) -> None:
         Job("cost_aware", p, s, args.goal, config, model.annotation_cost)
         for p in POPULATIONS
         for model in prices.values()
+        for s in range(args.seeds)
+    ]
+    bare = BanditConfig(config.n_virtual_runs, max_simulated_steps=config.max_simulated_steps,
+                        charge_z=0.0)  # fmt: skip
+    jobs += [  # the ablation: the bare charge, where annotations cost less than a rollout
+        Job("cost_aware", p, s, args.goal, bare, model.annotation_cost)
+        for p in POPULATIONS
+        for model in prices.values()
+        if model.annotation_cost < 1
         for s in range(args.seeds)
     ]
     results_dir.mkdir(parents=True, exist_ok=True)

@@ -267,6 +267,8 @@ def test_new_arm_prior_pools_all_posteriors() -> None:
         ("n_prior_samples", 1, r"BanditConfig\.n_prior_samples must be an integer >= 2, got 1"),
         ("max_simulated_steps", True, r"BanditConfig\.max_simulated_steps must be .* got True"),
         ("sampler", "gauss", r"BanditConfig\.sampler must be one of 'logit_normal', 'beta', got"),
+        ("charge_z", -1.0, r"BanditConfig\.charge_z must be finite and >= 0, got -1\.0"),
+        ("charge_z", float("nan"), r"BanditConfig\.charge_z must be .* got nan"),
     ],
 )
 def test_config_validation(field: str, value: object, message: str) -> None:

@@ -6,7 +6,6 @@ import numpy as np
 import pytest
 
 from demoforge.generate.bandit import BanditConfig, BanditState, CostModel, DecisionKind, decide
-from demoforge.generate.bandit.decision import CHARGE_Z
 from demoforge.generate.stats import cost_model, cost_summary
 from demoforge.generate.store import AttemptRecord
 
@@ -28,7 +27,7 @@ def test_stops_adding_when_an_annotation_costs_more_than_it_can_return() -> None
     rate = paper.marginal_rate  # what one more pull returns, late in the run
     assert 0 < rate < 1
     affordable = 0.5 * gain / rate
-    too_dear = 2.0 * (gain + CHARGE_Z * paper.gain_se) / rate
+    too_dear = 2.0 * (gain + FAST.charge_z * paper.gain_se) / rate
     cheap = decide(POOR, 100, np.random.default_rng(0), FAST, annotation_cost=affordable)
     dear = decide(POOR, 100, np.random.default_rng(0), FAST, annotation_cost=too_dear)
     assert cheap.kind is DecisionKind.NEW_ANNOTATION
@@ -50,7 +49,7 @@ def test_a_charge_within_the_estimates_noise_leaves_the_papers_decision() -> Non
     refused_but_for_the_noise = 0
     for seed in range(6):
         paper = decide(near, 30, np.random.default_rng(seed), FAST)
-        cost = 0.9 * CHARGE_Z * paper.gain_se / paper.marginal_rate
+        cost = 0.9 * FAST.charge_z * paper.gain_se / paper.marginal_rate
         charged = decide(near, 30, np.random.default_rng(seed), FAST, annotation_cost=cost)
         assert charged.kind is paper.kind
         gain = paper.e_add - paper.e_t

@@ -12,12 +12,6 @@ from demoforge.generate.bandit.state import BanditConfig, BanditState, require_i
 from demoforge.generate.bandit.thompson import select_arm
 from demoforge.generate.bandit.values import estimate_values, planning_horizon
 
-# The cost-aware rule overrides the paper's "add" only where the virtual runs tell the
-# annotation's shortfall from their own noise: by more than this many standard errors.
-# Below that, a charge shifts decisions the estimate cannot resolve, and the runs that
-# lose by it are the ones that stop searching just before a rare good annotation.
-CHARGE_Z = 2.0
-
 
 class DecisionKind(StrEnum):
     """What :func:`decide` tells the caller to do next."""
@@ -69,8 +63,8 @@ def decide(
     ``annotation_cost`` ``c`` > 0 (in rollouts, from
     :class:`~demoforge.generate.bandit.cost.CostModel`) makes the rule cost-aware: new iff
     ``E_add > E_T(P) + max(0, c r - z σ)``, ``r`` the successes one more pull returns at the
-    end of the horizon, ``σ`` the standard error of ``E_add - E_T(P)`` and ``z`` =
-    :data:`CHARGE_Z`: the annotation must add more than ``c`` more pulls would, by more than
+    end of the horizon, ``σ`` the standard error of ``E_add - E_T(P)`` and ``z`` the
+    config's ``charge_z``: the annotation must add more than ``c`` more pulls would, by more than
     the estimate's own noise. At 0, or a charge within the noise, it is the paper's rule.
     """
     require_int("decide", "n_remaining_successes", n_remaining_successes, 1)
@@ -97,7 +91,8 @@ def decide(
     est = estimate_values(state, horizon, rng, config)
     e_add = est.e_add(p_add)
     gain_se = est.gain_se(p_add)
-    charge = max(0.0, annotation_cost * est.marginal_rate - CHARGE_Z * gain_se)
+    z = (config or BanditConfig()).charge_z
+    charge = max(0.0, annotation_cost * est.marginal_rate - z * gain_se)
     new = e_add > est.e_t + charge
     return Decision(
         kind=DecisionKind.NEW_ANNOTATION if new else DecisionKind.PULL,

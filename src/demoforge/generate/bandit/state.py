@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 from dataclasses import dataclass
 from enum import StrEnum
@@ -55,17 +56,26 @@ class BanditConfig:
             ``T - cap`` steps are extrapolated at each run's mean reward over its last
             ``max(1, cap // 10)`` steps (slightly conservative: the reward still rises).
         sampler: how the virtual runs sample posteriors; see :class:`VirtualSampler`.
+        charge_z: the cost-aware rule overrides the paper's "add" only where the virtual
+            runs tell an annotation's shortfall from their own noise, by more than this many
+            standard errors of ``E_add - E_T``. Below that a charge shifts decisions the
+            estimate cannot resolve, and the runs that lose by it are those that stop
+            searching just before a rare good annotation (bandit.md). 0: the bare charge.
     """
 
     n_virtual_runs: int = 1000
     n_prior_samples: int = 200
     max_simulated_steps: int = 1000
     sampler: VirtualSampler = VirtualSampler.LOGIT_NORMAL
+    charge_z: float = 2.0
 
     def __post_init__(self) -> None:
         require_int("BanditConfig", "n_virtual_runs", self.n_virtual_runs, 1)
         require_int("BanditConfig", "n_prior_samples", self.n_prior_samples, 2)
         require_int("BanditConfig", "max_simulated_steps", self.max_simulated_steps, 1)
+        z = self.charge_z
+        if isinstance(z, bool) or not isinstance(z, int | float) or not 0 <= z < math.inf:
+            raise ValueError(f"BanditConfig.charge_z must be finite and >= 0, got {z!r}")
         try:
             sampler = VirtualSampler(self.sampler)
         except ValueError:
