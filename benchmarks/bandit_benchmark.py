@@ -444,6 +444,25 @@ def render(
     return "\n".join(lines)
 
 
+def runs_of(
+    results: list[RunResult], method: str, population: str, cost: float = 0.0, z: float = 0.0
+) -> list[RunResult]:
+    """One cell's runs by seed: the paper's (``full``) or the cost-aware rule's at ``cost``
+    and ``charge_z`` ``z``."""
+    if method == "full":
+        cell = [r for r in results if (r.method, r.population) == ("full", population)]
+    else:
+        cell = [r for r in results if (r.method, r.population, r.annotation_cost, r.charge_z)
+                == (method, population, cost, z)]  # fmt: skip
+    return sorted(cell, key=lambda r: r.seed)
+
+
+def paired_change(aware: list[RunResult], paper: list[RunResult], cost: float) -> list[float]:
+    """Each seed's change of cost per success [%], the cost-aware rule against the paper's."""
+    return [100 * (o.cost_per_success(cost) / t.cost_per_success(cost) - 1)
+            for o, t in zip(aware, paper, strict=True)]  # fmt: skip
+
+
 def cost_table(
     args: argparse.Namespace,
     results: list[RunResult],
@@ -478,21 +497,16 @@ def cost_table(
     cheap: list[int] = []  # per seed where an annotation costs less than a rollout: 1 if differ
     worst_loss = 0.0
     for population in POPULATIONS:
-        paper = sorted((r for r in results if (r.method, r.population) == ("full", population)),
-                       key=lambda r: r.seed)  # fmt: skip
+        paper = runs_of(results, "full", population)
         for name, model in prices.items():
             cost = model.annotation_cost
-            aware = sorted(
-                (r for r in results if (r.method, r.population, r.annotation_cost, r.charge_z)
-                 == ("cost_aware", population, cost, BanditConfig().charge_z)),
-                key=lambda r: r.seed,
-            )  # fmt: skip
+            aware = runs_of(results, "cost_aware", population, cost, BanditConfig().charge_z)
             if not aware:
                 continue
             usd = model.usd(model.rollout_cost_s)
             ours = [usd * r.cost_per_success(cost) for r in aware]
             theirs = [usd * r.cost_per_success(cost) for r in paper]
-            change = [100 * (o / t - 1) for o, t in zip(ours, theirs, strict=True)]
+            change = paired_change(aware, paper, cost)
             error = statistics.stdev(change) / math.sqrt(len(change)) if len(change) > 1 else 0.0
             changes.append((statistics.mean(change), error))
             if cost < 1:
@@ -559,19 +573,13 @@ def noise_allowance_table(
              if model.annotation_cost < 1}  # fmt: skip
     rows = []
     for population in POPULATIONS:
-        paper = sorted((r for r in results if (r.method, r.population) == ("full", population)),
-                       key=lambda r: r.seed)  # fmt: skip
+        paper = runs_of(results, "full", population)
         for name, cost in cheap.items():
             for z in sorted({r.charge_z for r in results if r.method == "cost_aware"}):
-                aware = sorted(
-                    (r for r in results if (r.method, r.population, r.annotation_cost, r.charge_z)
-                     == ("cost_aware", population, cost, z)),
-                    key=lambda r: r.seed,
-                )  # fmt: skip
+                aware = runs_of(results, "cost_aware", population, cost, z)
                 if not aware:
                     continue
-                change = [100 * (o.cost_per_success(cost) / t.cost_per_success(cost) - 1)
-                          for o, t in zip(aware, paper, strict=True)]  # fmt: skip
+                change = paired_change(aware, paper, cost)
                 error = statistics.stdev(change) / math.sqrt(len(change))
                 rows.append(
                     f"| {population} | {name} | {z:g} | {statistics.mean(change):+.2f} ± "
