@@ -87,12 +87,12 @@ def decide(
             prior_beta=nan,
             annotation_cost=annotation_cost,
         )
+    config = config or BanditConfig()
     horizon = planning_horizon(state, n_remaining_successes)
     est = estimate_values(state, horizon, rng, config)
     e_add = est.e_add(p_add)
     gain_se = est.gain_se(p_add)
-    z = (config or BanditConfig()).charge_z
-    charge = max(0.0, annotation_cost * est.marginal_rate - z * gain_se)
+    charge = max(0.0, annotation_cost * est.marginal_rate - config.charge_z * gain_se)
     new = e_add > est.e_t + charge
     return Decision(
         kind=DecisionKind.NEW_ANNOTATION if new else DecisionKind.PULL,
