@@ -200,11 +200,11 @@ def _collisions(actions: NDArray[np.float64], geometry: PlanGeometry) -> list[Vi
             exempt = carried
         else:  # the fingers may touch what the next close command will grasp
             later = closes[closes >= t]
-            if len(later) and int(later[0]) not in upcoming:  # boxes stand still till then
-                upcoming[int(later[0])] = _grasped(
-                    tools[int(later[0])].position, boxes, geometry.finger_radius
-                )
-            exempt = upcoming[int(later[0])] if len(later) else None
+            if len(later):
+                close = int(later[0])
+                if close not in upcoming:  # the boxes stand still till then
+                    upcoming[close] = _grasped(tools[close].position, boxes, geometry.finger_radius)
+                exempt = upcoming[close]
         for name, box in boxes.items():
             if name == exempt:
                 continue
