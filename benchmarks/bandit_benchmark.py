@@ -189,8 +189,9 @@ class RunResult:
 
     @property
     def key(self) -> RunKey:
-        return (self.method, self.population, self.seed, self.successes,
-                round(self.annotation_cost, 6), self.k, self.max_steps, self.charge_z)  # fmt: skip
+        config = BanditConfig(self.k, max_simulated_steps=self.max_steps, charge_z=self.charge_z)
+        return job_key(Job(self.method, self.population, self.seed, self.successes, config,
+                           self.annotation_cost))  # fmt: skip
 
     def cost_per_success(self, cost: float) -> float:
         """Rollouts plus annotations at ``cost`` rollouts each, per success."""
@@ -457,10 +458,15 @@ def runs_of(
     return sorted(cell, key=lambda r: r.seed)
 
 
-def paired_change(aware: list[RunResult], paper: list[RunResult], cost: float) -> list[float]:
-    """Each seed's change of cost per success [%], the cost-aware rule against the paper's."""
-    return [100 * (o.cost_per_success(cost) / t.cost_per_success(cost) - 1)
-            for o, t in zip(aware, paper, strict=True)]  # fmt: skip
+def paired_change(
+    aware: list[RunResult], paper: list[RunResult], cost: float
+) -> tuple[list[float], float, float]:
+    """Each seed's change of cost per success [%], the cost-aware rule against the paper's;
+    their mean and its standard error."""
+    change = [100 * (o.cost_per_success(cost) / t.cost_per_success(cost) - 1)
+              for o, t in zip(aware, paper, strict=True)]  # fmt: skip
+    error = statistics.stdev(change) / math.sqrt(len(change)) if len(change) > 1 else 0.0
+    return change, statistics.mean(change), error
 
 
 def cost_table(
@@ -506,9 +512,8 @@ def cost_table(
             usd = model.usd(model.rollout_cost_s)
             ours = [usd * r.cost_per_success(cost) for r in aware]
             theirs = [usd * r.cost_per_success(cost) for r in paper]
-            change = paired_change(aware, paper, cost)
-            error = statistics.stdev(change) / math.sqrt(len(change)) if len(change) > 1 else 0.0
-            changes.append((statistics.mean(change), error))
+            change, mean, error = paired_change(aware, paper, cost)
+            changes.append((mean, error))
             if cost < 1:
                 cheap += [c != 0 for c in change]
             loss = statistics.mean(r.success_rate for r in paper) - statistics.mean(
@@ -517,7 +522,7 @@ def cost_table(
             worst_loss = max(worst_loss, loss)
             lines.append(
                 f"| {population} | {name} | {cost:.3g} | {dollars(theirs)} | "
-                f"{dollars(ours)} | {statistics.mean(change):+.2f} ± {error:.2f} | "
+                f"{dollars(ours)} | {mean:+.2f} ± {error:.2f} | "
                 f"{sum(c != 0 for c in change)} / {len(change)} | "
                 f"{mean_std([F_CALLS * r.annotations for r in paper], 1)} | "
                 f"{mean_std([F_CALLS * r.annotations for r in aware], 1)} | "
@@ -579,10 +584,9 @@ def noise_allowance_table(
                 aware = runs_of(results, "cost_aware", population, cost, z)
                 if not aware:
                     continue
-                change = paired_change(aware, paper, cost)
-                error = statistics.stdev(change) / math.sqrt(len(change))
+                change, mean, error = paired_change(aware, paper, cost)
                 rows.append(
-                    f"| {population} | {name} | {z:g} | {statistics.mean(change):+.2f} ± "
+                    f"| {population} | {name} | {z:g} | {mean:+.2f} ± "
                     f"{error:.2f} | {sum(c != 0 for c in change)} / {len(change)} | "
                     f"{sum(c < 0 for c in change)} | {sum(c > 10 for c in change)} | "
                     f"{max(change):+.1f} |"
