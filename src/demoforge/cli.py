@@ -86,6 +86,7 @@ def _root(
 JsonFlag = Annotated[
     bool, typer.Option("--json", help="Print machine-readable JSON instead of a table.")
 ]
+ForceFlag = Annotated[bool, typer.Option("--force", help="Replace an existing output file.")]
 
 
 def _progress(*, quiet: bool = False) -> Any:
@@ -335,9 +336,7 @@ def record(
     masks: MasksFrom = "models",
     detector: DetectorModel = None,
     segmenter: SegmenterModel = None,
-    force: Annotated[
-        bool, typer.Option("--force", help="Replace an existing output file.")
-    ] = False,
+    force: ForceFlag = False,
     robot_arm: RobotArm = None,
 ) -> None:
     """Record source demos: scripted expert demos, an imported trajectory, or an RGB-D episode."""
@@ -923,6 +922,7 @@ def render(
     workers: Annotated[
         int, typer.Option("--workers", "-w", min=1, help="Processes drawing demos in parallel.")
     ] = 1,
+    force: ForceFlag = False,
 ) -> None:
     """Draw a camera's images into a copy of a dataset, by replaying each demo.
 
@@ -939,7 +939,13 @@ def render(
         view = _config(CameraView.parse, camera, camera_pose, fov=fov, width=size, height=size)
     with _counting(f"drawing {camera} for {dataset.name}") as on_demo:
         n_demos = render_dataset(
-            dataset, output, view, size=(size, size), workers=workers, on_demo=on_demo
+            dataset,
+            output,
+            view,
+            size=(size, size),
+            workers=workers,
+            force=force,
+            on_demo=on_demo,
         )
     out.print(
         f"drew {camera} ({size}x{size}) for {counted(n_demos, 'demo')} -> {output}", markup=False
@@ -979,7 +985,7 @@ def video(
     camera: Annotated[
         str | None, typer.Option("--camera", help="Camera to show (default: the first).")
     ] = None,
-    force: Annotated[bool, typer.Option("--force", help="Replace an existing file.")] = False,
+    force: ForceFlag = False,
 ) -> None:
     """Write a demo's stored camera images as a video (mp4; GIF without imageio-ffmpeg)."""
     from demoforge.report.video import write_demo_video

@@ -111,6 +111,18 @@ def test_the_dataset_itself_is_never_the_output(runs: dict[str, Path]) -> None:
     assert _bytes(runs["plain"]) == before
 
 
+def test_an_existing_output_is_replaced_only_with_force(
+    runs: dict[str, Path], tmp_path: Path
+) -> None:
+    out = tmp_path / "existing.hdf5"
+    out.write_bytes(b"a file of the user's")
+    assert_one_error_line(run_cli("render", runs["plain"], "--out", out), "pass --force")
+    assert out.read_bytes() == b"a file of the user's"
+    result = run_cli("render", runs["plain"], "--out", out, "--force")
+    assert result.returncode == 0, result.stderr
+    assert len(_images(out, "overview")) == 3
+
+
 def test_images_change_no_decision_of_the_run(runs: dict[str, Path]) -> None:
     """The same seed with and without --images: the same attempts, outcomes and actions."""
     from demoforge.data.hdf5_layout import iter_demos

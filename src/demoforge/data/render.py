@@ -39,15 +39,19 @@ def render_dataset(
     *,
     size: tuple[int, int] = (128, 128),
     workers: int = 1,
+    force: bool = False,
     on_demo: Callable[[int, int], None] | None = None,
 ) -> int:
     """Write ``out``: the demos of ``path`` with ``camera``'s images; return how many demos.
 
     ``camera`` is a camera the task names, drawn at ``size`` (width, height) [px], or a
-    :class:`CameraView` (its own size). ``on_demo(done, total)`` follows the progress.
+    :class:`CameraView` (its own size). An existing ``out`` is replaced only with ``force``.
+    ``on_demo(done, total)`` follows the progress.
     """
     if out.resolve() == path.resolve():
         raise DatasetError(f"--out must be a new file: {path} itself is never changed")
+    if out.exists() and not force:
+        raise DatasetError(f"{out} exists; pass --force to replace it")
     if workers < 1:
         raise ValueError(f"workers must be at least 1, got {workers}")
     summary = dataset_summary(path)
