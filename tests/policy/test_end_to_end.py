@@ -76,6 +76,17 @@ def test_same_seed_same_weights_and_no_silent_overwrite(
         )
 
 
+def test_too_few_demos_says_how_to_extend_the_run(stack_run: Path, tmp_path: Path) -> None:
+    """The README's quick start makes 20 demos and its train asks for 100: say what to run."""
+    data = stack_run / "demos.hdf5"
+    with pytest.raises(PolicyError) as raised:
+        train_policy(TrainConfig(data=data, out=tmp_path / "x", num_demos=9, epochs=1))
+    message = str(raised.value)
+    assert "holds 4 successful demos of 'stack'; training asked for 9" in message
+    assert "--num-demos 4" in message
+    assert f"--out {stack_run} --num-demos 9 --resume" in message
+
+
 def test_feedforward_plan_reproduces_the_generated_demo(stack_run: Path) -> None:
     best = RunFolder(stack_run).best_annotation()
     demo = next(

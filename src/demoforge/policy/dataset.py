@@ -13,6 +13,7 @@ import dataclasses
 import os
 from collections.abc import Sequence
 from dataclasses import dataclass
+from pathlib import Path
 from typing import NamedTuple
 
 import numpy as np
@@ -34,9 +35,12 @@ def load_training_demos(path: str | os.PathLike[str], num_demos: int | None) -> 
     available = sum(record.success is not False for record in summary.demos)
     wanted = available if num_demos is None else num_demos
     if available == 0 or wanted > available:
+        fewer = f"train on fewer (--num-demos {available}), or " if available else ""
         raise PolicyError(
             f"{path} holds {available} successful demos of {summary.env_name!r}; "
-            f"training asked for {wanted}"
+            f"training asked for {wanted}: {fewer}make more (a run's demos grow with "
+            f"demoforge generate ... --out {Path(path).parent} --num-demos {max(wanted, 1)} "
+            "--resume)"
         )
     demos: list[Demo] = []
     for demo in iter_demos(path):
