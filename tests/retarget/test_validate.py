@@ -2,16 +2,23 @@
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
+from numpy.typing import ArrayLike, NDArray
 
-from demoforge.core import Pose
+from demoforge.core import Observation, Pose, Scene
 from demoforge.data.hdf5_layout import iter_demos
 from demoforge.envs import make_env
-from demoforge.envs.registry import task_names
+from demoforge.envs.base import PlanShaped
+from demoforge.envs.blocks.tasks import StackEnv
+from demoforge.envs.checker import check_task
+from demoforge.envs.registry import TASKS as TASKS_BY_NAME
+from demoforge.envs.registry import simulator_installed, task_names, task_spec
 from demoforge.geometry.boxes import Box, PlanGeometry
 from demoforge.retarget.validate import ViolationKind, check_plan, dwell_steps
 
@@ -128,9 +135,20 @@ TASKS = [pytest.param(t, marks=pytest.mark.slow) if t.endswith("-d1") else t for
 def test_every_tasks_recorded_source_demo_passes_and_a_bad_plan_does_not(
     task: str, source_file: Callable[[str, int], Path]
 ) -> None:
-    (demo,) = iter_demos(source_file(task, 0))
+    _check_recorded_source_demo_and_bad_plans(task, source_file)
+
+
+def _check_recorded_source_demo_and_bad_plans(
+    task: str, source_file: Callable[[str, int], Path]
+) -> None:
+    spec = task_spec(task)
+    if not simulator_installed(spec):
+        pytest.skip(f"{spec.simulator} is not installed")
     env = make_env(task, render_on_reset=False)
     try:
+        if not isinstance(env, PlanShaped):  # optional: such a task goes unchecked
+            pytest.skip(f"{task} has no shapes for the plan validator")
+        (demo,) = iter_demos(source_file(task, 0))
         env.reset_to(demo.scene)
         geometry = env.plan_geometry()
         assert check_plan(demo.actions, geometry) == ()
@@ -142,3 +160,51 @@ def test_every_tasks_recorded_source_demo_passes_and_a_bad_plan_does_not(
         assert ViolationKind.BELOW_TABLE in {v.kind for v in check_plan(low, geometry)}
     finally:
         env.close()
+
+
+class WithoutShapes:
+    """A minimal plugin task: the stack world behind the TaskEnv methods alone, no shapes."""
+
+    def __init__(self, **kwargs: Any) -> None:
+        self._env = StackEnv(**kwargs)
+        self._env.spec = self.spec = WITHOUT_SHAPES  # its scenes are of this task
+
+    @property
+    def scene(self) -> Scene:
+        return self._env.scene
+
+    def reset(self, seed: int | None = None) -> Observation:
+        return self._env.reset(seed)
+
+    def reset_to(self, scene: Scene) -> Observation:
+        return self._env.reset_to(scene)
+
+    def step(self, action: ArrayLike) -> Observation:
+        return self._env.step(action)
+
+    def is_success(self) -> bool:
+        return self._env.is_success()
+
+    def success_report(self) -> dict[str, bool]:
+        return self._env.success_report()
+
+    def render(self, camera: str = "overview") -> NDArray[np.uint8]:
+        return self._env.render(camera)
+
+    def close(self) -> None:
+        self._env.close()
+
+
+WITHOUT_SHAPES = dataclasses.replace(
+    task_spec("stack"), name="without-shapes", entry_point=f"{__name__}:WithoutShapes"
+)
+
+
+def test_a_task_without_the_validators_shapes_is_skipped_not_failed(
+    monkeypatch: pytest.MonkeyPatch, source_file: Callable[[str, int], Path]
+) -> None:
+    """plan_geometry is optional (the CLI says so and checks nothing), as a plugin may lack it."""
+    monkeypatch.setitem(TASKS_BY_NAME, WITHOUT_SHAPES.name, WITHOUT_SHAPES)
+    assert check_task(WITHOUT_SHAPES.name) == WITHOUT_SHAPES  # a task in every other respect
+    with pytest.raises(pytest.skip.Exception, match="no shapes for the plan validator"):
+        _check_recorded_source_demo_and_bad_plans(WITHOUT_SHAPES.name, source_file)

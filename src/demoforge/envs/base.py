@@ -14,6 +14,7 @@ from demoforge.core.camera import CameraView
 from demoforge.core.hand_spec import ExpertSpec
 from demoforge.core.seeding import np_random
 from demoforge.errors import SceneError, UnknownArmError
+from demoforge.geometry.boxes import PlanGeometry
 from demoforge.text import did_you_mean
 
 
@@ -166,6 +167,19 @@ class Redrawable(Protocol):
 
     def render_view(self, view: CameraView) -> NDArray[np.uint8]:
         """An RGB image ``(view.height, view.width, 3)`` from a camera the task does not name."""
+        ...
+
+
+@runtime_checkable
+class PlanShaped(Protocol):
+    """An env that gives the plan validator its shapes: optional, as a plugin task may lack it.
+
+    A task without it is generated all the same; ``--validate`` says once that its plans go
+    unchecked.
+    """
+
+    def plan_geometry(self) -> PlanGeometry:
+        """The current scene's table, solid objects and fingers [m], and the arm's reach."""
         ...
 
 

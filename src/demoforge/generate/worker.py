@@ -18,7 +18,7 @@ import threading
 import time
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, cast
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -30,7 +30,7 @@ from demoforge.core import Demo, Observation
 from demoforge.core.annotation import Annotation
 from demoforge.data.hdf5_layout import iter_demos
 from demoforge.envs import make_env
-from demoforge.envs.base import TaskEnv
+from demoforge.envs.base import PlanShaped, TaskEnv
 from demoforge.envs.rollout import execute_actions
 from demoforge.errors import DemoforgeError
 from demoforge.generate.causes import moved_before_touched
@@ -260,9 +260,8 @@ class AttemptRunner:
 
     def _plan_geometry(self) -> PlanGeometry | None:
         """The env's shapes for the validator (``None``, said once, when it has none)."""
-        shapes = getattr(self.env, "plan_geometry", None)
-        if shapes is not None:
-            return cast(PlanGeometry, shapes())
+        if isinstance(self.env, PlanShaped):
+            return self.env.plan_geometry()
         # said only to whoever asked for the check: on a robot it is on by default
         if self.settings.validate_plans is not ValidateMode.OFF and not self._unchecked_said:
             log.warning("%s has no shapes for the plan validator: its plans go unchecked",
