@@ -16,9 +16,11 @@ from pathlib import Path
 from typing import Annotated, Any
 
 import typer
+from rich import box
 from rich.console import Console
 from rich.markup import escape
 from rich.table import Table
+from rich.text import Text
 from typer.core import TyperCommand, TyperGroup
 
 from demoforge import __version__
@@ -132,17 +134,14 @@ def tasks(as_json: JsonFlag = False) -> None:
         ]
         out.print_json(json.dumps(rows))
         return
-    table = Table("task", "description", "objects", "steps", "simulator", "arms")
+    # a name is never cut, and the rest wraps in one wide column: a few lines a task at 80
+    table = Table("task", "description", box=box.SIMPLE_HEAD, pad_edge=False)
+    table.columns[0].no_wrap = True
     for s in specs:
         simulator = s.simulator if installed[s.simulator] else f"{s.simulator} (not installed)"
-        table.add_row(
-            s.name,
-            s.description,
-            ", ".join(s.object_names),
-            str(s.step_budget),
-            simulator,
-            ", ".join(s.arms),
-        )
+        facts = f"{simulator}, {s.step_budget} steps; arms: {', '.join(s.arms)}"
+        details = f"{s.description}\nobjects: {', '.join(s.object_names)}\n{facts}"
+        table.add_row(s.name, Text(details), end_section=True)
     out.print(table)
     for simulator in sorted(name for name, ok in installed.items() if not ok):
         how = SIMULATOR_INSTALL.get(simulator, f"pip install {simulator}")

@@ -62,6 +62,21 @@ def test_tasks_say_how_to_install_a_missing_simulator(
     assert "The robosuite tasks need robosuite: bash scripts/install-robosuite.sh" in listing
 
 
+def test_tasks_at_80_columns_show_every_name_whole(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The names a user types (tasks, objects) are never cut, and a task takes a few lines."""
+    from demoforge.envs.registry import task_names, task_spec
+
+    monkeypatch.setenv("COLUMNS", "80")
+    result = run_cli("tasks")
+    assert result.returncode == 0, result.stderr
+    words = set(result.stdout.replace(",", " ").split())
+    specs = [task_spec(name) for name in task_names()]
+    assert {s.name for s in specs} <= words
+    assert {o for s in specs for o in s.object_names} <= words
+    assert "…" not in result.stdout
+    assert len(result.stdout.splitlines()) <= 6 * len(specs) + 3
+
+
 def test_record_inspect_replay(pick_place_file: Path) -> None:
     result = run_cli("inspect", pick_place_file, "--json")
     assert result.returncode == 0, result.stderr
