@@ -54,6 +54,23 @@ def test_report_writes_a_self_contained_page_and_pngs(run_dir: Path) -> None:
     assert ">retarget<" not in config and ">llm<" not in config  # the LLM's unused settings
 
 
+def test_a_run_extended_by_resume_reports_its_new_goal(
+    tmp_path: Path, source_file: Callable[[str, int], Path]
+) -> None:
+    """After ``--resume --num-demos 3`` on a 2-demo run: 3 of 3, and run.json says 3."""
+    run = tmp_path / "run"
+    made = ("generate", "--task", "stack", "--source", source_file("stack", 0), "--out", run)
+    for goal, again in (("2", ()), ("3", ("--resume",))):
+        done = run_cli(*made, "--num-demos", goal, *again)
+        assert done.returncode == 0, done.stderr
+    assert run_cli("report", run).returncode == 0
+    page = (run / "report.html").read_text()
+    assert "3 / 3" in page and "3 / 2" not in page
+    config = page[page.index("<section id='config'>") :]
+    config = config[: config.index("</section>")]
+    assert "<span>num_demos</span><code>3</code>" in config
+
+
 def test_video_has_one_frame_per_step(run_dir: Path) -> None:
     import imageio_ffmpeg
 

@@ -119,6 +119,7 @@ class Generator:
     def _open(self, config: GenerateConfig, resume: bool) -> None:
         if resume:
             self.store.open_existing(config.identity(), keys=RESUME_KEYS, paths=RESUME_PATHS)
+            self.store.write_config(config.to_record())  # e.g. its new --num-demos
         else:
             self.store.create(config.to_record())
         records = self.store.records()

@@ -2,7 +2,9 @@
 
 Layout of ``DIR``:
 
-- ``run.json`` — the run's configuration, written once; ``--resume`` checks it matches.
+- ``run.json`` — the run's configuration. ``--resume`` checks that it names the same run
+  (task, source, seed, ...) and then writes its own settings: a run extended to more demos
+  says so.
 - ``annotations/<id>.json`` — every annotation tried, saved before its first rollout.
 - ``shards/attempt_<n>.hdf5`` — each successful demo, written atomically the moment it
   succeeds (one small file per demo, so memory stays flat and nothing is rewritten).
@@ -153,14 +155,17 @@ class RunStore:
                 f"{self.root} is not empty ({shown}) and holds no run: choose a new --out, "
                 "or empty it first"
             )
-        # run.json first: a run killed before its folders exist can still be resumed
-        write_text_atomic(self.config_path, json.dumps(dict(config), indent=2, sort_keys=True))
+        self.write_config(config)  # first: a run killed before its folders exist can resume
         try:
             self.annotations_dir.mkdir(exist_ok=True)
             self.shards_dir.mkdir(exist_ok=True)
         except OSError as exc:
             raise RunStoreError(f"cannot create the run folder {self.root}: {exc}") from exc
         fsync_directory(self.root)
+
+    def write_config(self, config: Mapping[str, Any]) -> None:
+        """Replace ``run.json`` atomically (a resumed run's settings, once it is opened)."""
+        write_text_atomic(self.config_path, json.dumps(dict(config), indent=2, sort_keys=True))
 
     def open_existing(
         self, config: Mapping[str, Any], *, keys: tuple[str, ...], paths: tuple[str, ...] = ()
