@@ -5,6 +5,8 @@ from __future__ import annotations
 import csv
 import importlib.util
 import json
+import shlex
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -128,6 +130,38 @@ def test_import_trajectory_replays_to_success(pick_place_file: Path, tmp_path: P
     assert result.returncode == 0, result.stderr
     assert "succeeded" in result.stdout
     assert run_cli("replay", out, "--task", "pick-place").returncode == 0
+
+
+REPO = Path(__file__).resolve().parents[2]
+
+
+def test_the_readmes_trajectory_import_runs_as_written(tmp_path: Path) -> None:
+    """The README's command, in a folder holding only the files it names, as shipped."""
+    lines = (REPO / "README.md").read_text().replace("\\\n", " ").splitlines()  # joined
+    (line,) = [
+        line for line in lines
+        if line.startswith("demoforge record --task pick-place --from-trajectory ")
+    ]  # fmt: skip
+    command = shlex.split(line)
+    for flag in ("--from-trajectory", "--scene"):
+        named = Path(command[command.index(flag) + 1])
+        assert (REPO / named).is_file(), f"the README's {flag} {named} does not ship"
+        (tmp_path / named).parent.mkdir(parents=True, exist_ok=True)
+        shutil.copy(REPO / named, tmp_path / named)
+    result = run_cli(*command[1:], cwd=tmp_path)
+    assert result.returncode == 0, result.stderr
+    assert "succeeded" in result.stdout and "NOT" not in result.stdout
+
+
+def test_the_shipped_trajectory_is_remade_by_its_script(tmp_path: Path) -> None:
+    example = REPO / "examples" / "trajectory_import"
+    made = subprocess.run(
+        [sys.executable, example / "make_files.py", "--out", tmp_path],
+        capture_output=True, text=True, timeout=300,
+    )  # fmt: skip
+    assert made.returncode == 0, made.stderr
+    for name in ("traj.csv", "scene.json"):
+        assert (tmp_path / name).read_text() == (example / name).read_text(), name
 
 
 BAD_CSVS = {
