@@ -23,6 +23,7 @@ import json
 import random
 import threading
 import time
+import traceback
 from collections import deque
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
@@ -34,12 +35,16 @@ FAKE_MODELS = ("gpt-4o", "gpt-4o-mini", "fake-local-model")
 
 @dataclass(frozen=True)
 class FakeReply:
-    """One HTTP answer: ``body`` is sent as JSON when it is a dict, verbatim when a str."""
+    """One HTTP answer: ``body`` is sent as JSON when it is a dict, verbatim when a str.
+
+    ``hang_up``: close the connection without answering, as a server that crashed does.
+    """
 
     status: int = 200
     body: dict[str, Any] | str = field(default_factory=dict)
     headers: dict[str, str] = field(default_factory=dict)
     delay_s: float = 0.0
+    hang_up: bool = False
 
 
 @dataclass(frozen=True)
@@ -230,9 +235,21 @@ def _solve(body: dict[str, Any]) -> str:
     return solve(body)
 
 
+def _is_check_probe(body: dict[str, Any]) -> bool:
+    """Whether ``body`` is one of ``demoforge llm-check``'s two probes."""
+    from demoforge.llm.check import Pong, SquareColour
+
+    schema = request_schema(body)
+    return schema is not None and schema.get("title") in (Pong.__name__, SquareColour.__name__)
+
+
 def solver_responder() -> Responder:
-    """Answer demoforge's own queries correctly, by rule (see ``solver.py``): a stand-in."""
-    return lambda body: ok_json(json.loads(_solve(body)))
+    """Answer demoforge's own queries correctly, by rule (see ``solver.py``): a stand-in.
+
+    ``llm-check``'s probes are answered as ``echo`` answers them (it names the red square).
+    """
+    echo = echo_responder()
+    return lambda body: echo(body) if _is_check_probe(body) else ok_json(json.loads(_solve(body)))
 
 
 def half_garbage_responder() -> Responder:
@@ -364,12 +381,19 @@ def _make_handler(server: FakeOpenAIServer) -> type[BaseHTTPRequestHandler]:
 
         def _serve(self, body: dict[str, Any] | None) -> None:
             headers = {k.lower(): v for k, v in self.headers.items()}
-            reply = server.answer(RecordedRequest(self.command, self.path, headers, body))
+            try:
+                reply = server.answer(RecordedRequest(self.command, self.path, headers, body))
+            except Exception as exc:  # a responder's bug: a 500 that says so, as servers do
+                traceback.print_exc()
+                reply = error(500, f"the fake server failed: {type(exc).__name__}: {exc}")
             if reply.delay_s > 0:
                 server.wait(reply.delay_s)
             self._send(reply)
 
         def _send(self, reply: FakeReply) -> None:
+            if reply.hang_up:
+                self.close_connection = True
+                return
             is_json = isinstance(reply.body, dict)
             data = (json.dumps(reply.body) if is_json else str(reply.body)).encode()
             try:

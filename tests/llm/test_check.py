@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import socket
+import subprocess
+import sys
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -13,6 +15,8 @@ from clitools import run_cli
 from demoforge.llm import LLMCheckReport, LLMConfig, LLMModelNotFound, LLMUnavailable, check_llm
 
 from .fake_openai import RESPONDERS, FakeOpenAIServer, FakeReply, error, ok_json
+
+FAKE_SCRIPT = Path(__file__).with_name("fake_openai.py")
 
 Config = Callable[..., LLMConfig]
 
@@ -108,3 +112,50 @@ def test_the_servers_words_are_printed_as_text_not_markup(fake: FakeOpenAIServer
     )  # fmt: skip
     assert done.returncode == 1, done.stderr
     assert words in " ".join(done.stdout.split())
+
+
+def test_llm_check_passes_against_the_readmes_fake_server() -> None:
+    """``python tests/llm/fake_openai.py --port P --mode solve &``, then ``llm-check``."""
+    port = _closed_port()
+    server = subprocess.Popen(
+        [sys.executable, FAKE_SCRIPT, "--port", str(port), "--mode", "solve"],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+    )  # fmt: skip
+    try:
+        assert server.stdout is not None and "Ctrl-C stops it" in server.stdout.readline()
+        url = f"http://127.0.0.1:{port}/v1"
+        done = run_cli("llm-check", "--llm", "gpt-4o", "--llm-base-url", url, cwd=None)
+    finally:
+        server.terminate()
+        _, logged = server.communicate(timeout=10)
+    assert done.returncode == 0, done.stdout + done.stderr
+    assert "text yes, images yes, structured output yes" in " ".join(done.stdout.split())
+    assert "Traceback" not in logged
+
+
+def test_a_server_failing_on_the_request_is_reported_as_reached(
+    fake: FakeOpenAIServer, llm_config: Config
+) -> None:
+    """The fake server answers a responder's exception as HTTP 500 naming it."""
+
+    def fail(body: dict[str, object]) -> FakeReply:
+        raise KeyError("pong")
+
+    fake.responder = fail
+    with pytest.raises(LLMUnavailable) as raised:
+        check_llm(llm_config())
+    message = str(raised.value)
+    assert message.startswith(f"the LLM at {fake.base_url} failed after 1 try: HTTP 500: ")
+    assert "KeyError: 'pong'" in message and "could not reach" not in message
+
+
+def test_a_server_that_hangs_up_is_not_called_unreachable(
+    fake: FakeOpenAIServer, llm_config: Config
+) -> None:
+    fake.responder = lambda body: FakeReply(hang_up=True)
+    with pytest.raises(LLMUnavailable) as raised:
+        check_llm(llm_config())
+    assert str(raised.value) == (
+        f"the LLM at {fake.base_url} failed after 1 try: it closed the connection without "
+        "answering (the server's log may say why)"
+    )

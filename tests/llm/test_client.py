@@ -180,7 +180,7 @@ def test_retries_run_out(
     with pytest.raises(LLMUnavailable) as info:
         _ask(_client(llm_config(max_retries=2)))
     assert str(info.value) == (
-        f"could not reach the LLM at {fake.base_url} after 3 tries: HTTP 500: internal error"
+        f"the LLM at {fake.base_url} failed after 3 tries: HTTP 500: internal error"
     )
     assert len(fake.chat_requests) == 3
     assert "retry 2/2" in caplog.text and SECRET not in caplog.text

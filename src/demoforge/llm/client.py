@@ -264,12 +264,12 @@ class LLMClient:
                 f"name ({where}/models lists what is served) and that base_url ends in /v1"
             )
         if failure.kind is FailureKind.RETRY:
+            tried = counted(tries, "try", "tries")
+            if failure.reached:  # an answer (an error) or a hang-up: the network is fine
+                return LLMUnavailable(f"the LLM at {where} failed after {tried}: {reason}")
             if failure.status is None and "timed out" in reason:
                 reason = f"timed out after {self.config.timeout_s:g} s"
-            return LLMUnavailable(
-                f"could not reach the LLM at {where} after {counted(tries, 'try', 'tries')}: "
-                f"{reason}"
-            )
+            return LLMUnavailable(f"could not reach the LLM at {where} after {tried}: {reason}")
         return LLMRequestError(f"the LLM at {where} rejected the request ({reason})")
 
     def _redact(self, text: str) -> str:

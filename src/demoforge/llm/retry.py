@@ -30,12 +30,17 @@ class FailureKind(StrEnum):
 
 @dataclass(frozen=True)
 class Failure:
-    """A classified failure: ``reason`` is one line of server or transport text."""
+    """A classified failure: ``reason`` is one line of server or transport text.
+
+    ``reached``: the server took the request (it answered with an error, or hung up on it),
+    so the fault is not the network's.
+    """
 
     kind: FailureKind
     reason: str
     status: int | None = None
     retry_after_s: float | None = None
+    reached: bool = False
 
 
 _FORMAT_WORDS = ("response_format", "json_schema", "json schema", "structured output")
@@ -97,24 +102,33 @@ def classify(error: Exception) -> Failure | None:
     if isinstance(error, openai.APITimeoutError):
         return Failure(FailureKind.RETRY, "the request timed out")
     if isinstance(error, openai.APIConnectionError):
-        cause = error.__cause__ or error.__context__
-        detail = server_message(str(cause)) if cause is not None else str(error)
-        return Failure(FailureKind.RETRY, f"connection failed ({detail})")
+        return _connection_failure(error)
     if not isinstance(error, openai.APIStatusError):
         return None
     status = error.status_code
     message = server_message(error.body)
     reason = f"HTTP {status}: {message}" if message else f"HTTP {status}"
     if status in (401, 403):
-        return Failure(FailureKind.AUTH, reason, status)
+        return Failure(FailureKind.AUTH, reason, status, reached=True)
     if status == 404:
-        return Failure(FailureKind.NOT_FOUND, reason, status)
+        return Failure(FailureKind.NOT_FOUND, reason, status, reached=True)
     if status in (422, 501) or (status == 400 and _mentions_format(str(error.body))):
-        return Failure(FailureKind.FORMAT_REJECTED, reason, status)
+        return Failure(FailureKind.FORMAT_REJECTED, reason, status, reached=True)
     if status in (408, 409, 429) or status >= 500:
         wait = retry_after_s(dict(error.response.headers.items()))
-        return Failure(FailureKind.RETRY, reason, status, wait)
-    return Failure(FailureKind.REQUEST, reason, status)
+        return Failure(FailureKind.RETRY, reason, status, wait, reached=True)
+    return Failure(FailureKind.REQUEST, reason, status, reached=True)
+
+
+def _connection_failure(error: Exception) -> Failure:
+    """A transport failure: no connection, or a server that hung up without answering."""
+    cause = error.__cause__ or error.__context__
+    # httpx's RemoteProtocolError, by name: the SDK's transport is httpx or (openai 3) httpx2
+    if type(cause).__name__ == "RemoteProtocolError":  # it read the request, then hung up
+        reason = "it closed the connection without answering (the server's log may say why)"
+        return Failure(FailureKind.RETRY, reason, reached=True)
+    detail = server_message(str(cause)) if cause is not None else str(error)
+    return Failure(FailureKind.RETRY, f"connection failed ({detail})")
 
 
 def _mentions_format(message: str) -> bool:
