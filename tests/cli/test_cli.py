@@ -15,7 +15,7 @@ import h5py
 import numpy as np
 import pytest
 
-from clitools import assert_one_error_line, run_cli
+from clitools import assert_one_error_line, readme_block, run_cli
 from demoforge.data.hdf5_layout import read_demo
 
 
@@ -137,12 +137,8 @@ REPO = Path(__file__).resolve().parents[2]
 
 def test_the_readmes_trajectory_import_runs_as_written(tmp_path: Path) -> None:
     """The README's command, in a folder holding only the files it names, as shipped."""
-    lines = (REPO / "README.md").read_text().replace("\\\n", " ").splitlines()  # joined
-    (line,) = [
-        line for line in lines
-        if line.startswith("demoforge record --task pick-place --from-trajectory ")
-    ]  # fmt: skip
-    command = shlex.split(line)
+    command = shlex.split(readme_block("bash", "--from-trajectory").replace("\\\n", " "))
+    assert command[:4] == ["demoforge", "record", "--task", "pick-place"]
     for flag in ("--from-trajectory", "--scene"):
         named = Path(command[command.index(flag) + 1])
         assert (REPO / named).is_file(), f"the README's {flag} {named} does not ship"

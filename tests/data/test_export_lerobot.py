@@ -10,6 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from clitools import readme_block, run_python
 from demoforge.core.demo import Demo
 from demoforge.data import write_demos
 from demoforge.data.export_common import export_dataset
@@ -119,6 +120,16 @@ def test_lerobot_loads_the_export(tmp_path: Path, source: Path, demos: list[Demo
     )
     provenance = json.loads((out / "meta" / "demoforge.json").read_text())
     assert [e["num_frames"] for e in provenance["episodes"]] == [5, 9, 7]
+
+
+def test_the_readmes_lerobot_snippet_runs_silently(tmp_path: Path, source: Path) -> None:
+    """Verbatim, on an export where it looks: the shapes, and nothing on stderr."""
+    pytest.importorskip("lerobot")
+    export_dataset(source, tmp_path / "export" / "stack-lerobot", "lerobot")
+    done = run_python(readme_block("python", "LeRobotDataset"), tmp_path)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.split() == ["3", "torch.Size([9])", "torch.Size([8])"]
+    assert done.stderr == ""
 
 
 def test_the_loader_imports_after_perception_hid_a_broken_torchvision() -> None:

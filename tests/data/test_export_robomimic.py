@@ -11,6 +11,7 @@ import h5py
 import numpy as np
 import pytest
 
+from clitools import readme_block, run_python
 from demoforge.core.demo import Demo
 from demoforge.data import iter_demos, write_demos
 from demoforge.data.export_common import export_dataset
@@ -172,3 +173,14 @@ def test_cli_exports_a_run_folder(tmp_path: Path, source: Path) -> None:
     assert result.returncode == 0, result.stderr
     assert f"exported {N_DEMOS} episodes" in result.stdout
     assert (tmp_path / "o" / "demos.hdf5").is_file()
+
+
+def test_the_readmes_robomimic_snippet_runs_silently(tmp_path: Path, source: Path) -> None:
+    """Verbatim, on an export where it looks: its samples, and nothing on stderr at exit."""
+    pytest.importorskip("robomimic", reason="robomimic's loader: scripts/install-robomimic.sh")
+    pytest.importorskip("termcolor", reason="robomimic's loader: scripts/install-robomimic.sh")
+    export_dataset(source, tmp_path / "export" / "stack-robomimic", "robomimic")
+    done = run_python(readme_block("python", "SequenceDataset"), tmp_path)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.splitlines()[-1].endswith(" (10, 8)")
+    assert done.stderr == ""
