@@ -9,6 +9,7 @@ import shlex
 import shutil
 import subprocess
 import sys
+from collections.abc import Callable
 from pathlib import Path
 
 import h5py
@@ -199,6 +200,23 @@ def test_scene_missing_an_object(tmp_path: Path) -> None:
     )
     assert_one_error_line(result, "goal_region")
     assert not out.exists()
+
+
+def test_a_demo_missing_its_actions_is_refused_by_inspect_replay_and_generate(
+    source_file: Callable[[str, int], Path], tmp_path: Path
+) -> None:
+    damaged = tmp_path / "damaged.hdf5"
+    shutil.copy(source_file("stack", 0), damaged)
+    with h5py.File(damaged, "a") as f:
+        del f["data/demo_0/actions"]
+    missing = "demo 'demo_0' has no dataset 'actions'"
+    assert_one_error_line(run_cli("inspect", damaged), missing)
+    assert_one_error_line(run_cli("replay", damaged, "--task", "stack"), missing)
+    run = tmp_path / "run"
+    generated = run_cli("generate", "--task", "stack", "--source", damaged, "--num-demos", "1",
+                        "--out", run)  # fmt: skip
+    assert_one_error_line(generated, missing)
+    assert not run.exists()
 
 
 def test_unknown_task(tmp_path: Path) -> None:

@@ -15,7 +15,7 @@ import pytest
 from demoforge.data import dataset_summary, iter_demos, read_demo, write_demos
 from demoforge.errors import DatasetError
 
-from .factories import make_demo
+from .factories import make_demo, write_mimicgen_source
 
 READERS: dict[str, Callable[[Path], Any]] = {
     "read_demo": lambda path: read_demo(path, 0),
@@ -149,6 +149,38 @@ def test_demo_missing_datagen_dataset(dataset: Path, key: str) -> None:
         del f[f"data/demo_0/datagen_info/{key}"]
     with pytest.raises(DatasetError, match=f"demo 'demo_0' has no dataset '{key}'"):
         read_demo(dataset, 0)
+
+
+DEMO_DATASETS = (
+    "actions", "obs/robot0_eef_pos", "obs/robot0_eef_quat", "obs/robot0_gripper_qpos",
+    "obs/object", "datagen_info/eef_pose", "datagen_info/target_pose",
+    "datagen_info/gripper_action", "datagen_info/object_poses/cube", "rewards", "dones",
+)  # fmt: skip
+
+
+@readers
+@pytest.mark.parametrize("key", DEMO_DATASETS)
+def test_every_dataset_a_demo_must_have_is_checked_on_opening(
+    dataset: Path, key: str, reader: Callable[[Path], Any]
+) -> None:
+    with h5py.File(dataset, "a") as f:
+        del f[f"data/demo_0/{key}"]
+    first, _, rest = key.partition("/")  # named within its top group, as every read names it
+    folder, name = ("/data/demo_0/" + first, rest) if rest else ("/data/demo_0", key)
+    with pytest.raises(DatasetError) as raised:
+        reader(dataset)
+    message = str(raised.value)
+    assert "\n" not in message and str(dataset) in message
+    assert f"demo 'demo_0' has no dataset '{name}' (in group '{folder}')" in message
+
+
+def test_a_mimicgen_source_must_have_its_actions(tmp_path: Path) -> None:
+    path = tmp_path / "source.hdf5"
+    write_mimicgen_source(path, np.random.default_rng(3))
+    with h5py.File(path, "a") as f:
+        del f["data/demo_0/actions"]
+    with pytest.raises(DatasetError, match="demo 'demo_0' has no dataset 'actions'"):
+        dataset_summary(path)
 
 
 def test_bad_pose_values(dataset: Path) -> None:

@@ -19,7 +19,9 @@ The group layout (``T`` steps, ``n`` objects)::
     └── dones                     (T,) int64    1 on the last step
 
 Reading uses ``datagen_info`` (not ``actions``), so MimicGen source files, whose
-``actions`` are 7-dim OSC deltas, read into the same absolute 8-dim actions.
+``actions`` are 7-dim OSC deltas, read into the same absolute 8-dim actions. A demo must hold
+every dataset above but the images (:func:`check_demo_datasets`); a MimicGen source (no
+``scene`` attr) its ``actions`` and ``datagen_info``.
 """
 
 from __future__ import annotations
@@ -45,6 +47,17 @@ MIMICGEN_SOURCE = "mimicgen"
 # The most one array of a demo may take when read (a 1000-step demo with two 256x256 cameras
 # stores 393 MB of images): a file that declares more is refused before anything is allocated.
 MAX_DATASET_BYTES = 2 * 2**30
+
+
+# What every demo holds (relative to its group); each object's poses come on top.
+SOURCE_DATASETS = (
+    "actions", "datagen_info/eef_pose", "datagen_info/target_pose", "datagen_info/gripper_action",
+)  # fmt: skip
+# ... and what demoforge writes besides, required of its own demos (those with a scene)
+WRITTEN_DATASETS = (
+    *SOURCE_DATASETS, "obs/robot0_eef_pos", "obs/robot0_eef_quat", "obs/robot0_gripper_qpos",
+    "obs/object", "rewards", "dones",
+)  # fmt: skip
 
 
 def pos_quat_to_matrices(pos_quat: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -134,10 +147,34 @@ def attr_text(node: h5py.HLObject, key: str) -> str | None:
     return str(value)
 
 
+def _no_dataset(where: str, folder: str, key: str) -> DatasetError:
+    return DatasetError(f"{where} has no dataset {key!r} (in group {folder!r})")
+
+
+def check_demo_datasets(group: h5py.Group, where: str) -> None:
+    """Raise a :class:`DatasetError` naming the first dataset the demo ``group`` lacks.
+
+    Every demo needs :data:`SOURCE_DATASETS` and each object's poses; one demoforge wrote
+    (it has a ``scene``) all of :data:`WRITTEN_DATASETS`. Only names are looked up.
+    """
+    if not isinstance(group.get("datagen_info"), h5py.Group):
+        raise DatasetError(
+            f"{where} has no 'datagen_info' group; demoforge reads poses from it "
+            "(prepare robomimic files with MimicGen's prepare_src_dataset.py)"
+        )
+    required = WRITTEN_DATASETS if "scene" in group.attrs else SOURCE_DATASETS
+    poses = [f"datagen_info/object_poses/{name}" for name in read_object_names(group)]
+    for path in (*required, *poses):
+        if not isinstance(group.get(path), h5py.Dataset):  # named as _dataset names it
+            first, _, rest = path.partition("/")  # key within its top group: obs, datagen_info
+            folder, key = (f"{group.name}/{first}", rest) if rest else (group.name, first)
+            raise _no_dataset(where, folder, key)
+
+
 def _dataset(group: h5py.Group, key: str, where: str) -> NDArray[Any]:
     item = group.get(key)
     if not isinstance(item, h5py.Dataset):
-        raise DatasetError(f"{where} has no dataset {key!r} (in group {group.name!r})")
+        raise _no_dataset(where, group.name, key)
     size = int(np.prod(item.shape, dtype=np.float64)) * item.dtype.itemsize  # no overflow
     if size > MAX_DATASET_BYTES:
         raise DatasetError(
@@ -204,12 +241,8 @@ def _images(group: h5py.Group, where: str) -> dict[str, NDArray[Any]]:
 
 def read_demo_group(group: h5py.Group, env_name: str, where: str) -> Demo:
     """Decode one demo group; ``where`` (file and demo) prefixes every error message."""
-    info = group.get("datagen_info")
-    if not isinstance(info, h5py.Group):
-        raise DatasetError(
-            f"{where} has no 'datagen_info' group; demoforge reads poses from it "
-            "(prepare robomimic files with MimicGen's prepare_src_dataset.py)"
-        )
+    check_demo_datasets(group, where)
+    info = group["datagen_info"]
     eef = _pose_matrices(info, "eef_pose", where)
     target = _pose_matrices(info, "target_pose", where)
     commands = _dataset(info, "gripper_action", where).astype(np.float64).reshape(len(target), -1)

@@ -32,6 +32,7 @@ from demoforge.core.demo import Demo
 from demoforge.data.hdf5_codec import (
     IMAGE_SUFFIX,
     attr_text,
+    check_demo_datasets,
     read_demo_group,
     read_object_names,
     read_source,
@@ -112,6 +113,13 @@ def _read(data: h5py.Group, name: str, env_name: str, path: str | os.PathLike[st
         return read_demo_group(data[name], env_name, where)
 
 
+def _check(data: h5py.Group, name: str, path: str | os.PathLike[str]) -> None:
+    """Every dataset demo ``name`` must have is there (names only: nothing is read)."""
+    where = f"dataset {path}, demo {name!r}"
+    with _as_dataset_error(where):
+        check_demo_datasets(data[name], where)
+
+
 def read_demo(path: str | os.PathLike[str], index: int) -> Demo:
     """Read the ``index``-th demo (in ``demo_<i>`` order) of the dataset at ``path``."""
     with _open_data(path) as data:
@@ -130,6 +138,8 @@ def iter_demos(path: str | os.PathLike[str]) -> Iterator[Demo]:
     with _open_data(path) as data:
         names = _demo_names(data)
         env_name = _env_args(data, path)["env_name"]
+        for name in names:
+            _check(data, name, path)
     return _iter_demos(path, names, env_name)
 
 
@@ -233,6 +243,7 @@ def dataset_summary(path: str | os.PathLike[str]) -> DatasetSummary:
     with _open_data(path) as data, _as_dataset_error(f"dataset {path}"):
         env_name = _env_args(data, path)["env_name"]
         for name in _demo_names(data):
+            _check(data, name, path)
             group = data[name]
             records.append(
                 DemoRecord(name, _num_samples(group), read_success(group), read_source(group))
