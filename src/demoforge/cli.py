@@ -148,6 +148,20 @@ def tasks(as_json: JsonFlag = False) -> None:
         out.print(f"The {simulator} tasks need {simulator}: {how}", highlight=False, markup=False)
 
 
+@command("check-task")
+def check_task_command(
+    task: Annotated[
+        str,
+        typer.Argument(help="A task name, or package.module:Name of a task of yours."),
+    ],
+) -> None:
+    """Check a task the way demoforge uses it: say it is ready, or list everything it lacks."""
+    from demoforge.envs.checker import CHECKED, check_task
+
+    spec = check_task(task)
+    out.print(f"task {spec.name!r} is ready: it passes every check ({CHECKED})", markup=False)
+
+
 def _task_name(name: str) -> str:
     """A task's registered name, also when given as ``package.module:Name`` (a plugin's)."""
     from demoforge.envs.registry import task_spec

@@ -84,6 +84,7 @@ def test_a_bad_value_or_command_is_one_line(
 MISSING = "missing.hdf5"
 LIBRARY_ERRORS: dict[str, tuple[list[str], str]] = {
     "record": (["--task", "stak", "--out", "x.hdf5"], "Did you mean 'stack'?"),
+    "check-task": (["stak"], "Did you mean 'stack'?"),
     "perceive": (["--rgbd", "episode"], "name the objects"),
     "inspect": ([MISSING], "not found"),
     "replay": ([MISSING, "--task", "stack"], "not found"),

@@ -6,7 +6,7 @@ object is observed, a stored scene is restored exactly, a step takes an absolute
 success is a plain bool, and the expert and hand spec the spec names exist. Every problem is
 collected, so a task's author learns at once what is missing::
 
-    python -c "from demoforge.envs.checker import check_task; check_task('my_pkg.tasks:MY_TASK')"
+    demoforge check-task my_pkg.tasks:MY_TASK
 """
 
 from __future__ import annotations
@@ -25,6 +25,7 @@ from demoforge.errors import DemoforgeError
 
 TOLERANCE = 1e-6  # [m] a restored scene's object positions
 PROTOCOL = ("reset", "reset_to", "step", "is_success", "success_report", "render", "close")
+CHECKED = "spec, expert, hand spec, env methods, reset, reset_to, step, success"  # in words
 
 
 class TaskCheckError(DemoforgeError):
@@ -145,7 +146,6 @@ def check_task(task: str | TaskSpec, *, build: bool = True) -> TaskSpec:
                 _check_env(cast(TaskEnv, env), spec, found)
             finally:
                 cast(TaskEnv, env).close()
-    if found.problems:
-        listed = "\n".join(f"  - {p}" for p in found.problems)
-        raise TaskCheckError(f"task {spec.name!r} is not ready:\n{listed}")
+    if found.problems:  # one line, as every error of the command line is
+        raise TaskCheckError(f"task {spec.name!r} is not ready: {'; '.join(found.problems)}")
     return spec
