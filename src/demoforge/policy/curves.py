@@ -35,12 +35,16 @@ def curve_csv(curve: list[EpochStats]) -> str:
 
 
 def plot_curve(curve: list[EpochStats], path: Path) -> None:
-    """Plot L1 and KL per epoch (log scale) into the PNG ``path``, atomically."""
+    """Plot L1, KL and the total per epoch (log scale) into the PNG ``path``, atomically.
+
+    A family without a latent (KL 0 every epoch, the MLP) gets no KL line.
+    """
     plt = require_pyplot()
     epochs = [r.epoch for r in curve]
     figure, axis = plt.subplots(figsize=(6, 3.5))
     axis.plot(epochs, [r.l1 for r in curve], marker=".", label="L1 (normalised actions)")
-    axis.plot(epochs, [r.kl for r in curve], marker=".", label="KL")
+    if any(r.kl != 0 for r in curve):
+        axis.plot(epochs, [r.kl for r in curve], marker=".", label="KL")
     axis.plot(epochs, [r.loss for r in curve], marker=".", label="total")
     axis.set_xlabel("epoch")
     axis.set_ylabel("loss")
