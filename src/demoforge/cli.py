@@ -1136,6 +1136,13 @@ def train(
     )
 
 
+def _parse_step_range(value: str, flag: str) -> tuple[int, int]:
+    parts = value.replace(",", " ").split()
+    if len(parts) != 2 or not all(p.isdigit() for p in parts):
+        raise DemoforgeError(f"{flag} takes two steps FIRST,LAST like 5,20; got {value!r}")
+    return int(parts[0]), int(parts[1])
+
+
 def _parse_seeds(values: list[str] | None) -> tuple[int, ...]:
     if not values:
         return (0,)
@@ -1178,15 +1185,41 @@ def evaluate(
         str,
         typer.Option("--temporal", help="IL temporal ensembling: adaptive, exponential or none."),
     ] = "adaptive",
-    tau: Annotated[
-        float | None, typer.Option("--tau", help="Ensemble: similarity threshold (default -0.3).")
+    handover_tau: Annotated[
+        float | None,
+        typer.Option(
+            "--handover-tau",
+            help="Ensemble: IL takes over when its agreement with the plan stays below this "
+            "(default: EnsembleConfig's, chosen in benchmarks/results/ensemble-tuning.md).",
+        ),
     ] = None,
     window: Annotated[
         int | None,
+        typer.Option("--window", min=1, help="Ensemble: disagreeing steps before IL takes over."),
+    ] = None,
+    lookahead: Annotated[
+        int | None,
         typer.Option(
-            "--window", min=1, help="Ensemble: disagreeing steps before IL takes over (10)."
+            "--lookahead", min=0, help="Ensemble: plan goals ahead the policy is compared with."
         ),
     ] = None,
+    rejoin_tau: Annotated[
+        float | None,
+        typer.Option("--rejoin-tau", help="Ensemble: agreement a plan point needs to rejoin it."),
+    ] = None,
+    disturb: Annotated[
+        float | None,
+        typer.Option(
+            "--disturb",
+            help="Move one loose object of each scene by this many metres in a random "
+            "horizontal direction, before the robot touches it (block tasks); the same "
+            "disturbance for every agent on a scene.",
+        ),
+    ] = None,
+    disturb_steps: Annotated[
+        str,
+        typer.Option("--disturb-steps", help="--disturb: the step is drawn from FIRST,LAST."),
+    ] = "5,20",
     max_steps: Annotated[
         int | None, typer.Option("--max-steps", min=1, help="Steps per episode (default: budget).")
     ] = None,
@@ -1211,17 +1244,20 @@ def evaluate(
     as_json: JsonFlag = False,
 ) -> None:
     """Evaluate an agent: success rate, mean ± std over seeds, on scenes unseen in generation."""
+    from demoforge.policy.disturb import DisturbConfig
     from demoforge.policy.ensemble import EnsembleConfig
     from demoforge.policy.evaluate import EvaluateConfig
     from demoforge.policy.evaluate import evaluate as run_evaluation
     from demoforge.policy.temporal import TemporalConfig
 
     temporal_config = _config(TemporalConfig, kind=temporal)
-    defaults = EnsembleConfig()
-    ensemble_config = _config(
-        EnsembleConfig,
-        tau=defaults.tau if tau is None else tau,
-        window=defaults.window if window is None else window,
+    given = {"handover_tau": handover_tau, "window": window, "lookahead": lookahead,
+             "rejoin_tau": rejoin_tau}  # fmt: skip
+    ensemble_config = _config(EnsembleConfig, **{k: v for k, v in given.items() if v is not None})
+    disturb_config = (
+        None
+        if disturb is None
+        else _config(DisturbConfig, disturb, _parse_step_range(disturb_steps, "--disturb-steps"))
     )
     config = _config(
         EvaluateConfig,
@@ -1233,6 +1269,7 @@ def evaluate(
         annotations=annotations,
         temporal=temporal_config,
         ensemble=ensemble_config,
+        disturb=disturb_config,
         max_steps=max_steps,
         robot_arm=robot_arm,
         retarget=retarget,

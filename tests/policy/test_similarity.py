@@ -8,7 +8,12 @@ from hypothesis import given
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
-from demoforge.policy.similarity import choose_reattach, similarities, similarity
+from demoforge.policy.similarity import (
+    choose_reattach,
+    lookahead_similarity,
+    similarities,
+    similarity,
+)
 
 vectors = arrays(np.float64, 7, elements=st.floats(-10, 10, allow_nan=False, width=64))
 
@@ -70,41 +75,36 @@ def test_scaling_one_side_by_k_gives_magnitude_ratio(a: np.ndarray, k: float) ->
     assert similarity(a, k * a) == pytest.approx(expected, rel=1e-9, abs=1e-12)
 
 
-def test_reattach_picks_the_best_valid_point() -> None:
-    il = np.array([1.0, 0.0, 0.0])
-    attach = np.array([[0.0, 1.0, 0.0], [0.9, 0.1, 0.0], [1.0, 0.0, 0.0], [1.0, 0.0, 0.0]])
-    recorded = np.array([[1.0, 0.0, 0.0], [1.0, 0.0, 0.0], [-1.0, 0.0, 0.0], [1.0, 0.0, 0.0]])
-    choice = choose_reattach(attach, recorded, il, tau=0.5)
-    # row 2 attaches best but its recorded action disagrees: the best valid one is row 3
-    assert choice is not None and choice.index == 3
-    assert choice.attach_similarity == pytest.approx(similarity(attach[3], il))
-    assert choice.recorded_similarity == pytest.approx(1.0)
+def test_lookahead_takes_the_best_of_the_plans_next_actions() -> None:
+    il = np.array([1.0, 0.0])
+    ahead = np.array([[0.0, 0.0], [0.0, 0.0], [1.0, 0.0]])  # two steps standing, then moving
+    assert lookahead_similarity(ahead, il) == pytest.approx(1.0)
+    assert lookahead_similarity(ahead[:2], il) == 0.0  # without the lookahead: no agreement
+    batch = np.stack([ahead, -ahead])
+    assert lookahead_similarity(batch, il).tolist() == pytest.approx([1.0, 0.0])
+    with pytest.raises(ValueError, match="at least one"):
+        lookahead_similarity(np.zeros((0, 2)), il)
 
 
-def test_reattach_ties_go_to_the_earliest_point() -> None:
-    il = np.array([1.0, 1.0])
-    rows = np.array([[0.0, 1.0], [1.0, 1.0], [1.0, 1.0]])
-    choice = choose_reattach(rows, rows, il, tau=0.5)
-    assert choice is not None and choice.index == 1
+def test_reattach_takes_the_first_valid_point_not_the_best() -> None:
+    attach = np.array([0.2, 0.6, 0.9, 1.0])
+    recorded = np.array([0.9, 0.3, 0.8, 1.0])
+    # point 0 attaches badly, point 1's recorded action disagrees: point 2 is the first valid
+    choice = choose_reattach(attach, recorded, tau=0.5)
+    assert choice is not None and choice.index == 2
+    assert choice.attach_similarity == pytest.approx(0.9)
+    assert choice.recorded_similarity == pytest.approx(0.8)
 
 
 def test_no_valid_reattach_point() -> None:
-    il = np.array([1.0, 0.0])
-    attach = np.array([[-1.0, 0.0], [1.0, 0.0]])
-    recorded = np.array([[1.0, 0.0], [0.0, 1.0]])  # each row fails one of the two tests
-    assert choose_reattach(attach, recorded, il, tau=0.5) is None
-    assert choose_reattach(np.zeros((0, 2)), np.zeros((0, 2)), il, tau=0.5) is None
+    attach, recorded = np.array([-1.0, 1.0]), np.array([1.0, 0.0])  # each fails one test
+    assert choose_reattach(attach, recorded, tau=0.5) is None
+    assert choose_reattach(np.zeros(0), np.zeros(0), tau=0.5) is None
+    with pytest.raises(ValueError, match="one shape"):
+        choose_reattach(np.zeros(2), np.zeros(3), tau=0.5)
 
 
 def test_threshold_is_strict() -> None:
-    il = np.array([1.0, 0.0])
-    rows = np.array([[3.0, 0.0]])  # sim = 2 * 1 / 4 = 0.5 exactly
-    assert choose_reattach(rows, rows, il, tau=0.5) is None
-    assert choose_reattach(rows, rows, il, tau=0.49) is not None
-
-
-def test_reattach_with_zero_il_action() -> None:
-    zero = np.zeros(2)
-    rows = np.array([[1.0, 0.0], [0.0, 0.0]])
-    choice = choose_reattach(rows, rows, zero, tau=0.5)
-    assert choice is not None and choice.index == 1  # only "stay" agrees with "stay"
+    sims = np.array([0.5])
+    assert choose_reattach(sims, sims, tau=0.5) is None
+    assert choose_reattach(sims, sims, tau=0.49) is not None

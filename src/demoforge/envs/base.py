@@ -144,6 +144,28 @@ class TaskEnv(Protocol):
 
 
 @runtime_checkable
+class Displaceable(Protocol):
+    """A simulated env whose loose objects can be moved by hand mid-episode: a disturbance.
+
+    ``demoforge evaluate --disturb`` slides one of them across the table before the robot has
+    reached it, the case a feed-forward plan cannot answer.
+    """
+
+    def displaceable_objects(self) -> tuple[str, ...]:
+        """The objects a disturbance may move: solid, loose ones (no fixtures, no goals)."""
+        ...
+
+    def displace(self, name: str, offset_xy: ArrayLike) -> Observation | None:
+        """Slide ``name`` by ``offset_xy`` [m] on the table; the new observation, or ``None``.
+
+        ``None``, with nothing moved, when the robot has touched the object this episode,
+        when it does not rest on the table, or when the spot is off the table or too near
+        another object or the fingers.
+        """
+        ...
+
+
+@runtime_checkable
 class Redrawable(Protocol):
     """A simulated env that can draw any moment of an episode again, after it is over.
 

@@ -16,7 +16,13 @@ from demoforge.policy.config import ActionFrame, PolicyConfig, RotationRepr
 from demoforge.policy.errors import CheckpointError, PolicyError
 from demoforge.policy.families import FAMILIES, PolicyFamily, policy_family
 from demoforge.policy.mlp.config import MLPConfig
-from demoforge.policy.similarity import Reattachment, choose_reattach, similarities, similarity
+from demoforge.policy.similarity import (
+    Reattachment,
+    choose_reattach,
+    lookahead_similarity,
+    similarities,
+    similarity,
+)
 from demoforge.policy.temporal import (
     AdaptiveEnsembler,
     ExponentialEnsembler,
@@ -45,6 +51,7 @@ __all__ = [
     "TemporalConfig",
     "TemporalKind",
     "choose_reattach",
+    "lookahead_similarity",
     "make_ensembler",
     "similarities",
     "similarity",

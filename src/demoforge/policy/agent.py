@@ -21,7 +21,8 @@ class Agent(ABC):
     - :meth:`act`: the action for the current observation, called once per step.
 
     :meth:`episode_log` may report what happened in the episode (JSON-ready), e.g. the
-    ensemble's switches.
+    ensemble's switches. An agent that runs beside another one, as the ensemble's IL agent
+    does, may also override :meth:`fresh_goal` and :meth:`take_control`.
     """
 
     name: ClassVar[str]
@@ -39,6 +40,19 @@ class Agent(ABC):
     @abstractmethod
     def act(self, obs: Observation) -> NDArray[np.float64]:
         """The absolute EE goal ``(8,)`` for ``obs``."""
+
+    def fresh_goal(self) -> NDArray[np.float64] | None:
+        """What the agent wants next from the last observation alone, or ``None``.
+
+        For an agent that blends what it predicted at earlier steps into its action (temporal
+        ensembling), the earlier predictions assume their own actions were executed: while
+        another agent is in control they are stale, and this is the agent's view without them.
+        ``None``: the last :meth:`act` is that view already.
+        """
+        return None
+
+    def take_control(self) -> None:  # noqa: B027 - an optional hook, empty by design
+        """Called when this agent gets control after running beside another one."""
 
     def episode_log(self) -> dict[str, Any]:
         """What the agent did this episode, JSON-ready (nothing by default)."""

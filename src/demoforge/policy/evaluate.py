@@ -33,6 +33,12 @@ from demoforge.generate.store import BestAnnotation, RunFolder
 from demoforge.llm.config import LLMConfig
 from demoforge.policy.agent import Agent
 from demoforge.policy.deps import require_torch
+from demoforge.policy.disturb import (
+    DisturbConfig,
+    apply_disturbance,
+    displaceable,
+    draw_disturbance,
+)
 from demoforge.policy.ensemble import EnsembleConfig
 from demoforge.policy.errors import PolicyError
 from demoforge.policy.feedforward import PLAN_FAILURES, FeedForwardAgent
@@ -68,7 +74,8 @@ class EvaluateConfig(BaseModel):
     ``retarget``: how the feed-forward plan reaches each scene; ``llm`` needs ``llm`` (the
     server and model of G), and shows G ``description`` (default: the task's own).
     ``robot_arm``: the arm to evaluate on (default: the task's own); a generation run's
-    annotations must come from a run on that arm.
+    annotations must come from a run on that arm. ``disturb``: move one object of each scene
+    mid-episode (:mod:`demoforge.policy.disturb`), the same way for every agent.
     """
 
     model_config = ConfigDict(frozen=True, extra="forbid", arbitrary_types_allowed=True)
@@ -88,6 +95,7 @@ class EvaluateConfig(BaseModel):
     description: str | None = None
     prompt_dir: Path | None = None
     robot_arm: str | None = None
+    disturb: DisturbConfig | None = None
 
     @model_validator(mode="after")
     def _check(self) -> EvaluateConfig:
@@ -269,19 +277,37 @@ def _check_run_task(run_task: str, task: str, where: Path) -> None:
 
 
 def run_episode(
-    env: TaskEnv, agent: Agent, scene_seed: int, max_steps: int
+    env: TaskEnv,
+    agent: Agent,
+    scene_seed: int,
+    max_steps: int,
+    disturb: DisturbConfig | None = None,
 ) -> tuple[bool, int, dict[str, Any]]:
-    """Roll ``agent`` out in the scene of ``scene_seed``: (success, steps, the agent's log)."""
+    """Roll ``agent`` out in the scene of ``scene_seed``: (success, steps, the agent's log).
+
+    With ``disturb``, the scene's disturbance happens at its step, and the log records it.
+    """
     obs = env.reset(scene_seed)
+    disturbance = None
+    record: dict[str, Any] = {}
+    if disturb is not None:
+        movable = displaceable(env)
+        disturbance = draw_disturbance(disturb, scene_seed, movable.displaceable_objects())
     try:
         agent.reset(obs)
     except PLAN_FAILURES as exc:  # the feed-forward agent cannot place this scene
         return False, 0, {"failure": f"planning: {exc}"}
+    success, steps = False, max_steps
     for step in range(max_steps):
+        if disturbance is not None and step == disturbance.step:
+            moved, record = apply_disturbance(movable, disturbance)
+            obs = moved or obs
         obs = env.step(agent.act(obs))
         if env.is_success():
-            return True, step + 1, agent.episode_log()
-    return False, max_steps, agent.episode_log()
+            success, steps = True, step + 1
+            break
+    log = agent.episode_log()
+    return success, steps, (log | {"disturbance": record}) if record else log
 
 
 EpisodeHook = Callable[[EpisodeResult], None]
@@ -308,7 +334,9 @@ def evaluate(config: EvaluateConfig, on_episode: EpisodeHook | None = None) -> E
             scene_seeds = evaluation_scene_seeds(seed, config.episodes, built.used_seeds)
             successes = 0
             for i, scene_seed in enumerate(scene_seeds):
-                success, steps, log = run_episode(env, built.agent, scene_seed, max_steps)
+                success, steps, log = run_episode(
+                    env, built.agent, scene_seed, max_steps, config.disturb
+                )
                 result = EpisodeResult(seed, i, scene_seed, success, steps, log)
                 results.append(result)
                 successes += int(success)

@@ -22,15 +22,26 @@ class ILAgent(Agent):
         self.policy = policy
         self.temporal = temporal or TemporalConfig()
         self.ensembler = make_ensembler(self.temporal, policy.config.chunk_size)
+        self._newest: NDArray[np.float64] | None = None  # the last chunk's first action
 
     def reset(self, first: Observation) -> None:
         """Forget the previous episode's chunks."""
         self.ensembler.reset()
+        self._newest = None
 
     def act(self, obs: Observation) -> NDArray[np.float64]:
         """The ensembled absolute goal for ``obs``."""
-        normalised = self.ensembler.step(self.policy.predict(obs))
-        return self.policy.decode(normalised)
+        chunk = self.policy.predict(obs)
+        self._newest = chunk[0]
+        return self.policy.decode(self.ensembler.step(chunk))
+
+    def fresh_goal(self) -> NDArray[np.float64] | None:
+        """The first goal of the chunk predicted from the last observation."""
+        return None if self._newest is None else self.policy.decode(self._newest)
+
+    def take_control(self) -> None:
+        """Drop the chunks predicted while another agent was in control (see the base)."""
+        self.ensembler.reset()
 
     def episode_log(self) -> dict[str, Any]:
         """The steps at which the adaptive ensembler dropped older chunks."""

@@ -30,6 +30,9 @@ from demoforge.envs.quiet import c_output_silenced, ctrl_c_deferred
 from demoforge.geometry.boxes import Box, PlanGeometry
 
 BLOCK_SIZE = 0.04  # [m] edge of every cube
+# [m] a displaced block's least distance, centre to centre in xy, from every other object
+# and from fingers low over the table: a block's diagonal and a little, so it lands clear
+DISPLACE_CLEARANCE = 0.06
 BASE_POSITION = (-0.6, 0.0, 0.0)  # [m] the Panda's base, as panda-gym places it
 FINGER_RADIUS = 0.01  # [m] the fingertips around the end-effector point, for the validator
 GREEN = (0.1, 0.9, 0.1)
@@ -140,6 +143,7 @@ class BlockWorld(SceneEpisodes):
         self._build_world()
         self._scene: Scene | None = None
         self._step = 0
+        self._touched: set[str] = set()  # solids the robot has touched this episode
         self._reach: PandaReach | None = None  # made when a plan is first checked
 
     def _build_world(self) -> None:
@@ -225,6 +229,7 @@ class BlockWorld(SceneEpisodes):
         self._apply_scene(scene)
         self._scene = scene
         self._step = 0
+        self._touched = set()
         return self.observe(render=self.render_on_reset)
 
     def step(self, action: ArrayLike) -> Observation:
@@ -236,6 +241,8 @@ class BlockWorld(SceneEpisodes):
         goal[:3] = self.spec.workspace.clip(goal[:3])
         self.robot.set_action(goal_to_displacement_action(goal, self.ee_position(), self.gains))
         self.sim.step()
+        self._touched.update(s for s in self._solids if s not in self._touched
+                             and self.touching_robot(s))  # fmt: skip
         self._after_step()
         self._step += 1
         return self.observe(render=self.render_every_step)
@@ -321,6 +328,31 @@ class BlockWorld(SceneEpisodes):
         opening = self.eef_pose().rotation.inv().apply(left - right)
         return PlanGeometry(0.0, boxes, FINGER_RADIUS, 0.0, self._reach,
                             opening / np.linalg.norm(opening))  # fmt: skip
+
+    # -- Displaceable ---------------------------------------------------------------------------
+    def displaceable_objects(self) -> tuple[str, ...]:
+        """The solid blocks (see :class:`~demoforge.envs.base.Displaceable`)."""
+        return tuple(self._solids)
+
+    def displace(self, name: str, offset_xy: ArrayLike) -> Observation | None:
+        """Slide block ``name`` by ``offset_xy`` [m] (see ``envs.base.Displaceable``)."""
+        if name not in self._solids:
+            raise ValueError(f"{name!r} is not a block of {self.spec.name}: {self._solids}")
+        pose = self.body_pose(name)
+        resting = abs(pose.position[2] - BLOCK_SIZE / 2) < 0.005
+        if name in self._touched or self.touching_robot(name) or not resting:
+            return None
+        target = pose.position + np.array([*np.asarray(offset_xy, dtype=np.float64), 0.0])
+        near = [p.position for n, p in self._object_poses().items() if n != name]
+        if self.ee_position()[2] < 1.5 * BLOCK_SIZE:  # fingertips at a block's height block it
+            near.append(self.ee_position())
+        if not self.spec.workspace.contains(target) or any(
+            np.linalg.norm((target - other)[:2]) < DISPLACE_CLEARANCE for other in near
+        ):
+            return None
+        self.set_body_pose(name, Pose(target, pose.rotation))
+        self.sim.physics_client.resetBaseVelocity(self.sim._bodies_idx[name], [0, 0, 0], [0, 0, 0])
+        return self.observe(render=self.render_every_step)
 
     # -- helpers -------------------------------------------------------------------------------
     def observe(self, *, render: bool) -> Observation:
