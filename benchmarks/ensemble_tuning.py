@@ -1,17 +1,27 @@
-"""Choose the ensemble's τ and window (paper §III-E) on scenes the IL study never reports.
+"""Choose the ensemble's switching rule (paper §III-E) on scenes no evaluation reports.
 
     python benchmarks/ensemble_tuning.py        # -> benchmarks/results/ensemble-tuning.md
 
-The ensemble agent hands control from the feed-forward plan to the IL policy when their
-actions' similarity stays below ``τ`` for ``window`` steps. The paper gives no values. This
-grid evaluates the ensemble of the IL ablation's default policies (stack, 100 demos,
-training seeds 0 and 1; ``benchmarks/il_ablation.py`` trains them when missing) with the
-stack run's best annotation, on ``stack`` and ``stack-walking``, for ``--episodes`` episodes
-per policy on evaluation seeds 200 + training seed: apart from the study's (0-2) and the
-ablation's (100-102). The pair with the best mean over both tasks becomes
-:class:`~demoforge.policy.ensemble.EnsembleConfig`'s default.
+The ensemble runs the feed-forward plan and hands control to the IL policy when their
+agreement (the best similarity over the plan's next ``lookahead`` goals) stays below
+``handover_tau`` for ``window`` steps, or when the plan has run out unsolved; it rejoins the
+plan at the first point near the plan's index whose attach and recorded actions agree with
+the policy beyond ``rejoin_tau``. The paper gives no values. This grid runs the ensemble of
+the IL study's stack policies (``benchmarks/il_benchmark.py``: the default recipe at 25 and
+200 demos, training seed 0; trained when missing) with the stack run's best annotation in
+three conditions: ``stack``, ``stack-walking`` and ``stack`` with a 5 cm disturbance
+(``evaluate --disturb 0.05``), ``--episodes`` episodes each, all on evaluation seed 300:
+apart from the IL study's (0-2), the IL ablation's (100-102) and the earlier tuning's
+(200-201). IL alone and the plan alone (FF) run on the same scenes for reference. The point
+that falls least short of the better of FF and IL alone, cell by cell (then: the best
+mean), becomes :class:`~demoforge.policy.ensemble.EnsembleConfig`'s default; the earlier rule (one
+τ = -0.3 for both decisions, window 10, no lookahead) and the chosen point without its
+lookahead stand beside it.
 
-Each grid point writes one JSON record to ``--results`` and is skipped when it is there.
+Plan (measured: an episode takes about 0.7 s of one core): 17 points x 3 conditions x 2
+policies x 30 episodes and the two baselines, about 40 core-minutes; start it once per free
+core to share it (each record is claimed while it is made). Each record is kept in
+``--results`` and skipped when it is there.
 """
 
 from __future__ import annotations
@@ -22,75 +32,179 @@ import os
 import shlex
 import sys
 import time
+from dataclasses import asdict
 from pathlib import Path
 from typing import Any
 
 import numpy as np
-from il_ablation import EPISODES, SIZE, TASK, VARIANTS, _train_config
-from il_benchmark import Study, _cached, _claim, _log, _save, add_run_arguments, study_run
+from il_benchmark import (
+    STUDY_DEMOS,
+    Study,
+    _cached,
+    _claim,
+    _log,
+    _save,
+    add_run_arguments,
+    ensure_policy,
+    study_run,
+)
 
+from demoforge.policy.disturb import DisturbConfig
 from demoforge.policy.ensemble import EnsembleConfig
 from demoforge.policy.evaluate import AgentKind, EvaluateConfig, evaluate
-from demoforge.policy.training import train_policy
 
-TAUS = (-0.3, 0.0, 0.3)
-WINDOWS = (5, 10, 20)
-TASKS = ("stack", "stack-walking")
-TRAIN_SEEDS = (0, 1)
-POLICIES = "epochs-300"  # the ablation variant whose policies the ensemble runs
-EVAL_SEED_OFFSET = 200
+SIZES = (25, 200)
+TRAIN_SEED = 0
+EVAL_SEED = 300
+DISTURBANCE = 0.05  # [m]
+CONDITIONS = ("stack", "stack-walking", "stack, disturbed")
+GRID = [
+    EnsembleConfig(handover_tau=tau, window=window, rejoin_tau=rejoin, lookahead=10)
+    for window, tau, rejoin in itertools.product((3, 5, 10), (0.2, 0.3), (0.5, 0.95))
+]
+EARLIER = EnsembleConfig(handover_tau=-0.3, window=10, lookahead=0, rejoin_tau=-0.3)
 
 
-def ensure_point(
-    tau: float, window: int, task: str, seed: int, policy: Path, run: Path, results: Path,
-    episodes: int,
-) -> dict[str, Any]:  # fmt: skip
-    """Evaluate the ensemble at one (τ, window) on one task with one policy (or read it)."""
-    path = results / f"{task}-tau{tau:g}-window{window}-seed{seed}.json"
-    if (record := _cached(path)) is not None:
-        return record
-    _log(f"evaluating tau {tau:g}, window {window} on {task}, policy seed {seed}")
-    start = time.perf_counter()
-    report = evaluate(
-        EvaluateConfig(
-            task=task, agent=AgentKind.ENSEMBLE, episodes=episodes,
-            seeds=(EVAL_SEED_OFFSET + seed,), policy=policy, annotations=run,
-            ensemble=EnsembleConfig(tau=tau, window=window),
-        )
-    )  # fmt: skip
-    switches = [len(e.log.get("switches", [])) for e in report.episodes]
-    return _save(
-        path,
-        {
-            "success_rate": report.success_rates[0],
-            "mean_switches": float(np.mean(switches)),
+Key = tuple[str, str, int]
+"""A record's agent (``ff``, ``il`` or a grid point's name), condition and policy size."""
+
+
+def point_name(config: EnsembleConfig) -> str:
+    """A grid point's name: h handover_tau, w window, l lookahead, r rejoin_tau, z horizon."""
+    c = config
+    return (f"h{c.handover_tau:g}_w{c.window}_l{c.lookahead}_r{c.rejoin_tau:g}"
+            f"_z{c.rejoin_horizon}")  # fmt: skip
+
+
+class Grid:
+    """The tuning's records: made (or read from ``results``) as they are asked for."""
+
+    def __init__(self, study: Study, results: Path, episodes: int) -> None:
+        self.study, self.results, self.episodes = study, results, episodes
+        self.run = study_run("stack", study.results, study.work)
+        for size in SIZES:
+            ensure_policy("stack", self.run, size, TRAIN_SEED, study, checkpoint=True)
+        self.records: dict[Key, dict[str, Any] | None] = {}
+        self.skipped: list[str] = []
+
+    def record(self, agent: str, condition: str, size: int) -> dict[str, Any] | None:
+        """One agent in one condition with one policy (None: another process makes it)."""
+        if agent == "ff":
+            size = SIZES[0]  # the plan has no policy: one record per condition
+        key = (agent, condition, size)
+        if key not in self.records:
+            self.records[key] = self._make(key)
+        return self.records[key]
+
+    def _make(self, key: Key) -> dict[str, Any] | None:
+        agent, condition, size = key
+        name = "-".join([agent, condition.replace(", ", "-")] + ([] if agent == "ff" else
+                                                                 [str(size)]))  # fmt: skip
+        path = self.results / f"{name}.json"
+        if (cached := _cached(path)) is not None:
+            return cached
+        kind = AgentKind(agent) if agent in ("ff", "il") else AgentKind.ENSEMBLE
+        config = EvaluateConfig(
+            task=condition.split(",")[0], agent=kind, episodes=self.episodes,
+            seeds=(EVAL_SEED,),
+            policy=self.study.work / "stack" / f"policy-{size}-seed{TRAIN_SEED}"
+            if kind.needs_policy else None,
+            annotations=self.run if kind.needs_annotations else None,
+            disturb=DisturbConfig(DISTURBANCE) if "disturbed" in condition else None,
+            ensemble=POINTS.get(agent, EnsembleConfig()),
+        )  # fmt: skip
+        with _claim(f"tuning-{name}", self.study, self.skipped) as held:
+            if not held:
+                return None
+            _log(f"evaluating {name}")
+            start = time.perf_counter()
+            report = evaluate(config)
+        switches = [e.log.get("switches", []) for e in report.episodes]
+        return _save(path, {
+            "success_rate": report.mean,
             "seconds": time.perf_counter() - start,
-        },
-    )
+            "switches_per_episode": float(np.mean([len(s) for s in switches])),
+            "episodes": [{"scene_seed": e.scene_seed, "success": e.success, "steps": e.steps,
+                          "switches": [[s["step"], s["to"], s["reason"]] for s in sw]}
+                         for e, sw in zip(report.episodes, switches, strict=True)],
+        })  # fmt: skip
+
+    def success(self, agent: str) -> float:
+        """Mean success over conditions and policies (NaN while a record is elsewhere)."""
+        rates = [self.record(agent, c, s) for c, s in itertools.product(CONDITIONS, SIZES)]
+        return float(np.mean([r["success_rate"] if r else np.nan for r in rates]))
+
+    def shortfall(self, agent: str) -> float:
+        """Mean over cells of how far the agent falls short of the better of FF and IL alone.
+
+        The ensemble is meant to be at least as good as the better of its two parts in every
+        condition; a cell where it is better counts 0, not as credit for another.
+        """
+        gaps = []
+        for condition, size in itertools.product(CONDITIONS, SIZES):
+            cells = [self.record(a, condition, size) for a in (agent, "ff", "il")]
+            if any(c is None for c in cells):
+                return np.nan
+            ours, ff, il = (c["success_rate"] for c in cells if c is not None)
+            gaps.append(min(0.0, ours - max(ff, il)))
+        return float(np.mean(gaps))
+
+    def score(self, agent: str) -> tuple[float, float]:
+        """What the grid maximises: the shortfall first, then the mean success."""
+        return self.shortfall(agent), self.success(agent)
 
 
-def markdown(rows: dict[tuple[float, int], dict[str, list[float]]], command: str, n: int) -> str:
-    """The grid: success per task and the mean over both, best first."""
-    default = EnsembleConfig()
+POINTS = {point_name(p): p for p in [*GRID, EARLIER]}
+
+
+def run_grid(grid: Grid) -> list[str]:
+    """Every record: the baselines, the grid, the earlier rule, the best without lookahead.
+
+    Returns the agents of the table: the baselines, then the points best first.
+    """
+    for agent in ("ff", "il"):
+        grid.success(agent)
+    scores = {point_name(p): grid.score(point_name(p)) for p in GRID}
+    best = POINTS[max(scores, key=lambda n: tuple(np.nan_to_num(scores[n], nan=-np.inf)))]
+    blind = EnsembleConfig(**{**asdict(best), "lookahead": 0})
+    POINTS[point_name(blind)] = blind
+    for extra in (EARLIER, blind):
+        scores[point_name(extra)] = grid.score(point_name(extra))
+    ranked = sorted(scores, key=lambda n: tuple(np.nan_to_num(scores[n], nan=-np.inf)))
+    return ["ff", "il", *reversed(ranked)]
+
+
+def markdown(grid: Grid, agents: list[str], command: str) -> str:
+    """The table: every agent's success per condition and policy, the points best first."""
+    head = " | ".join(f"{c}, {s} demos" for c in CONDITIONS for s in SIZES)
     lines = [
-        "# The ensemble's τ and window",
+        "# The ensemble's switching rule",
         "",
         f"Command: `{command}`  ",
-        f"The ensemble of the IL ablation's {POLICIES} policies (stack, {SIZE} demos, training "
-        f"seeds {', '.join(map(str, TRAIN_SEEDS))}) with the stack run's best annotation; "
-        f"{n} episodes per policy and task on evaluation seeds {EVAL_SEED_OFFSET} + training "
-        "seed, apart from the IL study's reported seeds. Success [%] over the policies' "
-        f"episodes. The default: τ = {default.tau:g}, window {default.window}.",
+        f"The ensemble of the IL study's stack policies (the default recipe at {SIZES[0]} and "
+        f"{SIZES[1]} demos, training seed {TRAIN_SEED}) with the stack run's best annotation; "
+        f"{grid.episodes} episodes per cell on evaluation seed {EVAL_SEED}, apart from every "
+        f"reported evaluation's. Disturbed: one block moved {DISTURBANCE * 100:g} cm before "
+        "the robot touches it (`evaluate --disturb`). Success [%], switches per episode in "
+        "brackets. A point's name: h `handover_tau`, w `window`, l `lookahead`, r "
+        f"`rejoin_tau`, z `rejoin_horizon`. Shortfall: the mean over the cells of how far the "
+        "ensemble falls below the better of FF and IL alone (a cell above counts 0); the "
+        "points are ranked by it, then by their mean. The default: "
+        f"{point_name(EnsembleConfig())}; the earlier rule: {point_name(EARLIER)}.",
         "",
-        "| τ | window | stack | stack-walking | mean |",
-        "|---:|---:|---:|---:|---:|",
+        f"| agent | {head} | mean | shortfall |",
+        "|---|" + "---:|" * (len(CONDITIONS) * len(SIZES) + 2),
     ]
-    order = sorted(rows, key=lambda k: -np.mean([np.mean(v) for v in rows[k].values()]))
-    for tau, window in order:
-        rates = rows[(tau, window)]
-        cells = [100 * np.mean(rates[t]) for t in TASKS]
+    for agent in agents:
+        cells = []
+        for condition, size in itertools.product(CONDITIONS, SIZES):
+            r = grid.record(agent, condition, size)
+            assert r is not None
+            switches = f" ({r['switches_per_episode']:.1f})" if agent in POINTS else ""
+            cells.append(f"{100 * r['success_rate']:.1f}{switches}")
+        shortfall = f"{100 * grid.shortfall(agent):.1f}" if agent in POINTS else "-"
         lines.append(
-            f"| {tau:g} | {window} | {cells[0]:.1f} | {cells[1]:.1f} | {np.mean(cells):.1f} |"
+            f"| {agent} | {' | '.join(cells)} | {100 * grid.success(agent):.1f} | {shortfall} |"
         )
     return "\n".join(lines) + "\n"
 
@@ -99,7 +213,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
-    parser.add_argument("--episodes", type=int, default=20, help="episodes per policy and task")
+    parser.add_argument("--episodes", type=int, default=30, help="episodes per cell")
     parser.add_argument("--results", type=Path, default=Path("benchmarks/results/ensemble-tuning"))
     add_run_arguments(parser)
     parser.add_argument("--out", type=Path, default=Path("benchmarks/results/ensemble-tuning.md"))
@@ -107,30 +221,16 @@ def main() -> None:
     args = parser.parse_args()
     if args.nice:
         os.nice(19)
-    study = Study((TASK,), (SIZE,), (0,), EPISODES, None, None, args.study, args.work, False)
-    run = study_run(TASK, args.study, args.work)
-    rows: dict[tuple[float, int], dict[str, list[float]]] = {}
-    skipped: list[str] = []
-    for seed in TRAIN_SEEDS:
-        policy = args.work / "ablation" / f"{POLICIES}-seed{seed}"
-        if not (policy / "policy.pt").exists():  # seeded: the ablation's policy again
-            _log(f"training the {POLICIES} policy, seed {seed}")
-            train_policy(_train_config(VARIANTS[POLICIES], run / "demos.hdf5", policy, seed))
-        for (tau, window), task in itertools.product(itertools.product(TAUS, WINDOWS), TASKS):
-            name = f"ensemble-{task}-tau{tau:g}-window{window}-seed{seed}"
-            with _claim(name, study, skipped) as held:
-                if not held:
-                    continue
-                record = ensure_point(
-                    tau, window, task, seed, policy, run, args.results, args.episodes
-                )
-            rows.setdefault((tau, window), {t: [] for t in TASKS})[task].append(
-                record["success_rate"]
-            )
-    if skipped:
-        raise SystemExit(f"{len(skipped)} points are being made by other processes: rerun later")
+    study = Study(("stack",), (STUDY_DEMOS,), (TRAIN_SEED,), args.episodes, None, None,
+                  args.study, args.work, False)  # fmt: skip
+    grid = Grid(study, args.results, args.episodes)
+    agents = run_grid(grid)
+    if grid.skipped:
+        raise SystemExit(
+            f"{len(grid.skipped)} records are being made by other processes: rerun later"
+        )
     command = shlex.join(["python", "benchmarks/ensemble_tuning.py", *sys.argv[1:]])
-    text = markdown(rows, command, args.episodes)
+    text = markdown(grid, agents, command)
     args.out.write_text(text)
     print(text)
 

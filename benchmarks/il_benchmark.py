@@ -59,9 +59,18 @@ import numpy as np
 from demoforge.core import Demo
 from demoforge.data.hdf5_layout import dataset_summary
 from demoforge.data.sources import record_expert_demos, write_source_dataset
+from demoforge.envs import make_env
 from demoforge.generate.config import GenerateConfig
 from demoforge.generate.loop import generate
-from demoforge.policy.evaluate import AgentKind, EvaluateConfig, evaluate
+from demoforge.policy.checkpoint import CHECKPOINT_NAME, load_checkpoint
+from demoforge.policy.disturb import DisturbConfig
+from demoforge.policy.evaluate import (
+    AgentKind,
+    EvaluateConfig,
+    build_agent,
+    evaluate,
+    run_episode,
+)
 from demoforge.policy.families import DEFAULT_FAMILY
 from demoforge.policy.training import TrainConfig, train_policy
 
@@ -96,6 +105,10 @@ PAPER_FF = {
     "stack-walking": "14",
 }
 TRAINED_ON = {"stack": "stack", "pick-place": "pick-place", "stack-walking": "stack"}
+DISTURBED = ("stack", "pick-place")
+"""Tasks also evaluated with one block moved before it is grasped (``evaluate --disturb``)."""
+DISTURBANCE = DisturbConfig(0.05)
+DISTURBED_SIZES = (100, 200)
 # Per cell: this study's agents, and (in a --steps ablation) the same seeds' default policies.
 AGENT_COLUMNS = ("il", "ensemble", "il at default steps", "ensemble at default steps")
 
@@ -113,6 +126,7 @@ class Study:
     results: Path  # kept: datasets and records
     work: Path  # scratch: checkpoints
     quick: bool
+    disturbed: tuple[int, ...] = ()  # sizes also evaluated with a disturbance (DISTURBED tasks)
 
 
 def _tagged(name: str, study: Study) -> str:
@@ -195,6 +209,8 @@ def ensure_policy(
     out = study.work / task / _tagged(f"policy-{size}-seed{seed}", study)
     path = study.results / "policies" / f"{_tagged(f'{task}-{size}-seed{seed}', study)}.json"
     record = _cached(path)
+    if record is None and (out / CHECKPOINT_NAME).exists():  # trained, its record not written
+        record = _save(path, _policy_record(out, study))
     if record is not None and not (checkpoint and not out.exists()):
         return record
     _log(f"training {task}: {size} demos, seed {seed}" + (f", {study.steps} steps"
@@ -205,18 +221,24 @@ def ensure_policy(
     config = TrainConfig(
         data=run / "demos.hdf5", out=out, num_demos=size, seed=seed, force=True, **fields
     )
-    result = train_policy(config)
-    return _save(
-        path,
-        {
-            "policy": str(out),  # scratch: evaluated right away
-            "seconds": result.seconds,
-            "samples_per_s": result.samples_per_s,
-            "frames": result.n_frames,
-            "epochs": result.epochs,
-            "final_loss": result.curve[-1].loss,
-        },
-    )
+    train_policy(config)
+    return _save(path, _policy_record(out, study))
+
+
+def _policy_record(out: Path, study: Study) -> dict[str, Any]:
+    """What a trained policy's record keeps, read from its checkpoint."""
+    policy = load_checkpoint(out)
+    seconds = float(policy.training["seconds"])
+    epochs = int(policy.training["epochs"])
+    frames = policy.stats.n_frames
+    return {
+        "policy": str(out.relative_to(study.work)),  # in --work: scratch
+        "seconds": seconds,
+        "samples_per_s": frames * epochs / seconds,
+        "frames": frames,
+        "epochs": epochs,
+        "final_loss": float(policy.training["final_loss"]),
+    }
 
 
 def _eval_path(name: str, study: Study) -> Path:
@@ -224,7 +246,12 @@ def _eval_path(name: str, study: Study) -> Path:
 
 
 def ensure_eval(name: str, config: EvaluateConfig, study: Study) -> dict[str, Any]:
-    """Evaluate (or reuse) one agent; the cached record holds the rates and wall time."""
+    """Evaluate (or reuse) one agent; the cached record holds the rates and wall time.
+
+    Per episode: outcome, steps, the switches and the steps under each agent (ensemble),
+    whether the plan alone succeeds on the same scene (ensemble), the disturbance (if any),
+    why the episode could not start.
+    """
     path = _eval_path(name, study)
     record = _cached(path)
     if record is not None:
@@ -232,21 +259,40 @@ def ensure_eval(name: str, config: EvaluateConfig, study: Study) -> dict[str, An
     _log(f"evaluating {name}")
     start = time.perf_counter()
     report = evaluate(config)
+    seconds = time.perf_counter() - start
     switches = [len(e.log.get("switches", [])) for e in report.episodes]
+    plan_alone = (
+        plan_outcomes(config, [e.scene_seed for e in report.episodes])
+        if config.agent is AgentKind.ENSEMBLE
+        else {}
+    )
+    kept = ("switches", "il_steps", "ff_steps", "disturbance", "failure", "plan_error")
     return _save(
         path,
         {
             "success_rates": list(report.success_rates),
-            "seconds": time.perf_counter() - start,
+            "seconds": seconds,
             "mean_switches": float(np.mean(switches)) if switches else 0.0,
-            # per episode: outcome, steps, steps under IL (ensemble), why it could not start
             "episodes": [
                 {"scene_seed": e.scene_seed, "success": e.success, "steps": e.steps}
-                | {k: e.log[k] for k in ("il_steps", "failure", "plan_error") if e.log.get(k)}
+                | {k: e.log[k] for k in kept if k in e.log and e.log[k] is not None}
+                | ({"ff_success": plan_alone[e.scene_seed]} if plan_alone else {})
                 for e in report.episodes
             ],
         },
     )
+
+
+def plan_outcomes(config: EvaluateConfig, scene_seeds: list[int]) -> dict[int, bool]:
+    """Whether the feed-forward plan alone succeeds on each scene (as ``config`` disturbs it)."""
+    ff = config.model_copy(update={"agent": AgentKind.FF, "policy": None})
+    built = build_agent(ff)
+    env = make_env(ff.task, render_on_reset=built.render_on_reset)
+    try:
+        budget = env.spec.step_budget
+        return {s: run_episode(env, built.agent, s, budget, ff.disturb)[0] for s in scene_seeds}
+    finally:
+        env.close()
 
 
 @contextmanager
@@ -301,35 +347,54 @@ def run_study(study: Study, trained_on: str | None = None, il_only: bool = False
         cells[task] = {
             "ff": ff,
             "sizes": {s: {k: [] for k in AGENT_COLUMNS} for s in study.sizes},
+            "disturbed": {
+                s: {k: [] for k in AGENT_COLUMNS} for s in study.disturbed if task in DISTURBED
+            },
         }
+        if task in DISTURBED and study.disturbed and not il_only:
+            with _claim(f"{task}-disturbed-ff", study, skipped) as held:
+                cells[task]["disturbed ff"] = None if not held else ensure_eval(
+                    f"{task}-disturbed-ff",
+                    EvaluateConfig(task=task, agent=AgentKind.FF, episodes=study.episodes,
+                                   seeds=study.train_seeds, annotations=runs[TRAINED_ON[task]],
+                                   disturb=DISTURBANCE),
+                    study,
+                )  # fmt: skip
     policies: dict[str, list[dict[str, Any]]] = {}
     for trained_on, run in runs.items():
         for size in study.sizes:
             for seed in study.train_seeds:
+                agents = (AgentKind.IL,) if il_only else (AgentKind.IL, AgentKind.ENSEMBLE)
                 evals = [
-                    (task, agent, f"{task}-{agent.value}-{size}-seed{seed}")
+                    (task, agent, f"{task}-{agent.value}-{size}-seed{seed}", None)
                     for task in study.tasks
                     if TRAINED_ON[task] == trained_on
-                    for agent in (
-                        (AgentKind.IL,) if il_only else (AgentKind.IL, AgentKind.ENSEMBLE)
-                    )
-                ]
+                    for agent in agents
+                ] + [
+                    (task, agent, f"{task}-disturbed-{agent.value}-{size}-seed{seed}", DISTURBANCE)
+                    for task in study.tasks
+                    if task in DISTURBED and TRAINED_ON[task] == trained_on
+                    and size in study.disturbed and not il_only
+                    for agent in agents
+                ]  # fmt: skip
                 cell = _tagged(f"{trained_on}-{size}-seed{seed}", study)
                 with _claim(cell, study, skipped) as held:
                     if not held:
                         continue
                     pending = any(
                         _cached(_eval_path(_tagged(name, study), study)) is None
-                        for *_, name in evals
+                        for _, _, name, _ in evals
                     )
                     record = ensure_policy(trained_on, run, size, seed, study, checkpoint=pending)
                     policies.setdefault(f"{trained_on}, {size} demos", []).append(record)
-                    for task, agent, name in evals:
+                    for task, agent, name, disturb in evals:
                         config = EvaluateConfig(
                             task=task, agent=agent, episodes=study.episodes, seeds=(seed,),
-                            policy=Path(record["policy"]), annotations=run,
+                            policy=study.work / record["policy"], annotations=run,
+                            disturb=disturb,
                         )  # fmt: skip
-                        row = cells[task]["sizes"][size]
+                        kind = "disturbed" if disturb else "sizes"
+                        row = cells[task][kind][size]
                         made = ensure_eval(_tagged(name, study), config, study)
                         row[agent.value] += made["success_rates"]
                         eval_seconds += made["seconds"]
@@ -410,6 +475,7 @@ def markdown(study: Study, results: dict[str, Any], command: str, wall_s: float)
             )
             lines.append(f"| {size} | {ours} | {paper} |")
         lines.append("")
+    lines += disturbance_tables(study, results) + switch_table(study, results)
     lines += [
         "## Training cost",
         "",
@@ -428,6 +494,59 @@ def markdown(study: Study, results: dict[str, Any], command: str, wall_s: float)
         )
     lines.append("")
     return "\n".join(lines)
+
+
+def disturbance_tables(study: Study, results: dict[str, Any]) -> list[str]:
+    """Per disturbed task: FF, IL and the ensemble with a block moved before it is grasped."""
+    tasks = [t for t in study.tasks if t in DISTURBED and results["cells"][t]["disturbed"]]
+    if not tasks:
+        return []
+    lines = [
+        "## Disturbances",
+        "",
+        f"One block of each scene moved {DISTURBANCE.distance * 100:g} cm in a random horizontal "
+        f"direction at a random step in {DISTURBANCE.steps[0]}..{DISTURBANCE.steps[1]}, if the "
+        "robot has not touched it yet (`demoforge evaluate --disturb "
+        f"{DISTURBANCE.distance:g}`): the same disturbance for every agent on a scene. The paper "
+        "gives the case (a feed-forward plan 'cannot respond to disturbances') but no figure.",
+        "",
+        "| task | demos | FF | IL | ensemble |",
+        "|---|---:|---:|---:|---:|",
+    ]
+    for task in tasks:
+        cell = results["cells"][task]
+        ff = cell.get("disturbed ff")
+        for size, row in cell["disturbed"].items():
+            ours = " | ".join(_pct(row[k]) if row[k] else "-" for k in ("il", "ensemble"))
+            lines.append(f"| {task} | {size} | {_pct(ff['success_rates']) if ff else '-'} | "
+                         f"{ours} |")  # fmt: skip
+    return [*lines, ""]
+
+
+def switch_table(study: Study, results: dict[str, Any]) -> list[str]:
+    """Switches per ensemble episode, apart by whether the plan alone succeeds on its scene."""
+    lines = [
+        "## When the ensemble hands over",
+        "",
+        "Switches per episode (to IL and back), on the scenes where the plan alone (FF, the "
+        "same scene) fails and where it succeeds; episodes in brackets.",
+        "",
+        "| task | demos | plan fails | plan succeeds |",
+        "|---|---:|---:|---:|",
+    ]
+    for task in study.tasks:
+        for kind, label in (("sizes", task), ("disturbed", f"{task}, disturbed")):
+            for size in results["cells"][task][kind]:
+                split: dict[bool, list[int]] = {False: [], True: []}
+                for seed in study.train_seeds:
+                    infix = "-disturbed" if kind == "disturbed" else ""
+                    name = _tagged(f"{task}{infix}-ensemble-{size}-seed{seed}", study)
+                    for e in (_cached(_eval_path(name, study)) or {}).get("episodes", []):
+                        if "ff_success" in e:
+                            split[e["ff_success"]].append(len(e.get("switches", [])))
+                cells = [f"{np.mean(v):.2f} ({len(v)})" if v else "-" for v in split.values()]
+                lines.append(f"| {label} | {size} | {' | '.join(cells)} |")
+    return [*lines, ""]
 
 
 def _names(text: str) -> tuple[str, ...]:
@@ -517,6 +636,7 @@ def main() -> None:
             args.results or scratch / "results",
             args.work or scratch / "work",
             True,
+            (max(args.sizes or (3, 6)),),
         )
         out = args.out or scratch / "il_quick.md"
     else:
@@ -530,6 +650,7 @@ def main() -> None:
             args.results or Path("benchmarks/results/il-study"),
             args.work or Path("runs/il-benchmark"),
             False,
+            DISTURBED_SIZES if args.steps is None else (),
         )
         table = "il.md" if args.steps is None else f"il-steps{args.steps}.md"
         out = args.out or Path("benchmarks/results") / table

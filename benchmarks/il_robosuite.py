@@ -154,7 +154,7 @@ def run_study(study: Study, sources: int) -> dict[str, Any]:
                         for column, agent, eval_name in evals:
                             config = EvaluateConfig(
                                 task=task, agent=agent, episodes=study.episodes, seeds=(seed,),
-                                policy=Path(record["policy"]),
+                                policy=study.work / record["policy"],
                                 annotations=runs[task, "heuristic"],
                             )  # fmt: skip
                             made = ensure_eval(eval_name, config, study)
