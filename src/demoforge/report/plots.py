@@ -279,5 +279,6 @@ def time_split_png(split: TimeSplit) -> bytes:
         )
         bottom += values_array
     per_attempt.set(xlabel="attempt", ylabel="seconds", title="per attempt")
-    per_attempt.legend(frameon=False, fontsize=8)
+    # beside the bars, not over them: constrained layout makes room for it
+    per_attempt.legend(loc="upper left", bbox_to_anchor=(1.0, 1.0), frameon=False, fontsize=8)
     return to_png(figure)
