@@ -92,14 +92,27 @@ ForceFlag = Annotated[bool, typer.Option("--force", help="Replace an existing ou
 
 
 def _progress(*, quiet: bool = False) -> Any:
-    """A progress bar on the terminal (none with ``quiet``: e.g. while an operator is asked)."""
-    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+    """A progress bar on the terminal (none with ``quiet``: e.g. while an operator is asked).
+
+    It shows the time spent and, once the total and a rate are known, the time left.
+    """
+    from rich.progress import (
+        BarColumn,
+        MofNCompleteColumn,
+        Progress,
+        TextColumn,
+        TimeElapsedColumn,
+        TimeRemainingColumn,
+    )
 
     return Progress(
         TextColumn("{task.description}"),
         BarColumn(),
         MofNCompleteColumn(),
         TimeElapsedColumn(),
+        TextColumn("elapsed,"),
+        TimeRemainingColumn(),
+        TextColumn("left"),
         console=err,
         transient=True,
         disable=quiet or not err.is_terminal,  # a log file gets the summary, not bar redraws

@@ -15,8 +15,8 @@ import pytest
 TERMINAL = {"FORCE_COLOR": "1", "TTY_INTERACTIVE": "1", "COLUMNS": "120"}
 
 
-def bar_counts(*args: str | Path, cwd: Path) -> set[str]:
-    """The ``done/total`` counts the progress bar of ``demoforge ARGS`` drew on stderr."""
+def bars(*args: str | Path, cwd: Path) -> str:
+    """What the progress bars of ``demoforge ARGS`` drew on stderr, without escape codes."""
     done = subprocess.run(
         [sys.executable, "-m", "demoforge", *map(str, args)],
         capture_output=True,
@@ -26,8 +26,12 @@ def bar_counts(*args: str | Path, cwd: Path) -> set[str]:
         timeout=300,
     )
     assert done.returncode == 0, done.stderr
-    plain = re.sub(r"\x1b\[[0-9;?]*[A-Za-z]", "", done.stderr)
-    return set(re.findall(r"\b(\d+/[\d?]+)\b", plain))
+    return re.sub(r"\x1b\[[0-9;?]*[A-Za-z]", "", done.stderr)
+
+
+def bar_counts(*args: str | Path, cwd: Path) -> set[str]:
+    """The ``done/total`` counts the progress bar of ``demoforge ARGS`` drew on stderr."""
+    return set(re.findall(r"\b(\d+/[\d?]+)\b", bars(*args, cwd=cwd)))
 
 
 @pytest.fixture
@@ -43,3 +47,9 @@ def test_replay_counts_against_the_number_of_demos(dataset: Path, tmp_path: Path
 def test_export_shows_a_bar_that_completes(dataset: Path, tmp_path: Path) -> None:
     counts = bar_counts("export", dataset, "--format", "robomimic", "--out", "exp", cwd=tmp_path)
     assert "1/1" in counts, counts
+
+
+def test_a_bar_shows_the_time_left_beside_the_time_spent(dataset: Path, tmp_path: Path) -> None:
+    drawn = bars("replay", dataset, "--task", "pick-place", cwd=tmp_path)
+    assert re.search(r"\d+:\d\d:\d\d elapsed", drawn), drawn
+    assert re.search(r"(\d+:\d\d:\d\d|-:--:--) left", drawn), drawn
