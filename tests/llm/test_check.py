@@ -11,7 +11,7 @@ from pathlib import Path
 
 import pytest
 
-from clitools import run_cli
+from clitools import assert_one_error_line, run_cli
 from demoforge.llm import LLMCheckReport, LLMConfig, LLMModelNotFound, LLMUnavailable, check_llm
 
 from .fake_openai import RESPONDERS, FakeOpenAIServer, FakeReply, error, ok_json
@@ -159,3 +159,15 @@ def test_a_server_that_hangs_up_is_not_called_unreachable(
         f"the LLM at {fake.base_url} failed after 1 try: it closed the connection without "
         "answering (the server's log may say why)"
     )
+
+
+def test_advice_names_the_flag_a_user_types(
+    fake: FakeOpenAIServer, llm_config: Config, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """--llm-base-url, not the config field base_url, in the no-key and unknown-model errors."""
+    monkeypatch.delenv("DEMOFORGE_LLM_API_KEY")
+    no_key = run_cli("llm-check", "--llm", "gpt-4o", cwd=None)
+    assert_one_error_line(no_key, "or point --llm-base-url at a local server that needs none")
+    fake.responder = lambda body: error(404, "model not found")
+    with pytest.raises(LLMModelNotFound, match="that --llm-base-url ends in /v1"):
+        check_llm(llm_config())

@@ -261,7 +261,7 @@ class LLMClient:
         if failure.kind is FailureKind.NOT_FOUND:
             return LLMModelNotFound(
                 f"model {self.config.model!r} not found at {where} ({reason}); check the model "
-                f"name ({where}/models lists what is served) and that base_url ends in /v1"
+                f"name ({where}/models lists what is served) and that --llm-base-url ends in /v1"
             )
         if failure.kind is FailureKind.RETRY:
             tried = counted(tries, "try", "tries")

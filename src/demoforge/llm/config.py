@@ -99,7 +99,7 @@ def api_key_from_env(config: LLMConfig) -> str:
         return LOCAL_PLACEHOLDER_KEY
     raise LLMAuthError(
         f"no API key for {config.endpoint}: set {API_KEY_ENV_VARS[0]} or "
-        f"{API_KEY_ENV_VARS[1]}, or set base_url to a local server that needs none"
+        f"{API_KEY_ENV_VARS[1]}, or point --llm-base-url at a local server that needs none"
     )
 
 
