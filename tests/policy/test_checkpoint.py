@@ -97,6 +97,18 @@ def test_another_tasks_observation_size_is_one_clear_error(
         load_checkpoint(saved[1], "pick-place")
 
 
+def test_another_tasks_objects_in_observations_of_the_same_size_are_named() -> None:
+    """mug-cleanup and coffee both observe 4 objects (46 values): the objects differ."""
+    with pytest.raises(CheckpointError) as raised:
+        _policy("mug-cleanup").check_task("coffee")
+    message = str(raised.value)
+    assert message == (
+        "this policy was trained on task 'mug-cleanup', whose observations hold mug, cabinet, "
+        "drawer, drawer_handle; task 'coffee' holds coffee_pod, coffee_machine, pod_holder, "
+        "lid in their place (46 values each, which mean other things)"
+    )
+
+
 def test_corrupt_checkpoints(saved: tuple[TrainedPolicy, Path], tmp_path: Path) -> None:
     data = (saved[1] / "policy.pt").read_bytes()
     truncated = tmp_path / "truncated.pt"

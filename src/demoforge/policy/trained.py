@@ -42,11 +42,21 @@ class TrainedPolicy:
         """Raise :class:`CheckpointError` unless ``task``'s observations fit the network."""
         wanted = ObsLayout.for_task(task, self.layout.camera)
         if wanted.object_names != self.layout.object_names:
-            raise CheckpointError(
+            raise CheckpointError(self._other_observations(task, wanted, source))
+        task_spec(task)
+
+    def _other_observations(self, task: str, wanted: ObsLayout, source: str) -> str:
+        if wanted.state_dim != self.layout.state_dim:
+            return (
                 f"{source} was trained on task {self.task!r} with observations of "
                 f"{self.layout.describe()}; task {task!r} gives {wanted.describe()}"
             )
-        task_spec(task)
+        return (  # the same size: only the objects tell them apart
+            f"{source} was trained on task {self.task!r}, whose observations hold "
+            f"{', '.join(self.layout.object_names)}; task {task!r} holds "
+            f"{', '.join(wanted.object_names)} in their place ({wanted.state_dim} values each, "
+            "which mean other things)"
+        )
 
     @torch.no_grad()
     def predict(self, obs: Observation) -> NDArray[np.float64]:
