@@ -1316,8 +1316,9 @@ def evaluate(
         n = report.episodes_per_seed
         table.add_row(str(seed), str(n), str(round(rate * n)), f"{rate:.1%}")
     out.print(table)
+    spread = f" ± {100 * report.std:.1f}" if len(report.seeds) > 1 else ""  # one seed: none
     out.print(
-        f"{agent} on {task}: success {100 * report.mean:.1f} ± {100 * report.std:.1f} % "
+        f"{agent} on {task}: success {100 * report.mean:.1f}{spread} % "
         f"over {counted(len(report.seeds), 'seed')} x "
         f"{counted(report.episodes_per_seed, 'episode')}",
         markup=False,

@@ -57,7 +57,9 @@ def test_evaluate_table(cli_policy: Path) -> None:
         "--episodes", "1", "--max-steps", "20", "--temporal", "exponential",
     )  # fmt: skip
     assert result.returncode == 0, result.stderr
-    assert "il on stack-walking: success 0.0 ± 0.0 % over 1 seed x 1 episode" in result.stdout
+    # one seed has no spread to show: no "± 0.0"
+    assert "il on stack-walking: success 0.0 % over 1 seed x 1 episode" in result.stdout
+    assert "±" not in result.stdout
 
 
 def test_policy_for_another_task_is_one_line(cli_policy: Path) -> None:
