@@ -28,13 +28,14 @@ from demoforge.annotate.llm import DEFAULT_MAX_IMAGES, AnnotationFailed, LLMAnno
 from demoforge.core.annotation import AdaptationKind
 from demoforge.data.hdf5_layout import read_demo
 from demoforge.envs import make_env
+from demoforge.geometry.llm_units import pose_to_llm
 from demoforge.llm import LLMConfig
 from demoforge.llm.client import LLMClient
 from demoforge.llm.errors import LLMResponseError
 from demoforge.retarget.base import RetargetError, validate_key_poses
 from demoforge.retarget.llm import LLMRetargeter
 
-from .fake_openai import RESPONDERS, FakeOpenAIServer, ok, ok_json
+from .fake_openai import RESPONDERS, FakeOpenAIServer, ok, ok_json, request_texts
 
 Config = Callable[..., LLMConfig]
 SourceFile = Callable[[str, int], Path]
@@ -147,6 +148,32 @@ def test_f_repairs_wrong_poses_and_adds_endpoints(
     np.testing.assert_allclose(annotation.key_poses[1].pose[:3], stack_demo.eef_poses[40, :3])
     assert annotation.provenance.options["replaced_poses"] == [40]
     assert annotation.provenance.options["added_poses"] == [0, len(stack_demo) - 1]
+
+
+def test_f_repairs_a_wrongly_recalled_pose_in_the_text_g_reads(
+    fake: FakeOpenAIServer, llm_config: Config, stack_demo: Any
+) -> None:
+    home = stack_demo.eef_pose(0).rotation
+    reply = _annotation_reply(stack_demo, [(40, [3000.0, 0.0, 0.0])])
+    reply["description"] = "The gripper closes on the blue block at (3000.0, 0.0, 0.0) mm."
+    reply["key_poses"][0]["rule"]["text"] = "grasp at x=3000, y=0, z=0, on the blue block"
+    fake.push(
+        ok_json({"reasoning": "r", "timesteps": [10, 40]}),
+        ok_json(reply),
+        ok_json(_retarget_reply(3)),
+    )
+    annotator, client = _annotator(llm_config, home=home)
+    annotation = annotator.annotate(stack_demo, SourceRef("s", 0), np.random.default_rng(0))
+    env = make_env("stack")
+    first = env.reset(7)
+    env.close()
+    LLMRetargeter(client, "Stack.", home).retarget(annotation, stack_demo, first)
+    g_reads = "\n".join(request_texts(fake.chat_requests[-1].body))
+    x, y, z = pose_to_llm(stack_demo.eef_pose(40), home).position_mm
+    assert f"at ({x:.1f}, {y:.1f}, {z:.1f}) mm." in g_reads  # the description
+    assert f"grasp at x={x:.0f}, y={y:.0f}, z={z:.0f}, on" in g_reads  # the rule's text
+    assert "3000" not in g_reads
+    assert annotation.provenance.options["replaced_poses"] == [40]
 
 
 def test_f_rejects_and_retries_out_of_range_and_garbage(

@@ -205,7 +205,7 @@ class LLMAnnotator(Annotator):
                 task=demo.task,
                 num_steps=len(demo),
                 key_poses=repaired.key_poses,
-                description=reply.description,
+                description=repaired.description,
                 provenance=provenance,
             )
         except AnnotationError as exc:  # e.g. a rule whose object the key pose does not list
