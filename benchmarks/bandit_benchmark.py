@@ -79,12 +79,8 @@ def f_prompt_tokens(task: str = "stack") -> int:
     from scipy.spatial.transform import Rotation
 
     from demoforge.annotate.llm import LLMAnnotatorConfig
-    from demoforge.annotate.summary import (
-        object_rows,
-        robot_trajectory,
-        sample_timesteps,
-        state_rows,
-    )
+    from demoforge.annotate.llm_queries import annotation_query, keyframe_query
+    from demoforge.annotate.summary import sample_timesteps
     from demoforge.data.sources import record_expert_demo
     from demoforge.envs import make_env
     from demoforge.llm.prompts import load_prompt
@@ -101,18 +97,18 @@ def f_prompt_tokens(task: str = "stack") -> int:
         len(demo) - 1,
     )
     shown = sample_timesteps(len(demo), config.every, config.jitter, np.random.default_rng(0))
-    first = load_prompt("keyframes").render(
-        task_description=description, num_steps=len(demo), last_step=last,
-        every=config.every, trajectory=state_rows(demo, shown, home),
+    first = keyframe_query(
+        load_prompt("keyframes"), demo, shown,
+        task_description=description, home=home, every=config.every,
     )  # fmt: skip
     selected = [int(t) for t in np.linspace(0, last, config.max_images).astype(int)]
-    second = load_prompt("annotation").render(
-        task_description=description, num_steps=len(demo), last_step=last,
-        robot_trajectory=robot_trajectory(demo, home), selected=", ".join(map(str, selected)),
-        object_poses=object_rows(demo, selected),
+    second = annotation_query(
+        load_prompt("annotation"), demo, selected,
+        task_description=description, home=home, max_images=config.max_images,
     )  # fmt: skip
-    characters = sum(len(part) for part in (*first, *second))
-    return characters // 4 + (2 + config.max_images) * IMAGE_TOKENS
+    queries = (first, second)
+    characters = sum(len(q.system) + len(q.user) for q in queries)
+    return characters // 4 + sum(len(q.image_steps) for q in queries) * IMAGE_TOKENS
 
 
 def scenarios(prompt_tokens: int) -> dict[str, CostModel]:

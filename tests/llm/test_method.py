@@ -93,7 +93,7 @@ def test_f_two_queries_on_the_wire(
     assert kinds[0] is AdaptationKind.START_POSE
     assert [k.rule.object for k in annotation.key_poses[1:3]] == ["blue_block", "goal_region"]
     assert annotation.provenance.annotator == "llm" and annotation.provenance.model == "gpt-4o"
-    assert annotation.provenance.prompt_version == "keyframes-1+annotation-1"
+    assert annotation.provenance.prompt_version == "keyframes-1+annotation-2"
     for key in annotation.key_poses:  # every pose is the recorded one
         np.testing.assert_allclose(key.pose[:3], stack_demo.eef_poses[key.timestep, :3])
     assert client.usage.calls == 2
@@ -126,6 +126,9 @@ def test_f_shows_at_most_max_images_spread_over_the_selection(
     annotator.annotate(stack_demo, SourceRef("s", 0), np.random.default_rng(0))
     shown = _images(fake.chat_requests[1].body)
     assert len(shown) == 3
+    text = "\n".join(request_texts(fake.chat_requests[1].body))
+    object_rows = [r for r in text.splitlines() if r.startswith('{"t"') and "ee_mm" not in r]
+    assert [json.loads(r)["t"] for r in object_rows] == list(range(10, 110, 10))  # every one
     for image, t in zip(shown, (10, 50, 100), strict=True):  # first, middle, last selected
         np.testing.assert_array_equal(image, stack_demo.images["overview"][t])
     commands = typer.main.get_command(cli.app).commands  # type: ignore[attr-defined]

@@ -2,10 +2,11 @@
 
 Query 1 shows the task, the first and last overview images and the state about every 5
 steps (with jitter) and asks which timesteps matter. Query 2, a fresh conversation, shows
-the images and object poses at those timesteps and the whole robot trajectory, and asks
-for the key poses, their objects and rules, and a description. The reply is repaired
-(:mod:`demoforge.annotate.llm_repair`); a reply that cannot be used is discarded and the
-annotation made again, up to ``max_attempts`` times.
+the object poses at those timesteps (and images at up to ``max_images`` of them) and the
+whole robot trajectory, and asks for the key poses, their objects and rules, and a
+description. Both are built apart from asking (:mod:`demoforge.annotate.llm_queries`).
+The reply is repaired (:mod:`demoforge.annotate.llm_repair`); a reply that cannot be used
+is discarded and the annotation made again, up to ``max_attempts`` times.
 """
 
 from __future__ import annotations
@@ -19,18 +20,19 @@ from pydantic import JsonValue
 from scipy.spatial.transform import Rotation
 
 from demoforge.annotate.base import Annotator, SourceRef
+from demoforge.annotate.llm_queries import annotation_query, keyframe_query
 from demoforge.annotate.llm_repair import AnnotationRejected, repair_key_poses
-from demoforge.annotate.summary import object_rows, robot_trajectory, sample_timesteps, state_rows
+from demoforge.annotate.summary import sample_timesteps
 from demoforge.core.annotation import Annotation, AnnotationError, Provenance
 from demoforge.core.demo import Demo
 from demoforge.llm.client import LLMClient, Reply
 from demoforge.llm.errors import LLMResponseError
-from demoforge.llm.messages import ChatMessage
 from demoforge.llm.prompts import load_prompt
 from demoforge.llm.schemas import AnnotationReply, KeyframeSelection
 
 # Query 2 shows at most this many of the selected timesteps as images (spread evenly over
-# them): each image costs tokens, and a long demo may have many selected steps.
+# them): each image costs tokens, and a long demo may have many selected steps. Its text
+# gives the object poses at every selected timestep.
 DEFAULT_MAX_IMAGES = 8
 
 
@@ -43,7 +45,8 @@ class LLMAnnotatorConfig:
     """Options of F: pose sampling (every ``every`` steps, ``±jitter``), attempts, images.
 
     ``max_images``: query 2 shows at most this many of the timesteps query 1 selected, as
-    ``camera`` images; more let the LLM see more of the demo, at more tokens per annotation.
+    ``camera`` images (their object poses it gives at all of them); more let the LLM see
+    more of the demo, at more tokens per annotation.
     """
 
     every: int = 5
@@ -57,15 +60,6 @@ class LLMAnnotatorConfig:
             raise ValueError(f"max_attempts must be >= 1, got {self.max_attempts}")
         if self.max_images < 1:
             raise ValueError(f"max_images must be >= 1, got {self.max_images}")
-
-
-def _image(demo: Demo, camera: str, t: int) -> np.ndarray:
-    if camera not in demo.images:
-        raise AnnotationError(
-            f"the source demo has no {camera!r} images; record it with images "
-            f"(it has: {', '.join(demo.images) or 'none'})"
-        )
-    return np.asarray(demo.images[camera][t])
 
 
 class LLMAnnotator(Annotator):
@@ -96,19 +90,16 @@ class LLMAnnotator(Annotator):
     def select_timesteps(self, demo: Demo, rng: np.random.Generator, seed: int) -> list[int]:
         """Query 1: the timesteps the LLM wants to look at."""
         shown = sample_timesteps(len(demo), self.config.every, self.config.jitter, rng)
-        system, user = self.keyframe_prompt.render(
+        query = keyframe_query(
+            self.keyframe_prompt,
+            demo,
+            shown,
             task_description=self.task_description,
-            num_steps=len(demo),
-            last_step=len(demo) - 1,
+            home=self.home,
             every=self.config.every,
-            trajectory=state_rows(demo, shown, self.home),
-        )
-        images = (
-            _image(demo, self.config.camera, 0),
-            _image(demo, self.config.camera, len(demo) - 1),
         )
         reply = self.client.complete(
-            [ChatMessage("system", system), ChatMessage("user", user, images)],
+            query.messages(demo, self.config.camera),
             KeyframeSelection,
             name="keyframes",
             seed=seed,
@@ -124,24 +115,16 @@ class LLMAnnotator(Annotator):
 
     def describe(self, demo: Demo, steps: list[int], seed: int) -> Reply[AnnotationReply]:
         """Query 2 (a fresh conversation): key poses, objects, rules and a description."""
-        shown = (
-            steps
-            if len(steps) <= self.config.max_images
-            else [
-                steps[i] for i in np.linspace(0, len(steps) - 1, self.config.max_images).astype(int)
-            ]
-        )
-        system, user = self.annotation_prompt.render(
+        query = annotation_query(
+            self.annotation_prompt,
+            demo,
+            steps,
             task_description=self.task_description,
-            num_steps=len(demo),
-            last_step=len(demo) - 1,
-            robot_trajectory=robot_trajectory(demo, self.home),
-            selected=", ".join(map(str, shown)),
-            object_poses=object_rows(demo, shown),
+            home=self.home,
+            max_images=self.config.max_images,
         )
-        images = tuple(_image(demo, self.config.camera, t) for t in shown)
         return self.client.complete(
-            [ChatMessage("system", system), ChatMessage("user", user, images)],
+            query.messages(demo, self.config.camera),
             AnnotationReply,
             name="annotation",
             seed=seed,
