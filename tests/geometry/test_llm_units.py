@@ -34,7 +34,9 @@ def test_pose_round_trips_through_llm_units(position, rotation, home, seq):
     llm = pose_to_llm(pose, home, seq=seq)
     np.testing.assert_allclose(llm.position_mm, position * 1000.0, rtol=1e-15)
     assert llm.seq == seq
-    assert llm_to_pose(llm, home).isclose(pose, atol_m=1e-12, atol_rad=1e-9)
+    # 1e-7 rad: at gimbal lock (the middle angle at 0 or 180 degrees) Euler angles lose about
+    # sqrt(eps) of precision (hypothesis found 2.8e-9 rad with seq xyx, home turned 180 about z)
+    assert llm_to_pose(llm, home).isclose(pose, atol_m=1e-12, atol_rad=1e-7)
 
 
 @FAST
