@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import dataclasses
 from collections.abc import Callable
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -12,7 +11,7 @@ import pytest
 from numpy.typing import ArrayLike, NDArray
 
 from demoforge.core import Observation, Pose, Scene
-from demoforge.data.hdf5_layout import iter_demos
+from demoforge.data.sources import record_expert_demo
 from demoforge.envs import make_env
 from demoforge.envs.base import PlanShaped
 from demoforge.envs.blocks.tasks import StackEnv
@@ -127,20 +126,16 @@ def test_a_carried_block_set_down_onto_another_from_above_is_not_a_collision() -
     assert check_plan(pressed, blocks(BLUE, GREEN)) == ()
 
 
-# the d1 variants differ from d0 only in how scenes are drawn; their experts are slow to record
+# the d1 variants differ from d0 only in how scenes are drawn
 TASKS = [pytest.param(t, marks=pytest.mark.slow) if t.endswith("-d1") else t for t in task_names()]
 
 
 @pytest.mark.parametrize("task", TASKS)
-def test_every_tasks_recorded_source_demo_passes_and_a_bad_plan_does_not(
-    task: str, source_file: Callable[[str, int], Path]
-) -> None:
-    _check_recorded_source_demo_and_bad_plans(task, source_file)
+def test_every_tasks_recorded_source_demo_passes_and_a_bad_plan_does_not(task: str) -> None:
+    _check_recorded_source_demo_and_bad_plans(task)
 
 
-def _check_recorded_source_demo_and_bad_plans(
-    task: str, source_file: Callable[[str, int], Path]
-) -> None:
+def _check_recorded_source_demo_and_bad_plans(task: str) -> None:
     spec = task_spec(task)
     if not simulator_installed(spec):
         pytest.skip(f"{spec.simulator} is not installed")
@@ -148,7 +143,9 @@ def _check_recorded_source_demo_and_bad_plans(
     try:
         if not isinstance(env, PlanShaped):  # optional: such a task goes unchecked
             pytest.skip(f"{task} has no shapes for the plan validator")
-        (demo,) = iter_demos(source_file(task, 0))
+        # the expert's demo as `record` makes it, without the images it does not look at
+        # (drawing them took most of the time: 17 of 20 s on kitchen)
+        demo = record_expert_demo(env, 0, images=False)
         env.reset_to(demo.scene)
         geometry = env.plan_geometry()
         assert check_plan(demo.actions, geometry) == ()
@@ -201,10 +198,10 @@ WITHOUT_SHAPES = dataclasses.replace(
 
 
 def test_a_task_without_the_validators_shapes_is_skipped_not_failed(
-    monkeypatch: pytest.MonkeyPatch, source_file: Callable[[str, int], Path]
+    monkeypatch: pytest.MonkeyPatch,
 ) -> None:
     """plan_geometry is optional (the CLI says so and checks nothing), as a plugin may lack it."""
     monkeypatch.setitem(TASKS_BY_NAME, WITHOUT_SHAPES.name, WITHOUT_SHAPES)
     assert check_task(WITHOUT_SHAPES.name) == WITHOUT_SHAPES  # a task in every other respect
     with pytest.raises(pytest.skip.Exception, match="no shapes for the plan validator"):
-        _check_recorded_source_demo_and_bad_plans(WITHOUT_SHAPES.name, source_file)
+        _check_recorded_source_demo_and_bad_plans(WITHOUT_SHAPES.name)
