@@ -9,8 +9,10 @@ iff ``E_add > E_T(P)`` with
     E_add = P_add (1 + E_{T-1}(P ∪ {p_new})) + (1 - P_add) E_{T-1}(P)
 
 where ``E_T(P)`` is the expected number of successes in ``T`` Thompson-sampling pulls,
-estimated by ``k`` virtual runs whose true rates are drawn from the arms' posteriors. The
-same ``k`` draws (and, with the default sampler, the same noise) serve all three estimates.
+estimated by ``k`` virtual runs whose true rates are drawn from the arms' posteriors (each
+simulates at most ``max_simulated_steps`` pulls and extrapolates the rest at its recent
+mean reward). The same ``k`` draws (and, with the default sampler, the same noise) serve
+all three estimates.
 
 One module per concern: :mod:`.state` (counts and settings), :mod:`.thompson` (pulls and
 updates), :mod:`.prior` (the new-arm prior), :mod:`.values` (the virtual runs behind

@@ -168,7 +168,11 @@ def estimate_values(
     """``E_T(P)``, ``E_{T-1}(P)`` and ``E_{T-1}(P ∪ {p_new})`` from ``k`` virtual runs.
 
     One set of ``k`` true-rate draws from the posteriors serves all three; run 0 gives
-    ``E_T`` and ``E_{T-1}`` (its first ``T - 1`` steps), run 1 adds the new arm.
+    ``E_T`` and ``E_{T-1}``, run 1 (which adds the new arm) ``E_{T-1}(P ∪ {p_new})``. A
+    horizon of up to ``max_simulated_steps`` is simulated whole (``E_{T-1}``: the first
+    ``T - 1`` steps); a longer one is simulated for ``max_simulated_steps`` steps, and each
+    further step counts at the run's mean reward over its last
+    ``max(1, max_simulated_steps // 10)`` simulated steps.
     """
     config = config or BanditConfig()
     require_arms(state)
