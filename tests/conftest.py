@@ -14,6 +14,15 @@ from demoforge.data.sources import record_expert_demos, write_source_dataset
 # does so on collection): offscreen EGL, as the library itself defaults to, for every test.
 os.environ.setdefault("MUJOCO_GL", "egl")
 
+# Modules that take longest, collected first: with -n the workers take whole modules in
+# collection order, and the longest one, taken last, would run alone at the end.
+LONGEST_FIRST = ("test_readme.py",)
+
+
+def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
+    """Put the modules of ``LONGEST_FIRST`` ahead of the others (each keeping its order)."""
+    items.sort(key=lambda item: item.path.name not in LONGEST_FIRST)
+
 
 @pytest.fixture(scope="session")
 def source_file(tmp_path_factory: pytest.TempPathFactory) -> Callable[[str, int], Path]:
