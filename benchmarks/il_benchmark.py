@@ -57,7 +57,7 @@ from typing import Any
 import numpy as np
 
 from demoforge.core import Demo
-from demoforge.data.hdf5_layout import dataset_summary
+from demoforge.data.hdf5_layout import dataset_digest, dataset_summary
 from demoforge.data.sources import record_expert_demos, write_source_dataset
 from demoforge.envs import make_env
 from demoforge.generate.config import GenerateConfig
@@ -151,7 +151,8 @@ def _save(path: Path, value: dict[str, Any]) -> dict[str, Any]:
 
 
 RUN_RECORDS = ("run.json", "stats.json", "journal.jsonl", "annotations")
-"""What a generation run keeps in ``--results``: everything but its datasets."""
+"""What a generation run keeps in ``--results``: everything but its datasets (and their
+digest, ``digest.json``, which a run made again must match)."""
 STUDY_DEMOS = 400
 """Demos of each study run (the largest cell); the other benchmarks share these runs."""
 
@@ -189,6 +190,7 @@ def ensure_run(
         if not result.complete:
             raise SystemExit(f"generation of {name} did not complete: {result.message}")
     kept = study.results / name / "run"
+    check_digest(demos_file, wanted, kept / "digest.json")
     for record in RUN_RECORDS:
         if (run / record).is_dir():
             shutil.copytree(run / record, kept / record, dirs_exist_ok=True)
@@ -196,6 +198,24 @@ def ensure_run(
             kept.mkdir(parents=True, exist_ok=True)
             shutil.copy2(run / record, kept / record)
     return run
+
+
+def check_digest(demos: Path, count: int, record: Path) -> None:
+    """Record the digest of ``demos``' first ``count`` demos, or check it against the record.
+
+    A run is seeded, so one made again (its dataset lost with its scratch folder) holds the
+    same demos; if it does not, the kept records describe other data, and the study stops.
+    """
+    digest = dataset_digest(demos, count)
+    made = _cached(record)
+    if made is None:
+        _save(record, {"demos": count, "sha256": digest})
+    elif made["demos"] == count and made["sha256"] != digest:
+        raise SystemExit(
+            f"{demos} holds other demos than the run the records in {record.parent} were made "
+            f"from (sha256 of the first {count}: {digest}, recorded {made['sha256']}): the code "
+            "that generates them has changed; start the study anew in another --results"
+        )
 
 
 def ensure_policy(

@@ -17,6 +17,7 @@ h5py and OS errors never escape.
 
 from __future__ import annotations
 
+import hashlib
 import json
 import os
 import re
@@ -27,6 +28,7 @@ from pathlib import Path
 from typing import Any, NamedTuple
 
 import h5py
+import numpy as np
 
 from demoforge.core.demo import Demo
 from demoforge.data.hdf5_codec import (
@@ -263,3 +265,32 @@ def dataset_summary(path: str | os.PathLike[str]) -> DatasetSummary:
         object_names=tuple(objects),
         cameras=tuple(cameras),
     )
+
+
+def dataset_digest(path: str | os.PathLike[str], num_demos: int | None = None) -> str:
+    """sha256 (hex) of the demos' arrays, in demo order: equal for equal data, however made.
+
+    Only the arrays count (every dataset of each demo group, by name, its shape, dtype and
+    values), not the file's layout or attributes, so a run made again from its seed can be
+    checked against a digest recorded before. ``num_demos``: only the first that many.
+    """
+    digest = hashlib.sha256()
+    with _open_data(path) as data:
+        for name in _demo_names(data)[:num_demos]:
+            for key, array in _arrays(data[name]):
+                values = np.ascontiguousarray(array[()])
+                digest.update(f"{name}/{key} {values.shape} {values.dtype}".encode())
+                digest.update(values.tobytes())
+    return digest.hexdigest()
+
+
+def _arrays(group: h5py.Group) -> list[tuple[str, h5py.Dataset]]:
+    """Every dataset below ``group``, by path, sorted."""
+    found: list[tuple[str, h5py.Dataset]] = []
+
+    def keep(key: str, item: object) -> None:
+        if isinstance(item, h5py.Dataset):
+            found.append((key, item))
+
+    group.visititems(keep)
+    return sorted(found, key=lambda pair: pair[0])
