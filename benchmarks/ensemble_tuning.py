@@ -12,14 +12,15 @@ the IL study's stack policies (``benchmarks/il_benchmark.py``: the default recip
 three conditions: ``stack``, ``stack-walking`` and ``stack`` with a 5 cm disturbance
 (``evaluate --disturb 0.05``), ``--episodes`` episodes each, all on evaluation seed 300:
 apart from the IL study's (0-2), the IL ablation's (100-102) and the earlier tuning's
-(200-201). IL alone and the plan alone (FF) run on the same scenes for reference. The point
-that falls least short of the better of FF and IL alone, cell by cell (then: the best
-mean), becomes :class:`~demoforge.policy.ensemble.EnsembleConfig`'s default; the earlier rule (one
-τ = -0.3 for both decisions, window 10, no lookahead) and the chosen point without its
-lookahead stand beside it.
+(200-201). IL alone and the plan alone (FF) run on the same scenes for reference. Of the grid
+and the earlier rule's settings (one τ = -0.3 for both decisions, window 10, no lookahead;
+with today's plan-ended handover, fresh-goal comparison and first-point rejoin), the point
+that falls least short of the better of FF and IL alone, cell by cell (then: the best mean),
+becomes :class:`~demoforge.policy.ensemble.EnsembleConfig`'s default; if it has a
+lookahead, the same point without one stands beside it.
 
-Plan (measured: an episode takes about 0.7 s of one core): 17 points x 3 conditions x 2
-policies x 30 episodes and the two baselines, about 40 core-minutes; start it once per free
+Plan (measured: an episode takes about 0.7 s of one core): 22 points x 3 conditions x 2
+policies x 30 episodes and the two baselines, about 100 core-minutes; start it once per free
 core to share it (each record is claimed while it is made). Each record is kept in
 ``--results`` and skipped when it is there.
 """
@@ -60,7 +61,11 @@ DISTURBANCE = 0.05  # [m]
 CONDITIONS = ("stack", "stack-walking", "stack, disturbed")
 GRID = [
     EnsembleConfig(handover_tau=tau, window=window, rejoin_tau=rejoin, lookahead=10)
-    for window, tau, rejoin in itertools.product((3, 5, 10), (0.2, 0.3), (0.5, 0.95))
+    for window, tau, rejoin in [
+        *itertools.product((10, 20, 5, 3), (0.2, 0.3), (0.5, 0.95)),
+        # the first 16 ranked the most reluctant to hand over best: below them, too
+        *itertools.product((10, 20), (-0.3, 0.0), (0.5,)),
+    ]
 ]
 EARLIER = EnsembleConfig(handover_tau=-0.3, window=10, lookahead=0, rejoin_tau=-0.3)
 
@@ -165,11 +170,12 @@ def run_grid(grid: Grid) -> list[str]:
     for agent in ("ff", "il"):
         grid.success(agent)
     scores = {point_name(p): grid.score(point_name(p)) for p in GRID}
+    scores[point_name(EARLIER)] = grid.score(point_name(EARLIER))
     best = POINTS[max(scores, key=lambda n: tuple(np.nan_to_num(scores[n], nan=-np.inf)))]
-    blind = EnsembleConfig(**{**asdict(best), "lookahead": 0})
-    POINTS[point_name(blind)] = blind
-    for extra in (EARLIER, blind):
-        scores[point_name(extra)] = grid.score(point_name(extra))
+    if best.lookahead:
+        blind = EnsembleConfig(**{**asdict(best), "lookahead": 0})
+        POINTS[point_name(blind)] = blind
+        scores[point_name(blind)] = grid.score(point_name(blind))
     ranked = sorted(scores, key=lambda n: tuple(np.nan_to_num(scores[n], nan=-np.inf)))
     return ["ff", "il", *reversed(ranked)]
 

@@ -154,6 +154,8 @@ RUN_RECORDS = ("run.json", "stats.json", "journal.jsonl", "annotations")
 """What a generation run keeps in ``--results``: everything but its datasets (and their
 digest, ``digest.json``, which a run made again must match)."""
 STUDY_DEMOS = 400
+STUDY_SCRATCH = Path.home() / ".cache" / "demoforge-studies" / "il-benchmark"
+"""Where the study's datasets and checkpoints go by default: big, remade from their seeds."""
 """Demos of each study run (the largest cell); the other benchmarks share these runs."""
 
 
@@ -197,7 +199,18 @@ def ensure_run(
         elif (run / record).exists():
             kept.mkdir(parents=True, exist_ok=True)
             shutil.copy2(run / record, kept / record)
+    settings = json.loads((run / "run.json").read_text())  # kept without this machine's paths
+    _save(kept / "run.json", settings | {"out": _shown(run), "source": _shown(source)})
     return run
+
+
+def _shown(path: Path) -> str:
+    """``path`` as the records show it: from the repository's root, or from ``~``."""
+    full = path.resolve()
+    for root, shown in ((Path.cwd(), Path()), (Path.home(), Path("~"))):
+        if full.is_relative_to(root):
+            return str(shown / full.relative_to(root))
+    return full.name
 
 
 def check_digest(demos: Path, count: int, record: Path) -> None:
@@ -593,8 +606,9 @@ def add_run_arguments(parser: argparse.ArgumentParser) -> None:
         default=Path("benchmarks/results/il-study"),
         help="the IL study's records (its source demos and run records)",
     )
-    parser.add_argument("--work", type=Path, default=Path("runs/il-benchmark"),
-                        help="scratch: the study's generated runs and checkpoints")  # fmt: skip
+    parser.add_argument("--work", type=Path, default=STUDY_SCRATCH,
+                        help="scratch, outside the work tree: the study's runs and checkpoints "
+                        "(default ~/.cache/demoforge-studies/il-benchmark)")  # fmt: skip
 
 
 def study_run(task: str, results: Path, work: Path) -> Path:
@@ -668,7 +682,7 @@ def main() -> None:
             None,
             args.steps,
             args.results or Path("benchmarks/results/il-study"),
-            args.work or Path("runs/il-benchmark"),
+            args.work or STUDY_SCRATCH,
             False,
             DISTURBED_SIZES if args.steps is None else (),
         )

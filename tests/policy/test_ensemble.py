@@ -101,13 +101,12 @@ def test_a_policy_ahead_of_the_plan_in_time_agrees() -> None:
     # The plan stands 4 steps at 10 cm (a grasp) while the policy already moves on, 3 cm
     # ahead: within the lookahead that is timing, not an error.
     xs = list(range(11)) + [10] * 4 + list(range(11, 40))
-    agent = EnsembleAgent(moving_on(3.0), ScriptedPlan(xs), SCALE, EnsembleConfig(window=2))
+    config = EnsembleConfig(handover_tau=0.6, window=2)
+    agent = EnsembleAgent(moving_on(3.0), ScriptedPlan(xs), SCALE, config)
     run(agent, xs[:-1])
     assert agent.switches == []
     # compared with the current goal alone (no lookahead), the same stream switches
-    agent = EnsembleAgent(
-        moving_on(3.0), ScriptedPlan(xs), SCALE, EnsembleConfig(window=2, lookahead=0)
-    )
+    agent = EnsembleAgent(moving_on(3.0), ScriptedPlan(xs), SCALE, replace(config, lookahead=0))
     run(agent, xs[:-1])
     assert agent.switches and agent.switches[0].reason is Reason.DISAGREEMENT
 
@@ -219,7 +218,8 @@ def test_rejoin_never_jumps_past_the_horizon() -> None:
 
 def test_no_valid_reattach_point_stays_on_il() -> None:
     il = ScriptedIL(lambda t, obs: _goal(obs.eef_pose.position + [0.0, 0.0, CM]))  # straight up
-    agent = EnsembleAgent(il, straight(), SCALE, EnsembleConfig(window=2, cooldown=1))
+    config = EnsembleConfig(handover_tau=0.6, window=2, cooldown=1)
+    agent = EnsembleAgent(il, straight(), SCALE, config)
     run(agent, [0] * 20)
     assert [s.to for s in agent.switches] == [Mode.IL]
     assert agent.mode is Mode.IL

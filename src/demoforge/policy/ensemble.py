@@ -41,8 +41,12 @@ PLAN_ENDED = -1.0
 class EnsembleConfig:
     """Settings of the ensemble, validated at construction.
 
-    The paper gives neither threshold nor window; the defaults are the best of a grid on
-    scenes apart from every evaluation's (benchmarks/results/ensemble-tuning.md).
+    The paper gives neither threshold nor window; the defaults fell least short of the better
+    of the plan alone and the policy alone, of 21 points on stack, stack-walking and disturbed
+    stack with 25- and 200-demo policies, on scenes apart from every evaluation's
+    (benchmarks/results/ensemble-tuning.md). Handing over readily cost more than it gained:
+    a policy that takes over from a state the plan left (low beside a moved block, a block
+    held off centre) fails there far more often than from its own states.
 
     Attributes:
         handover_tau: the plan hands over to IL when its agreement with the policy stays
@@ -57,7 +61,7 @@ class EnsembleConfig:
         cooldown: steps that must pass after a switch before the next one (paper: 5).
     """
 
-    handover_tau: float = 0.3
+    handover_tau: float = -0.3
     window: int = 10
     lookahead: int = 10
     rejoin_tau: float = 0.5
