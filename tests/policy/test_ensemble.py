@@ -130,18 +130,14 @@ def test_a_plan_run_out_unsolved_switches_to_the_policy() -> None:
     executed = run(agent, list(range(20)) + [20] * 10)
     # the policy's "stay" agrees with nothing once the plan has run out (step 20): four
     # steps of that, and it takes over
-    assert [(s.step, s.to, s.reason) for s in agent.switches] == [
-        (23, Mode.IL, Reason.PLAN_ENDED)
-    ]
+    assert [(s.step, s.to, s.reason) for s in agent.switches] == [(23, Mode.IL, Reason.PLAN_ENDED)]
     assert np.allclose(executed[20:23], ff.line.goals[-1])  # the last goal held till then
     assert agent.episode_log()["il_steps"] == 30 - 23
 
 
 def test_short_disagreement_does_not_switch() -> None:
     il = ScriptedIL(
-        lambda t, obs: _goal(
-            obs.eef_pose.position + ([0.0, CM, 0] if t % 3 == 0 else [CM, 0, 0])
-        )
+        lambda t, obs: _goal(obs.eef_pose.position + ([0.0, CM, 0] if t % 3 == 0 else [CM, 0, 0]))
     )
     agent = EnsembleAgent(il, straight(), SCALE, EnsembleConfig(handover_tau=0.6, window=2))
     run(agent, list(range(30)))
