@@ -212,7 +212,38 @@ def markdown(grid: Grid, agents: list[str], command: str) -> str:
         lines.append(
             f"| {agent} | {' | '.join(cells)} | {100 * grid.success(agent):.1f} | {shortfall} |"
         )
-    return "\n".join(lines) + "\n"
+    return "\n".join(lines + ["", *handovers(grid, point_name(EnsembleConfig()))]) + "\n"
+
+
+def handovers(grid: Grid, agent: str) -> list[str]:
+    """When ``agent`` switches: per cell, on the scenes where the plan alone fails or succeeds."""
+    lines = [
+        f"## When the default ({agent}) switches",
+        "",
+        "Switches per episode (to IL and back) on the scenes where the plan alone fails and "
+        "where it succeeds (the FF record's outcome on the same scene; episodes in brackets), "
+        "why control went to IL, and how often the ensemble then succeeded where the plan "
+        "alone failed.",
+        "",
+        "| cell | plan fails | plan succeeds | to IL: disagreement / plan ended | rescued |",
+        "|---|---:|---:|---:|---:|",
+    ]
+    for condition, size in itertools.product(CONDITIONS, SIZES):
+        ours, ff = grid.record(agent, condition, size), grid.record("ff", condition, size)
+        assert ours is not None and ff is not None
+        plan = {e["scene_seed"]: e["success"] for e in ff["episodes"]}
+        split: dict[bool, list[int]] = {False: [], True: []}
+        reasons = [s[2] for e in ours["episodes"] for s in e["switches"] if s[1] == "il"]
+        for e in ours["episodes"]:
+            split[plan[e["scene_seed"]]].append(len(e["switches"]))
+        rescued = sum(e["success"] and not plan[e["scene_seed"]] for e in ours["episodes"])
+        cells = [f"{np.mean(v):.2f} ({len(v)})" if v else "-" for v in (split[False], split[True])]
+        lines.append(
+            f"| {condition}, {size} demos | {' | '.join(cells)} | "
+            f"{reasons.count('disagreement')} / {reasons.count('plan ended')} | "
+            f"{rescued} of {len(split[False])} |"
+        )
+    return lines
 
 
 def main() -> None:
