@@ -114,3 +114,18 @@ def test_make_ensembler_and_config_validation() -> None:
         TemporalConfig(std_threshold=-1.0)
     with pytest.raises(ValueError, match="TemporalConfig.hold_steps must be a positive integer"):
         TemporalConfig(hold_steps=0)
+
+
+def test_keep_newest_forgets_older_chunks_but_not_the_step_count_or_the_resets() -> None:
+    adaptive = AdaptiveEnsembler(3, std_threshold=0.5, hold_steps=1)
+    adaptive.step(np.zeros((3, 1)))
+    adaptive.step(np.full((3, 1), 10.0))  # disagrees with the first: a reset at step 1
+    adaptive.keep_newest()
+    assert adaptive.t == 2 and adaptive.resets == [1]
+    blend = ExponentialEnsembler(3, m=0.0)
+    for value in (0.0, 1.0, 2.0):
+        blend.step(np.full((3, 1), value))
+    blend.keep_newest()
+    # now: the last chunk (2) and the new one (4), equal weights; 0 and 1 are forgotten
+    assert blend.step(np.full((3, 1), 4.0))[0] == pytest.approx(3.0)
+    assert blend.t == 4

@@ -40,8 +40,12 @@ class ILAgent(Agent):
         return None if self._newest is None else self.policy.decode(self._newest)
 
     def take_control(self) -> None:
-        """Drop the chunks predicted while another agent was in control (see the base)."""
-        self.ensembler.reset()
+        """Drop the chunks predicted while another agent was in control, but the last.
+
+        The last one was predicted from the observation of the step control changes hands;
+        the step count and the ensembler's log of resets go on.
+        """
+        self.ensembler.keep_newest()
 
     def episode_log(self) -> dict[str, Any]:
         """The steps at which the adaptive ensembler dropped older chunks."""

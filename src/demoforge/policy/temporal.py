@@ -100,6 +100,10 @@ class TemporalEnsembler(ABC):
         self.t += 1
         return action
 
+    def keep_newest(self) -> None:
+        """Forget every chunk but the one predicted last (the step count goes on)."""
+        self._chunks = self._chunks[-1:]
+
     def predictions(self) -> NDArray[np.float64]:
         """The buffered predictions for the current step ``(n, A)``, oldest first."""
         return np.stack([c[self.t - s] for s, c in self._chunks if self.t - s < self.chunk_size])
@@ -156,6 +160,11 @@ class AdaptiveEnsembler(ExponentialEnsembler):
         self.resets: list[int] = []
         self.last_std = 0.0
         self._hold: tuple[int, NDArray[np.float64]] | None = None  # (start, chunk) followed
+
+    def keep_newest(self) -> None:
+        """As the base, and stop following a held chunk (the resets so far stay logged)."""
+        super().keep_newest()
+        self._hold = None
 
     def _combine(self) -> NDArray[np.float64]:
         if self._hold is not None and self.t - self._hold[0] < self.hold_steps:
