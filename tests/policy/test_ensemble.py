@@ -98,17 +98,32 @@ def test_agreeing_policies_follow_the_plan() -> None:
 
 
 def test_a_policy_ahead_of_the_plan_in_time_agrees() -> None:
-    # The plan stands 4 steps at 10 cm (a grasp) while the policy already moves on, 3 cm
-    # ahead: within the lookahead that is timing, not an error.
+    # The plan stands 4 steps at 10 cm (a grasp) while the policy already moves on at its
+    # usual 1 cm a step: within the lookahead that is timing, not an error.
     xs = list(range(11)) + [10] * 4 + list(range(11, 40))
     config = EnsembleConfig(handover_tau=0.6, window=2)
-    agent = EnsembleAgent(moving_on(3.0), ScriptedPlan(xs), SCALE, config)
+    agent = EnsembleAgent(moving_on(1.0), ScriptedPlan(xs), SCALE, config)
     run(agent, xs[:-1])
     assert agent.switches == []
-    # compared with the current goal alone (no lookahead), the same stream switches
-    agent = EnsembleAgent(moving_on(3.0), ScriptedPlan(xs), SCALE, replace(config, lookahead=0))
+    # compared with the current goal alone (no lookahead), the same stream switches in the pause
+    agent = EnsembleAgent(moving_on(1.0), ScriptedPlan(xs), SCALE, replace(config, lookahead=0))
     run(agent, xs[:-1])
-    assert agent.switches and agent.switches[0].reason is Reason.DISAGREEMENT
+    first = agent.switches[0]
+    assert first.reason is Reason.DISAGREEMENT and 10 <= first.step <= 14
+
+
+def test_the_defaults_hand_over_once_the_plan_has_run_out_not_in_a_long_stall() -> None:
+    # handover_tau -0.3 (benchmarks/results/ensemble-tuning.md): a plan standing still
+    # against a policy moving on (similarity about 0.47) is agreement, a plan run out is not
+    stalled = list(range(11)) + [10] * 40
+    agent = EnsembleAgent(moving_on(1.0), ScriptedPlan(stalled), SCALE)
+    run(agent, stalled[:-1])
+    assert agent.switches == []
+    ended = EnsembleAgent(moving_on(1.0), straight(20), SCALE)
+    run(ended, list(range(20)) + [20] * 15)
+    assert [(s.step, s.reason, s.plan_index) for s in ended.switches] == [
+        (29, Reason.PLAN_ENDED, 20)
+    ]
 
 
 def test_a_plan_standing_still_while_the_policy_moves_on_switches() -> None:
@@ -231,9 +246,11 @@ def test_a_scene_without_a_plan_runs_on_il() -> None:
 
 
 def test_ensemble_config_validation() -> None:
-    with pytest.raises(ValueError, match=r"handover_tau must be in \[-1, 1\), got 1.5"):
+    with pytest.raises(ValueError, match=r"handover_tau must be in \(-1, 1\), got 1.5"):
         EnsembleConfig(handover_tau=1.5)
-    with pytest.raises(ValueError, match=r"rejoin_tau must be in \[-1, 1\), got nan"):
+    with pytest.raises(ValueError, match=r"handover_tau must be in \(-1, 1\), got -1"):
+        EnsembleConfig(handover_tau=-1)  # a plan run out would never disagree
+    with pytest.raises(ValueError, match=r"rejoin_tau must be in \(-1, 1\), got nan"):
         EnsembleConfig(rejoin_tau=float("nan"))
     with pytest.raises(ValueError, match="window must be a positive integer, got 0"):
         EnsembleConfig(window=0)

@@ -44,18 +44,22 @@ class EnsembleConfig:
     The paper gives neither threshold nor window; the defaults fell least short of the better
     of the plan alone and the policy alone, of 21 points on stack, stack-walking and disturbed
     stack with 25- and 200-demo policies, on scenes apart from every evaluation's
-    (benchmarks/results/ensemble-tuning.md). Handing over readily cost more than it gained:
-    a policy that takes over from a state the plan left (low beside a moved block, a block
-    held off centre) fails there far more often than from its own states.
+    (benchmarks/results/ensemble-tuning.md; the same point without a lookahead did as well,
+    -14.4 against -15.0 points a cell, within the noise of 30 episodes). At -0.3 a plan that
+    stands still against a moving policy (similarity about 0.5) is agreement: in effect the
+    agent hands over once the plan has run out, or when the two point well apart. Handing
+    over readily cost more than it gained: a policy that takes over from a state the plan left
+    (low beside a moved block, a block held off centre) fails there far more often than from
+    its own states.
 
     Attributes:
         handover_tau: the plan hands over to IL when its agreement with the policy stays
-            below this, in [-1, 1).
+            below this, in (-1, 1).
         window: steps of agreement below ``handover_tau`` in a row that make the agent switch.
         lookahead: plan goals past the current one that the policy's action is compared with
             (the best agreement counts); 0 compares with the current goal alone.
         rejoin_tau: a re-attach point needs both its attach and its recorded action to agree
-            with the policy beyond this, in [-1, 1).
+            with the policy beyond this, in (-1, 1).
         rejoin_horizon: how far past the plan's clock (the index where control left the plan
             plus the steps since) a re-attach point may lie [steps].
         cooldown: steps that must pass after a switch before the next one (paper: 5).
@@ -71,8 +75,9 @@ class EnsembleConfig:
     def __post_init__(self) -> None:
         for name in ("handover_tau", "rejoin_tau"):
             value = getattr(self, name)
-            if not (isinstance(value, int | float) and math.isfinite(value) and -1 <= value < 1):
-                raise ValueError(f"EnsembleConfig.{name} must be in [-1, 1), got {value!r}")
+            # above -1: a plan run out (similarity -1) must count as disagreement
+            if not (isinstance(value, int | float) and math.isfinite(value) and -1 < value < 1):
+                raise ValueError(f"EnsembleConfig.{name} must be in (-1, 1), got {value!r}")
         for name, least in (("window", 1), ("cooldown", 1), ("lookahead", 0),
                             ("rejoin_horizon", 0)):  # fmt: skip
             value = getattr(self, name)
@@ -193,7 +198,9 @@ class EnsembleAgent(Agent):
         return self.step_count - self.last_switch >= self.config.cooldown
 
     def _switch(self, to: Mode, sim: float, reason: Reason) -> None:
-        self.switches.append(Switch(self.step_count, to, self.index, sim, reason))
+        assert self.plan is not None
+        where = min(self.index, len(self.plan))  # a plan run out stays at its end
+        self.switches.append(Switch(self.step_count, to, where, sim, reason))
         self.mode, self.last_switch, self.disagreement = to, self.step_count, 0
 
     def _follow_plan(
@@ -203,7 +210,8 @@ class EnsembleAgent(Agent):
         sim = self.plan_agreement(obs, il_delta)
         self.disagreement = self.disagreement + 1 if sim < self.config.handover_tau else 0
         if self.disagreement >= self.config.window and self._can_switch():
-            reason = Reason.PLAN_ENDED if sim == PLAN_ENDED else Reason.DISAGREEMENT
+            ended = self.index >= len(self.plan)
+            reason = Reason.PLAN_ENDED if ended else Reason.DISAGREEMENT
             self.left_at = self.step_count
             self._switch(Mode.IL, sim, reason)
             self.il.take_control()  # its stale blend goes; from now on it blends its own
@@ -211,7 +219,7 @@ class EnsembleAgent(Agent):
             fresh = self.il.fresh_goal()
             return a_il if fresh is None else fresh
         goal = self.plan.goals[min(self.index, len(self.plan) - 1)]
-        self.index += 1
+        self.index = min(self.index + 1, len(self.plan))  # its last goal held once run out
         return goal.copy()
 
     def _recover(
