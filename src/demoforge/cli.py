@@ -1149,10 +1149,10 @@ def train(
     )
 
 
-def _parse_step_range(value: str, flag: str) -> tuple[int, int]:
+def _parse_step_range(value: str) -> tuple[int, int]:
     parts = value.replace(",", " ").split()
     if len(parts) != 2 or not all(p.isdigit() for p in parts):
-        raise DemoforgeError(f"{flag} takes two steps FIRST,LAST like 5,20; got {value!r}")
+        raise DemoforgeError(f"--disturb-steps takes two steps FIRST,LAST like 5,20; got {value!r}")
     return int(parts[0]), int(parts[1])
 
 
@@ -1230,9 +1230,11 @@ def evaluate(
         ),
     ] = None,
     disturb_steps: Annotated[
-        str,
-        typer.Option("--disturb-steps", help="--disturb: the step is drawn from FIRST,LAST."),
-    ] = "5,20",
+        str | None,
+        typer.Option(
+            "--disturb-steps", help="--disturb: the step is drawn from FIRST,LAST (5,20)."
+        ),
+    ] = None,
     max_steps: Annotated[
         int | None, typer.Option("--max-steps", min=1, help="Steps per episode (default: budget).")
     ] = None,
@@ -1267,11 +1269,8 @@ def evaluate(
     given = {"handover_tau": handover_tau, "window": window, "lookahead": lookahead,
              "rejoin_tau": rejoin_tau}  # fmt: skip
     ensemble_config = _config(EnsembleConfig, **{k: v for k, v in given.items() if v is not None})
-    disturb_config = (
-        None
-        if disturb is None
-        else _config(DisturbConfig, disturb, _parse_step_range(disturb_steps, "--disturb-steps"))
-    )
+    steps = {} if disturb_steps is None else {"steps": _parse_step_range(disturb_steps)}
+    disturb_config = None if disturb is None else _config(DisturbConfig, disturb, **steps)
     config = _config(
         EvaluateConfig,
         task=task,

@@ -9,8 +9,10 @@ import numpy as np
 import pytest
 
 from clitools import assert_one_error_line, run_cli
+from demoforge.core import Observation
 from demoforge.envs import make_env
 from demoforge.envs.base import Displaceable
+from demoforge.policy.agent import Agent
 from demoforge.policy.disturb import (
     TURNS,
     Disturbance,
@@ -18,6 +20,7 @@ from demoforge.policy.disturb import (
     apply_disturbance,
     draw_disturbance,
 )
+from demoforge.policy.evaluate import run_episode
 
 OBJECTS = ("blue_block", "green_block")
 
@@ -83,7 +86,7 @@ def test_a_block_the_robot_has_touched_is_left_alone(stack_env: Displaceable) ->
         obs = stack_env.step(goal)  # type: ignore[attr-defined]
     assert obs.eef_pose.position[2] > 0.15  # the fingers are out of the way again
     record = apply_disturbance(stack_env, Disturbance(0, "green_block", 0.0, 0.05))
-    assert record == (None, {"step": 0, "object": "green_block", "applied": False})
+    assert record == (None, {"step": 0, "object": "green_block", "angle": 0.0, "applied": False})
     moved, untouched = apply_disturbance(stack_env, Disturbance(0, "blue_block", 0.0, 0.05))
     assert moved is not None and untouched["applied"]
 
@@ -107,3 +110,31 @@ def test_evaluate_disturb_records_the_same_disturbance_for_every_agent(
                 "--episodes", "1", "--disturb", "0.05", "--disturb-steps", "8"),
         "--disturb-steps takes two steps FIRST,LAST",
     )  # fmt: skip
+
+
+def test_two_agents_meet_the_same_disturbance_on_a_scene(stack_env: Displaceable) -> None:
+    class Still(Agent):
+        """Holds the first pose: the robot never comes near the blocks."""
+
+        name = "still"
+
+        def reset(self, first: Observation) -> None:
+            self.goal = np.concatenate([first.eef_pose.as_pos_quat(), [-1.0]])
+
+        def act(self, obs: Observation) -> np.ndarray:
+            return self.goal
+
+    class Up(Still):
+        """Rises 1 cm a step instead."""
+
+        name = "up"
+
+        def act(self, obs: Observation) -> np.ndarray:
+            self.goal = self.goal + [0.0, 0.0, 0.01, 0.0, 0.0, 0.0, 0.0, 0.0]
+            return self.goal
+
+    config = DisturbConfig(0.05, (3, 8))
+    logs = [run_episode(stack_env, agent, 11, 10, config)[2]["disturbance"]  # type: ignore[arg-type]
+            for agent in (Still(), Up())]  # fmt: skip
+    assert logs[0] == logs[1] and logs[0]["applied"]
+    assert logs[0]["step"] == draw_disturbance(config, 11, OBJECTS).step

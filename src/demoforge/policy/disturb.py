@@ -84,12 +84,14 @@ def apply_disturbance(
 ) -> tuple[Observation | None, dict[str, Any]]:
     """Move the object (trying the next directions if the drawn one is taken).
 
-    Returns the new observation (``None`` if nothing moved) and the episode log's record.
+    Returns the new observation (``None`` if nothing moved) and the episode log's record: what
+    was drawn (the same for every agent on the scene) and whether, and by how much, it moved
+    (which depends on where the agent has brought the robot by then).
     """
+    drawn = {"step": disturbance.step, "object": disturbance.name, "angle": disturbance.angle}
     for turn in range(TURNS):
         offset = disturbance.offset(turn)
         moved = env.displace(disturbance.name, offset)
         if moved is not None:
-            return moved, {"step": disturbance.step, "object": disturbance.name,
-                           "applied": True, "offset": offset.tolist()}  # fmt: skip
-    return None, {"step": disturbance.step, "object": disturbance.name, "applied": False}
+            return moved, drawn | {"applied": True, "offset": offset.tolist()}
+    return None, drawn | {"applied": False}

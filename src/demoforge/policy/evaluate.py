@@ -285,7 +285,8 @@ def run_episode(
 ) -> tuple[bool, int, dict[str, Any]]:
     """Roll ``agent`` out in the scene of ``scene_seed``: (success, steps, the agent's log).
 
-    With ``disturb``, the scene's disturbance happens at its step, and the log records it.
+    With ``disturb``, the scene's disturbance happens at its step, and the log records it
+    (nothing is recorded of an episode that ends before that step).
     """
     obs = env.reset(scene_seed)
     disturbance = None
