@@ -39,6 +39,7 @@ from typing import Any
 
 import numpy as np
 from il_benchmark import (
+    DISTURBANCE,
     STUDY_DEMOS,
     Study,
     _cached,
@@ -50,14 +51,12 @@ from il_benchmark import (
     study_run,
 )
 
-from demoforge.policy.disturb import DisturbConfig
 from demoforge.policy.ensemble import EnsembleConfig
 from demoforge.policy.evaluate import AgentKind, EvaluateConfig, evaluate
 
 SIZES = (25, 200)
 TRAIN_SEED = 0
 EVAL_SEED = 300
-DISTURBANCE = 0.05  # [m]
 CONDITIONS = ("stack", "stack-walking", "stack, disturbed")
 GRID = [
     EnsembleConfig(handover_tau=tau, window=window, rejoin_tau=rejoin, lookahead=10)
@@ -86,11 +85,16 @@ class Grid:
 
     def __init__(self, study: Study, results: Path, episodes: int) -> None:
         self.study, self.results, self.episodes = study, results, episodes
-        self.run = study_run("stack", study.results, study.work)
-        for size in SIZES:
-            ensure_policy("stack", self.run, size, TRAIN_SEED, study, checkpoint=True)
         self.records: dict[Key, dict[str, Any] | None] = {}
         self.skipped: list[str] = []
+        self._run: Path | None = None  # made (or found) only when a record must be made
+
+    def _inputs(self, size: int) -> tuple[Path, Path]:
+        """The stack run and the policy of ``size`` demos, made when missing."""
+        if self._run is None:
+            self._run = study_run("stack", self.study.results, self.study.work)
+        policy = ensure_policy("stack", self._run, size, TRAIN_SEED, self.study, checkpoint=True)
+        return self._run, self.study.work / policy["policy"]
 
     def record(self, agent: str, condition: str, size: int) -> dict[str, Any] | None:
         """One agent in one condition with one policy (None: another process makes it)."""
@@ -109,30 +113,33 @@ class Grid:
         if (cached := _cached(path)) is not None:
             return cached
         kind = AgentKind(agent) if agent in ("ff", "il") else AgentKind.ENSEMBLE
+        run, policy = self._inputs(size)
         config = EvaluateConfig(
             task=condition.split(",")[0], agent=kind, episodes=self.episodes,
-            seeds=(EVAL_SEED,),
-            policy=self.study.work / "stack" / f"policy-{size}-seed{TRAIN_SEED}"
-            if kind.needs_policy else None,
-            annotations=self.run if kind.needs_annotations else None,
-            disturb=DisturbConfig(DISTURBANCE) if "disturbed" in condition else None,
+            seeds=(EVAL_SEED,), policy=policy if kind.needs_policy else None,
+            annotations=run if kind.needs_annotations else None,
+            disturb=DISTURBANCE if "disturbed" in condition else None,
             ensemble=POINTS.get(agent, EnsembleConfig()),
         )  # fmt: skip
         with _claim(f"tuning-{name}", self.study, self.skipped) as held:
             if not held:
                 return None
+            if (cached := _cached(path)) is not None:  # made while this process waited
+                return cached
             _log(f"evaluating {name}")
             start = time.perf_counter()
             report = evaluate(config)
-        switches = [e.log.get("switches", []) for e in report.episodes]
-        return _save(path, {
-            "success_rate": report.mean,
-            "seconds": time.perf_counter() - start,
-            "switches_per_episode": float(np.mean([len(s) for s in switches])),
-            "episodes": [{"scene_seed": e.scene_seed, "success": e.success, "steps": e.steps,
-                          "switches": [[s["step"], s["to"], s["reason"]] for s in sw]}
-                         for e, sw in zip(report.episodes, switches, strict=True)],
-        })  # fmt: skip
+            switches = [e.log.get("switches", []) for e in report.episodes]
+            return _save(path, {
+                "success_rate": report.mean,
+                "seconds": time.perf_counter() - start,
+                "switches_per_episode": float(np.mean([len(s) for s in switches])),
+                "episodes": [{"scene_seed": e.scene_seed, "success": e.success, "steps": e.steps,
+                              "switches": [[s["step"], s["to"], s["reason"]] for s in sw]}
+                             | ({"disturbance": e.log["disturbance"]}
+                                if "disturbance" in e.log else {})
+                             for e, sw in zip(report.episodes, switches, strict=True)],
+            })  # fmt: skip
 
     def success(self, agent: str) -> float:
         """Mean success over conditions and policies (NaN while a record is elsewhere)."""
@@ -190,8 +197,8 @@ def markdown(grid: Grid, agents: list[str], command: str) -> str:
         f"The ensemble of the IL study's stack policies (the default recipe at {SIZES[0]} and "
         f"{SIZES[1]} demos, training seed {TRAIN_SEED}) with the stack run's best annotation; "
         f"{grid.episodes} episodes per cell on evaluation seed {EVAL_SEED}, apart from every "
-        f"reported evaluation's. Disturbed: one block moved {DISTURBANCE * 100:g} cm before "
-        "the robot touches it (`evaluate --disturb`). Success [%], switches per episode in "
+        f"reported evaluation's. Disturbed: one block moved {DISTURBANCE.distance * 100:g} cm "
+        "before the robot touches it (`evaluate --disturb`). Success [%], switches per episode in "
         "brackets. A point's name: h `handover_tau`, w `window`, l `lookahead`, r "
         f"`rejoin_tau`, z `rejoin_horizon`. Shortfall: the mean over the cells of how far the "
         "ensemble falls below the better of FF and IL alone (a cell above counts 0); the "

@@ -154,9 +154,10 @@ RUN_RECORDS = ("run.json", "stats.json", "journal.jsonl", "annotations")
 """What a generation run keeps in ``--results``: everything but its datasets (and their
 digest, ``digest.json``, which a run made again must match)."""
 STUDY_DEMOS = 400
+"""Demos of each study run (the largest cell); the other benchmarks share these runs."""
 STUDY_SCRATCH = Path.home() / ".cache" / "demoforge-studies" / "il-benchmark"
 """Where the study's datasets and checkpoints go by default: big, remade from their seeds."""
-"""Demos of each study run (the largest cell); the other benchmarks share these runs."""
+REPOSITORY = Path(__file__).resolve().parents[1]
 
 
 def ensure_run(
@@ -207,7 +208,7 @@ def ensure_run(
 def _shown(path: Path) -> str:
     """``path`` as the records show it: from the repository's root, or from ``~``."""
     full = path.resolve()
-    for root, shown in ((Path.cwd(), Path()), (Path.home(), Path("~"))):
+    for root, shown in ((REPOSITORY, Path()), (Path.home(), Path("~"))):
         if full.is_relative_to(root):
             return str(shown / full.relative_to(root))
     return full.name
@@ -219,15 +220,18 @@ def check_digest(demos: Path, count: int, record: Path) -> None:
     A run is seeded, so one made again (its dataset lost with its scratch folder) holds the
     same demos; if it does not, the kept records describe other data, and the study stops.
     """
-    digest = dataset_digest(demos, count)
     made = _cached(record)
     if made is None:
-        _save(record, {"demos": count, "sha256": digest})
-    elif made["demos"] == count and made["sha256"] != digest:
+        _save(record, {"demos": count, "sha256": dataset_digest(demos, count)})
+        return
+    compared = min(count, int(made["demos"]))  # the first demos of a longer run are the same
+    digest = dataset_digest(demos, compared)
+    if compared == made["demos"] and digest != made["sha256"]:
         raise SystemExit(
             f"{demos} holds other demos than the run the records in {record.parent} were made "
-            f"from (sha256 of the first {count}: {digest}, recorded {made['sha256']}): the code "
-            "that generates them has changed; start the study anew in another --results"
+            f"from (sha256 of the first {compared}: {digest}, recorded {made['sha256']}): the "
+            "code that generates them, or this machine's arithmetic, differs from theirs; start "
+            "the study anew in another --results"
         )
 
 
@@ -322,7 +326,7 @@ def plan_outcomes(config: EvaluateConfig, scene_seeds: list[int]) -> dict[int, b
     built = build_agent(ff)
     env = make_env(ff.task, render_on_reset=built.render_on_reset)
     try:
-        budget = env.spec.step_budget
+        budget = ff.max_steps or env.spec.step_budget
         return {s: run_episode(env, built.agent, s, budget, ff.disturb)[0] for s in scene_seeds}
     finally:
         env.close()
@@ -575,7 +579,7 @@ def switch_table(study: Study, results: dict[str, Any]) -> list[str]:
                     infix = "-disturbed" if kind == "disturbed" else ""
                     name = _tagged(f"{task}{infix}-ensemble-{size}-seed{seed}", study)
                     for e in (_cached(_eval_path(name, study)) or {}).get("episodes", []):
-                        if "ff_success" in e:
+                        if "ff_success" in e and "plan_error" not in e:  # no plan: IL alone
                             split[e["ff_success"]].append(len(e.get("switches", [])))
                 cells = [f"{np.mean(v):.2f} ({len(v)})" if v else "-" for v in split.values()]
                 lines.append(f"| {label} | {size} | {' | '.join(cells)} |")
