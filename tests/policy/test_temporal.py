@@ -116,16 +116,18 @@ def test_make_ensembler_and_config_validation() -> None:
         TemporalConfig(hold_steps=0)
 
 
-def test_keep_newest_forgets_older_chunks_but_not_the_step_count_or_the_resets() -> None:
-    adaptive = AdaptiveEnsembler(3, std_threshold=0.5, hold_steps=1)
+def test_forget_chunks_keeps_the_step_count_and_the_resets() -> None:
+    adaptive = AdaptiveEnsembler(3, std_threshold=0.5, hold_steps=2)
     adaptive.step(np.zeros((3, 1)))
-    adaptive.step(np.full((3, 1), 10.0))  # disagrees with the first: a reset at step 1
-    adaptive.keep_newest()
+    adaptive.step(np.full((3, 1), 10.0))  # disagrees with the first: a reset at step 1, held
+    adaptive.forget_chunks()
     assert adaptive.t == 2 and adaptive.resets == [1]
+    assert adaptive.step(np.full((3, 1), 4.0))[0] == pytest.approx(4.0)  # not the held chunk
     blend = ExponentialEnsembler(3, m=0.0)
     for value in (0.0, 1.0, 2.0):
         blend.step(np.full((3, 1), value))
-    blend.keep_newest()
-    # now: the last chunk (2) and the new one (4), equal weights; 0 and 1 are forgotten
-    assert blend.step(np.full((3, 1), 4.0))[0] == pytest.approx(3.0)
-    assert blend.t == 4
+    blend.forget_chunks()
+    blend.step(np.full((3, 1), 4.0))
+    # the chunks before are forgotten: 4 and 6 blend equally
+    assert blend.step(np.full((3, 1), 6.0))[0] == pytest.approx(5.0)
+    assert blend.t == 5

@@ -40,12 +40,13 @@ class ILAgent(Agent):
         return None if self._newest is None else self.policy.decode(self._newest)
 
     def take_control(self) -> None:
-        """Drop the chunks predicted while another agent was in control, but the last.
+        """Drop the chunks predicted while another agent was in control.
 
-        The last one was predicted from the observation of the step control changes hands;
-        the step count and the ensembler's log of resets go on.
+        On the step it takes over, the agent's goal is its :meth:`fresh_goal`; from the next
+        step it blends the chunks it predicts in control. The step count and the
+        ensembler's log of resets go on.
         """
-        self.ensembler.keep_newest()
+        self.ensembler.forget_chunks()
 
     def episode_log(self) -> dict[str, Any]:
         """The steps at which the adaptive ensembler dropped older chunks."""

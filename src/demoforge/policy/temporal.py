@@ -100,9 +100,9 @@ class TemporalEnsembler(ABC):
         self.t += 1
         return action
 
-    def keep_newest(self) -> None:
-        """Forget every chunk but the one predicted last (the step count goes on)."""
-        self._chunks = self._chunks[-1:]
+    def forget_chunks(self) -> None:
+        """Forget every chunk predicted so far; the step count goes on."""
+        self._chunks = []
 
     def predictions(self) -> NDArray[np.float64]:
         """The buffered predictions for the current step ``(n, A)``, oldest first."""
@@ -161,9 +161,9 @@ class AdaptiveEnsembler(ExponentialEnsembler):
         self.last_std = 0.0
         self._hold: tuple[int, NDArray[np.float64]] | None = None  # (start, chunk) followed
 
-    def keep_newest(self) -> None:
+    def forget_chunks(self) -> None:
         """As the base, and stop following a held chunk (the resets so far stay logged)."""
-        super().keep_newest()
+        super().forget_chunks()
         self._hold = None
 
     def _combine(self) -> NDArray[np.float64]:
