@@ -50,7 +50,7 @@ import tempfile
 import time
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
@@ -291,7 +291,15 @@ def ensure_eval(name: str, config: EvaluateConfig, study: Study) -> dict[str, An
     """
     path = _eval_path(name, study)
     record = _cached(path)
+    settings = eval_settings(config)
     if record is not None:
+        made = record.get("settings", settings)  # a record from before they were kept: as asked
+        if made != settings:
+            changed = sorted(k for k in settings if made.get(k) != settings[k])
+            raise SystemExit(
+                f"{path} was made with other {', '.join(changed)} than this study asks for "
+                f"({made} against {settings}): move it away to make it again"
+            )
         return record
     _log(f"evaluating {name}")
     start = time.perf_counter()
@@ -307,6 +315,7 @@ def ensure_eval(name: str, config: EvaluateConfig, study: Study) -> dict[str, An
     return _save(
         path,
         {
+            "settings": settings,
             "success_rates": list(report.success_rates),
             "seconds": seconds,
             "mean_switches": float(np.mean(switches)) if switches else 0.0,
@@ -318,6 +327,18 @@ def ensure_eval(name: str, config: EvaluateConfig, study: Study) -> dict[str, An
             ],
         },
     )
+
+
+def eval_settings(config: EvaluateConfig) -> dict[str, Any]:
+    """What an evaluation record must have been made with to be reused (as JSON reads back)."""
+    settings = {
+        "episodes": config.episodes,
+        "max_steps": config.max_steps,
+        "temporal": asdict(config.temporal),
+        "ensemble": asdict(config.ensemble) if config.agent is AgentKind.ENSEMBLE else None,
+        "disturb": asdict(config.disturb) if config.disturb is not None else None,
+    }
+    return dict(json.loads(json.dumps(settings)))
 
 
 def plan_outcomes(config: EvaluateConfig, scene_seeds: list[int]) -> dict[int, bool]:
