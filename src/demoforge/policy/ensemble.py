@@ -198,9 +198,7 @@ class EnsembleAgent(Agent):
         return self.step_count - self.last_switch >= self.config.cooldown
 
     def _switch(self, to: Mode, sim: float, reason: Reason) -> None:
-        assert self.plan is not None
-        where = min(self.index, len(self.plan))  # a plan run out stays at its end
-        self.switches.append(Switch(self.step_count, to, where, sim, reason))
+        self.switches.append(Switch(self.step_count, to, self.index, sim, reason))
         self.mode, self.last_switch, self.disagreement = to, self.step_count, 0
 
     def _follow_plan(
