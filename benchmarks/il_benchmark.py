@@ -507,7 +507,9 @@ def markdown(study: Study, results: dict[str, Any], command: str, wall_s: float)
         f"`demoforge train` default policy ({DEFAULT_FAMILY}) with adaptive temporal "
         "ensembling; ensemble: the feed-forward plan corrected by the policy (§III-E); "
         "FF: the run's best annotation retargeted and run open loop. Paper: ACT baseline "
-        "(trained on One ACT Play data), ours IL, ours ensembled.",
+        "(trained on One ACT Play data), ours IL, ours ensembled. Not like for like: our "
+        "policy sees every object's true pose at every step and no camera; the paper's ACT "
+        "sees camera images and the robot's own state.",
         "",
     ]  # fmt: skip
     for task in study.tasks:
