@@ -6,7 +6,7 @@ import warnings
 
 import numpy as np
 import pytest
-from hypothesis import given
+from hypothesis import example, given
 from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation
 
@@ -29,14 +29,22 @@ seqs = st.sampled_from(["xyz", "zyx", "XYZ", "ZYX", "xyx"])
 
 @FAST
 @given(position=points, rotation=rotations, home=homes, seq=seqs)
+@example(  # CI's hypothesis found this: 90 degrees pitch, 1e-7 rad from gimbal lock
+    position=np.zeros(3),
+    rotation=Rotation.from_quat([0.0, 0.75, 5.960464477539063e-08, 0.75]),
+    home=None,
+    seq="xyz",
+)
 def test_pose_round_trips_through_llm_units(position, rotation, home, seq):
     pose = Pose(position, rotation)
     llm = pose_to_llm(pose, home, seq=seq)
     np.testing.assert_allclose(llm.position_mm, position * 1000.0, rtol=1e-15)
     assert llm.seq == seq
-    # 1e-7 rad: at gimbal lock (the middle angle at 0 or 180 degrees) Euler angles lose about
-    # sqrt(eps) of precision (hypothesis found 2.8e-9 rad with seq xyx, home turned 180 about z)
-    assert llm_to_pose(llm, home).isclose(pose, atol_m=1e-12, atol_rad=1e-7)
+    # 5e-7 rad: scipy takes a middle angle within 1e-7 rad of its singular value (gimbal lock)
+    # as locked and sets the third angle to zero, which turns the rotation by up to about twice
+    # that (hypothesis found 1.1e-7 rad with seq xyz at 90 degrees pitch; 2.0e-7 is the worst
+    # of 100,000 rotations drawn near lock)
+    assert llm_to_pose(llm, home).isclose(pose, atol_m=1e-12, atol_rad=5e-7)
 
 
 @FAST
