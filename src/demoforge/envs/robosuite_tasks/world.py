@@ -23,7 +23,7 @@ from abc import abstractmethod
 from collections import OrderedDict
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import Any, ClassVar, cast
+from typing import Any, ClassVar, Literal, cast
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -35,6 +35,7 @@ from demoforge.core.demo import ACTION_DIM
 from demoforge.envs.base import SceneEpisodes, TaskSpec
 from demoforge.envs.quiet import c_output_silenced
 from demoforge.envs.robosuite_tasks.arms import ARMS, OSC_STIFFNESS, ArmTool, mend_robot_models
+from demoforge.envs.robosuite_tasks.compiled_osc import CompiledOSC
 from demoforge.envs.robosuite_tasks.kinematics import ArmReach, body_box
 from demoforge.errors import DependencyNotInstalled
 from demoforge.geometry.boxes import PlanGeometry
@@ -58,6 +59,7 @@ TABLE_TOP = 0.8  # [m] height of the table surface, world frame
 TABLE_SIZE = (0.8, 1.2, 0.05)  # [m] full extents; the Panda's base sits at x = -0.56
 CONTROL_FREQ = 25  # [Hz] control steps (40 ms, as the block tasks), 20 physics steps each
 DISTRIBUTIONS = ("d0", "d1")
+CONTROL_LOOPS = ("compiled", "robosuite")  # who runs a control step's physics substeps
 FINGER_RADIUS = 0.01  # [m] the finger pads around the tool frame, for the plan validator
 
 
@@ -128,6 +130,9 @@ class SuiteTask(SceneEpisodes):
     story of a long task). ``distribution`` (``"d0"`` or ``"d1"``) says how scenes are drawn.
     ``robot``: the arm (one of ``spec.arms``), each with robosuite's default gripper;
     ``stiffness``: its OSC_POSE ``kp`` (default: the arm's, from :data:`OSC_STIFFNESS`).
+    ``control_loop``: ``"compiled"`` (default) runs a control step's substeps in one compiled
+    call (:mod:`~demoforge.envs.robosuite_tasks.compiled_osc`), ``"robosuite"`` in robosuite's
+    own Python controller; the two give the same trajectories, bit for bit (a test holds them).
     """
 
     spec: ClassVar[TaskSpec]
@@ -143,9 +148,12 @@ class SuiteTask(SceneEpisodes):
         image_size: tuple[int, int] | None = None,
         robot: str = ARMS[0],
         stiffness: float | None = None,
+        control_loop: Literal["compiled", "robosuite"] = "compiled",
     ) -> None:
         self.robot = self.spec.check_arm(robot)
         self.stiffness = OSC_STIFFNESS[robot] if stiffness is None else stiffness
+        if control_loop not in CONTROL_LOOPS:
+            raise ValueError(f"control_loop must be one of {CONTROL_LOOPS}, got {control_loop!r}")
         if self.distribution not in DISTRIBUTIONS:
             raise ValueError(
                 f"distribution must be one of {DISTRIBUTIONS}, got {self.distribution!r}"
@@ -177,6 +185,10 @@ class SuiteTask(SceneEpisodes):
             )
         self.sim = self._env.sim
         self._robot = self._env.robots[0]
+        self.control_loop = control_loop
+        self._advance: Callable[[NDArray[np.float64]], Any] = (
+            CompiledOSC(self._env).step if control_loop == "compiled" else self._env.step
+        )
         self._tool: ArmTool | None = None  # measured at the first reset, the gripper open
         if not self.camera.reflections:
             self.sim.model.mat_reflectance[:] = 0.0
@@ -228,7 +240,7 @@ class SuiteTask(SceneEpisodes):
             raise ValueError(f"action must be {ACTION_DIM} finite values, got {goal}")
         rotation = Rotation.from_quat(goal[3:7])
         position = self.tool.site_goal(self.spec.workspace.clip(goal[:3]), rotation)
-        self._env.step(
+        self._advance(
             np.concatenate([position, rotation.as_rotvec(), [np.clip(goal[7], -1.0, 1.0)]])
         )
         # mj_step leaves body poses one physics step behind the joints; a forward pass makes the
