@@ -1034,8 +1034,12 @@ def train(
         str,
         typer.Option(
             "--policy",
-            help="Policy family: mlp (chunked residual MLP, the default) or act (ACT, a "
-            "transformer CVAE).",
+            help="Policy family, and what it sees at every step: mlp (chunked residual MLP, "
+            "the default) and act (ACT, a transformer CVAE) see the robot's own state and the "
+            "ground-truth pose of every object, as the simulator knows it (no camera unless "
+            "--images); vision (the chunked MLP) sees the camera's images and the robot's own "
+            "state (end-effector pose, gripper), no object poses: what a real robot's policy "
+            "has, and the paper's.",
         ),
     ] = "mlp",
     num_demos: Annotated[
@@ -1085,15 +1089,41 @@ def train(
         typer.Option("--keep-idle", help="Also train on idle steps (waits in one state)."),
     ] = False,
     images: Annotated[
-        bool,
-        typer.Option("--images/--no-images", help="Also read the overview camera (conv encoder)."),
-    ] = False,
+        bool | None,
+        typer.Option(
+            "--images/--no-images",
+            help="mlp, act: also read the camera (conv encoder); vision always does.",
+        ),
+    ] = None,
+    camera: Annotated[
+        str | None,
+        typer.Option("--camera", help="The camera the policy reads (default overview)."),
+    ] = None,
+    image_size: Annotated[
+        int | None,
+        typer.Option(
+            "--image-size",
+            min=1,
+            help="Images are resized to this many px a side (default 64; vision 84).",
+        ),
+    ] = None,
+    image_shift: Annotated[
+        int | None,
+        typer.Option(
+            "--image-shift",
+            min=0,
+            help="Largest random shift (px) of a training image (default 4; 0 turns it off).",
+        ),
+    ] = None,
     threads: Annotated[
         int, typer.Option("--threads", min=1, help="torch CPU threads (1 is best on a busy CPU).")
     ] = 1,
     force: Annotated[bool, typer.Option("--force", help="Replace an existing policy.")] = False,
 ) -> None:
-    """Train a policy (default: a chunked MLP; --policy act for ACT) on generated demos."""
+    """Train a policy (default: a chunked MLP; --policy act for ACT) on generated demos.
+
+    What the policy sees is stored in its checkpoint and printed by `demoforge evaluate`.
+    """
     from demoforge.policy.deps import require_torch
     from demoforge.policy.families import policy_family
 
@@ -1101,15 +1131,16 @@ def train(
     require_torch()  # a missing IL extra is one line naming it, not an ImportError
     from demoforge.policy.training import TrainConfig, train_policy
 
-    settings: dict[str, Any] = {"use_images": images}
-    if chunk_size is not None:
-        settings["chunk_size"] = chunk_size
+    given_settings = (("use_images", images), ("camera", camera), ("image_size", image_size),
+                      ("chunk_size", chunk_size))  # fmt: skip
+    settings: dict[str, Any] = {k: v for k, v in given_settings if v is not None}
     if kl_weight is not None:
         if family.name != "act":
             raise DemoforgeError(f"--kl-weight is a setting of --policy act, not {family.name}")
         settings["kl_weight"] = kl_weight
     policy = _config(family.config, **settings)
-    given = (("epochs", epochs), ("steps", steps), ("eef_shift", eef_shift))
+    given = (("epochs", epochs), ("steps", steps), ("eef_shift", eef_shift),
+             ("image_shift", image_shift))  # fmt: skip
     optional = {k: v for k, v in given if v is not None}
     config = _config(
         TrainConfig,
@@ -1147,6 +1178,7 @@ def train(
         f"{result.checkpoint}, loss curve {result.out / 'loss.png'}",
         markup=False,
     )
+    out.print(f"the policy sees {result.sees}", markup=False)
 
 
 def _parse_step_range(value: str) -> tuple[int, int]:
@@ -1322,6 +1354,7 @@ def evaluate(
         f"{counted(report.episodes_per_seed, 'episode')}",
         markup=False,
     )
+    out.print(f"{agent} sees {report.sees}", markup=False)
     _report_llm_usage(report.llm_usage)
 
 

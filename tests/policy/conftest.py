@@ -1,4 +1,5 @@
-"""Shared fixtures of the policy tests: a small generated stack run, and synthetic demos."""
+"""Shared fixtures of the policy tests: a small generated stack run (also with images), and
+synthetic demos."""
 
 from __future__ import annotations
 
@@ -37,8 +38,26 @@ def stack_run(source_file: SourceFile, tmp_path_factory: pytest.TempPathFactory)
     return out
 
 
-def synthetic_demo(seed: int, steps: int = 30, task: str = "stack") -> Demo:
-    """A smooth made-up demo of ``task`` (no simulator): for tests of the data path."""
+IMAGE_SIZE = 32  # [px] of the overview images of stack_images: small, for fast tests
+
+
+@pytest.fixture(scope="session")
+def stack_images(stack_run: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """``stack_run``'s demos with overview images drawn at ``IMAGE_SIZE`` px, by replay."""
+    from demoforge.data.render import render_dataset
+
+    out = tmp_path_factory.mktemp("images") / "demos.hdf5"
+    render_dataset(stack_run / "demos.hdf5", out, "overview", size=(IMAGE_SIZE, IMAGE_SIZE))
+    return out
+
+
+def synthetic_demo(
+    seed: int, steps: int = 30, task: str = "stack", image_size: int | None = None
+) -> Demo:
+    """A smooth made-up demo of ``task`` (no simulator): for tests of the data path.
+
+    With ``image_size``, it has random overview frames of that many px a side.
+    """
     from demoforge.envs.registry import task_spec
 
     rng = np.random.default_rng(seed)
@@ -64,4 +83,7 @@ def synthetic_demo(seed: int, steps: int = 30, task: str = "stack") -> Demo:
         object_poses=objects,
         success=True,
         source="synthetic",
+        images={}
+        if image_size is None
+        else {"overview": rng.integers(0, 256, (steps, image_size, image_size, 3), np.uint8)},
     )

@@ -168,8 +168,11 @@ def test_image_policy_data_and_prediction(tmp_path: Path) -> None:
     data = build_chunk_data(demos, stats, config)
     assert data.images is not None and data.images.shape == (12, 3, 16, 16)
     assert data.batch(torch.tensor([0, 7])).images.shape == (2, 3, 16, 16)
-    with pytest.raises(PolicyError, match="have no such images; generate with --images"):
+    with pytest.raises(PolicyError, match=r"which demo 0 lacks \(it has no images\): make"):
         build_chunk_data([synthetic_demo(0)], stats, config)
+    mixed = [demos[0], replace(demos[1], images={"overview": frames[:, :16]})]
+    with pytest.raises(PolicyError, match=r"come in several sizes \(32x16, 32x32 px\)"):
+        build_chunk_data(mixed, stats, config)
     model = ACTModel(config, 37, stats.codec.dim, torch.Generator().manual_seed(0)).eval()
     policy = TrainedPolicy(model, config, stats, "stack")
     obs = demos[0].observation(2)

@@ -97,12 +97,17 @@ def test_bad_settings_are_one_line(cli_policy: Path, stack_run: Path) -> None:
     assert_one_error_line(
         run_cli("train", "--data", stack_run / "demos.hdf5", "--out", cli_policy.parent / "x",
             "--policy", "atc"),
-        "unknown policy 'atc'; did you mean 'act'? (policies: mlp, act)",
+        "unknown policy 'atc'; did you mean 'act'? (policies: mlp, act, vision)",
     )  # fmt: skip
     assert_one_error_line(
         run_cli("train", "--data", stack_run / "demos.hdf5", "--out", cli_policy.parent / "x",
             "--kl-weight", "1"),
         "--kl-weight is a setting of --policy act, not mlp",
+    )  # fmt: skip
+    assert_one_error_line(
+        run_cli("train", "--data", stack_run / "demos.hdf5", "--out", cli_policy.parent / "x",
+            "--policy", "vision", "--no-images"),
+        "VisionConfig sees camera images and the robot's own state only",
     )  # fmt: skip
 
 

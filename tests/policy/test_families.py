@@ -17,6 +17,7 @@ from demoforge.policy.dataset import (  # noqa: E402
     active_steps,
     build_chunk_data,
     fit_statistics,
+    observation_layout,
     without_idle_steps,
 )
 from demoforge.policy.errors import CheckpointError, PolicyError  # noqa: E402
@@ -29,6 +30,7 @@ from demoforge.policy.families import (  # noqa: E402
 from demoforge.policy.features import ObsLayout  # noqa: E402
 from demoforge.policy.mlp.config import MLPConfig  # noqa: E402
 from demoforge.policy.trained import TrainedPolicy  # noqa: E402
+from demoforge.policy.vision.config import VisionConfig  # noqa: E402
 
 from .conftest import synthetic_demo  # noqa: E402
 
@@ -39,6 +41,7 @@ TINY: dict[str, PolicyConfig] = {
         object_offsets=True,
     ),
     "mlp": MLPConfig(chunk_size=4, hidden=32, n_blocks=1),
+    "vision": VisionConfig(chunk_size=4, hidden=32, n_blocks=1, image_size=16, image_channels=8),
 }  # fmt: skip
 
 
@@ -62,8 +65,9 @@ def _policy(config: PolicyConfig, seed: int = 0) -> TrainedPolicy:
 @pytest.mark.parametrize("name", sorted(FAMILIES))
 def test_family_trains_down_and_round_trips_through_a_checkpoint(name: str, tmp_path: Path) -> None:
     config = TINY[name]
-    demos = [synthetic_demo(i, steps=12) for i in range(3)]
-    layout = ObsLayout.for_task("stack", None, config.object_offsets)
+    size = config.image_size if config.use_images else None
+    demos = [synthetic_demo(i, steps=12, image_size=size) for i in range(3)]
+    layout = observation_layout("stack", config, demos)
     stats = fit_statistics(demos, layout, config)
     data = build_chunk_data(demos, stats, config)
     g = torch.Generator().manual_seed(0)

@@ -155,8 +155,8 @@ def test_act_config_validation_names_field_and_value() -> None:
         ACTConfig(kl_weight=-1.0)
     with pytest.raises(ValueError, match=r"ACTConfig.rotation must be one of rot6d, quat"):
         ACTConfig(rotation="euler")  # type: ignore[arg-type]
-    with pytest.raises(ValueError, match=r"ACTConfig.image_size must be a multiple of 16, got 40"):
-        ACTConfig(image_size=40)
+    with pytest.raises(ValueError, match=r"ACTConfig.object_offsets needs object_poses"):
+        ACTConfig(object_poses=False, object_offsets=True)
     config = ACTConfig(rotation="quat", chunk_size=5)  # type: ignore[arg-type]
     assert config.rotation is RotationRepr.QUAT
     assert ACTConfig.from_dict(config.to_dict()) == config

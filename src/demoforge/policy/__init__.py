@@ -1,7 +1,8 @@
 """Imitation learning on generated data, the feed-forward agent and the ensemble (§III-E).
 
 Policy families (:mod:`~demoforge.policy.families`) live one per folder: ``act/`` (ACT, a
-transformer CVAE) and ``mlp/`` (a chunked residual MLP, the default). Modules that need
+transformer CVAE), ``mlp/`` (a chunked residual MLP, the default) and ``vision/`` (the
+chunked MLP over camera images and the robot's own state, no object poses). Modules that need
 torch (the ``il`` extra) are imported only when used: each family's ``model`` (its
 network), :mod:`~demoforge.policy.training` (``train_policy``),
 :mod:`~demoforge.policy.checkpoint` (``save_checkpoint``, ``load_checkpoint``),
@@ -31,6 +32,7 @@ from demoforge.policy.temporal import (
     TemporalKind,
     make_ensembler,
 )
+from demoforge.policy.vision.config import VisionConfig
 
 __all__ = [
     "FAMILIES",
@@ -50,6 +52,7 @@ __all__ = [
     "RotationRepr",
     "TemporalConfig",
     "TemporalKind",
+    "VisionConfig",
     "choose_reattach",
     "lookahead_similarity",
     "make_ensembler",

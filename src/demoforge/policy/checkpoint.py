@@ -1,5 +1,8 @@
 """Policy checkpoints: one torch file with the family, weights, config, statistics, task, RNG.
 
+``sees`` says in words what the policy is given at every step (camera images, the robot's
+own state, the ground-truth pose of every object), for anyone who reads the file.
+
 Written atomically (a reader never sees half a checkpoint). Read with ``weights_only=True``:
 the file holds tensors and plain data only, so loading runs no code from it. Every failure
 to read is one :class:`~demoforge.policy.errors.CheckpointError` naming the file.
@@ -70,6 +73,7 @@ def save_checkpoint(path: str | os.PathLike[str], policy: TrainedPolicy) -> Path
         "task": policy.task,
         "family": family_of(policy.config).name,
         "config": policy.config.to_dict(),
+        "sees": policy.layout.sees(),
         "stats": _stats_record(policy.stats),
         "obs_dim": policy.layout.state_dim,
         "action_dim": policy.stats.codec.dim,

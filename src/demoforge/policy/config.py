@@ -52,13 +52,17 @@ class PolicyConfig:
         chunk_size: ``K``, actions predicted per query.
         rotation: orientation representation of predicted actions.
         action_frame: frame of the predicted goal positions.
-        object_offsets: also observe every object's position minus the end effector's [m].
+        object_poses: observe every object's pose at every step, as the simulator knows it
+            (ground truth); without it the state is the robot's own (end-effector pose,
+            gripper width) and the objects are known only from images.
+        object_offsets: also observe every object's position minus the end effector's [m]
+            (needs ``object_poses``).
         object_world_positions: observe every object's world position [m] (without it,
             only its offset from the end effector and its orientation).
         dropout: dropout of the network's hidden layers, in [0, 1).
         use_images: add a small conv encoder over ``camera``'s image.
         camera: the camera the image encoder reads.
-        image_size: images are resized to ``image_size`` x ``image_size`` [px] (multiple of 16).
+        image_size: images are resized to ``image_size`` x ``image_size`` [px].
         image_channels: channels of the conv encoder's last layer.
     """
 
@@ -68,6 +72,7 @@ class PolicyConfig:
     chunk_size: int = 20
     rotation: RotationRepr = RotationRepr.ROT6D
     action_frame: ActionFrame = ActionFrame.ABSOLUTE
+    object_poses: bool = True
     object_offsets: bool = False
     object_world_positions: bool = True
     dropout: float = 0.1
@@ -93,8 +98,8 @@ class PolicyConfig:
                 raise ValueError(
                     f"{name}.{field_name} must be one of {choices}, got {value!r}"
                 ) from None
-        if self.image_size % 16:
-            raise ValueError(f"{name}.image_size must be a multiple of 16, got {self.image_size!r}")
+        if self.object_offsets and not self.object_poses:
+            raise ValueError(f"{name}.object_offsets needs object_poses: offsets are object poses")
         if not isinstance(self.camera, str) or not self.camera:
             raise ValueError(f"{name}.camera must be a non-empty name, got {self.camera!r}")
 

@@ -136,6 +136,48 @@ def fit_statistics(demos: Sequence[Demo], layout: ObsLayout, config: PolicyConfi
     )
 
 
+def missing_images(
+    config: PolicyConfig, where: str, has: Sequence[str], data: str = "DATA"
+) -> PolicyError:
+    """The error for data without the camera images ``config`` reads: how to make them."""
+    held = f"it has {', '.join(sorted(has))}" if has else "it has no images"
+    return PolicyError(
+        f"the policy reads camera {config.camera!r} images, which {where} lacks ({held}): "
+        "make the data with demoforge generate ... --images, or draw them into a copy with "
+        f"demoforge render {data} --out NEW.hdf5 --camera {config.camera} --size "
+        f"{config.image_size}"
+    )
+
+
+def camera_frame_shape(demos: Sequence[Demo], config: PolicyConfig) -> tuple[int, int]:
+    """``(height, width)`` [px] of every demo's frames of the camera ``config`` reads."""
+    shapes = set()
+    for i, demo in enumerate(demos):
+        if config.camera not in demo.images:
+            raise missing_images(config, f"demo {i}", list(demo.images))
+        shapes.add(tuple(int(n) for n in np.shape(demo.images[config.camera])[1:3]))
+    if len(shapes) != 1:
+        sizes = ", ".join(f"{w}x{h}" for h, w in sorted(shapes))
+        raise PolicyError(
+            f"the demos' {config.camera!r} images come in several sizes ({sizes} px); a "
+            "policy trains on one: draw them again at one size with demoforge render --size"
+        )
+    ((height, width),) = shapes
+    return height, width
+
+
+def observation_layout(task: str, config: PolicyConfig, demos: Sequence[Demo]) -> ObsLayout:
+    """What a policy of ``config`` trained on ``demos`` of ``task`` observes."""
+    return ObsLayout.for_task(
+        task,
+        config.camera if config.use_images else None,
+        config.object_offsets,
+        config.object_world_positions,
+        object_poses=config.object_poses,
+        image_shape=camera_frame_shape(demos, config) if config.use_images else None,
+    )
+
+
 class Batch(NamedTuple):
     """One minibatch: states ``(B, D)``, chunks ``(B, K, A)``, padding ``(B, K)``, images."""
 
@@ -189,12 +231,7 @@ def build_chunk_data(demos: Sequence[Demo], stats: DatasetStats, config: PolicyC
     _, pad = chunk_indices([len(d) for d in demos], config.chunk_size)
     images = None
     if config.use_images:
-        missing = [i for i, d in enumerate(demos) if config.camera not in d.images]
-        if missing:
-            raise PolicyError(
-                f"the policy reads camera {config.camera!r} but demos {missing[:5]} have no "
-                "such images; generate with --images or train without images"
-            )
+        camera_frame_shape(demos, config)
         images = torch.cat(
             [prepare_images(d.images[config.camera], config.image_size) for d in demos]
         )

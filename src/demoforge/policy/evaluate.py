@@ -132,7 +132,8 @@ class EpisodeResult:
 class EvaluationReport:
     """Success rate per seed (a fraction), their mean and std (``ddof=0``), every episode.
 
-    ``llm_usage``: G's calls, tokens and cost (``retarget=llm``; empty otherwise).
+    ``sees``: what the agent is given, in words (:attr:`BuiltAgent.sees`); ``llm_usage``:
+    G's calls, tokens and cost (``retarget=llm``; empty otherwise).
     """
 
     task: str
@@ -141,6 +142,7 @@ class EvaluationReport:
     seeds: tuple[int, ...]
     success_rates: tuple[float, ...]
     episodes: tuple[EpisodeResult, ...]
+    sees: str = ""
     llm_usage: dict[str, float] = field(default_factory=dict)
 
     @property
@@ -164,6 +166,7 @@ class EvaluationReport:
             "mean": self.mean,
             "std": self.std,
             "episodes": [asdict(e) for e in self.episodes],
+            "sees": self.sees,
             "llm_usage": self.llm_usage,
         }
 
@@ -185,6 +188,8 @@ def evaluation_scene_seeds(seed: int, n: int, exclude: Iterable[int] = ()) -> li
 class BuiltAgent:
     """An agent ready to run, the scene seeds its data used, and which images it reads.
 
+    ``sees``: what the agent is given, in words; ``image_size``: ``(width, height)`` [px] the
+    env's cameras must draw at, the policy's training images' (``None``: the task's own);
     ``client``: G's LLM client, whose usage the report sums (``None`` without G).
     """
 
@@ -192,7 +197,12 @@ class BuiltAgent:
     used_seeds: frozenset[int]
     render_every_step: bool
     render_on_reset: bool
+    sees: str
+    image_size: tuple[int, int] | None = None
     client: Any = None
+
+
+PLAN_SEES = "the plan: every object's ground-truth pose in the scene's first observation"
 
 
 def build_agent(config: EvaluateConfig) -> BuiltAgent:
@@ -201,6 +211,7 @@ def build_agent(config: EvaluateConfig) -> BuiltAgent:
     il: Agent | None = None
     images = False
     scale = None
+    sees, size = "", None
     if config.agent.needs_policy:
         assert config.policy is not None
         require_torch()
@@ -211,9 +222,11 @@ def build_agent(config: EvaluateConfig) -> BuiltAgent:
         used.update(policy.stats.scene_seeds)
         il, images = ILAgent(policy, config.temporal), policy.config.use_images
         scale = policy.stats.delta_scale
+        sees, shape = f"the policy: {policy.layout.sees()}", policy.layout.image_shape
+        size = None if shape is None else (shape[1], shape[0])
     if config.agent is AgentKind.IL:
         assert il is not None
-        return BuiltAgent(il, frozenset(used), images, images)
+        return BuiltAgent(il, frozenset(used), images, images, sees, size)
     assert config.annotations is not None
     folder = RunFolder(config.annotations)
     spec = task_spec(config.task)
@@ -233,13 +246,15 @@ def build_agent(config: EvaluateConfig) -> BuiltAgent:
     ff = FeedForwardAgent(
         best.annotation, best.source, task_spec(config.task).workspace, retargeter
     )
+    plan_sees = PLAN_SEES + (" and, for G, its first image" if looks else "")
     if config.agent is AgentKind.FF:
-        return BuiltAgent(ff, frozenset(used), False, looks, client)
+        return BuiltAgent(ff, frozenset(used), False, looks, plan_sees, None, client)
     from demoforge.policy.ensemble import EnsembleAgent
 
     assert il is not None and scale is not None
     agent = EnsembleAgent(il, ff, scale, config.ensemble)
-    return BuiltAgent(agent, frozenset(used), images, images or looks, client)
+    both = f"{plan_sees}; {sees}"
+    return BuiltAgent(agent, frozenset(used), images, images or looks, both, size, client)
 
 
 def _retargeter(config: EvaluateConfig, best: BestAnnotation) -> tuple[Retargeter | None, Any]:
@@ -321,11 +336,13 @@ def evaluate(config: EvaluateConfig, on_episode: EpisodeHook | None = None) -> E
         import torch
 
         torch.set_num_threads(config.threads)  # an entry point may set process-wide state
+    size = {} if built.image_size is None else {"image_size": built.image_size}
     env = make_env(
         config.task,
         arm=config.robot_arm,
         render_every_step=built.render_every_step,
         render_on_reset=built.render_on_reset,
+        **size,
     )
     max_steps = config.max_steps or env.spec.step_budget
     results: list[EpisodeResult] = []
@@ -356,5 +373,6 @@ def evaluate(config: EvaluateConfig, on_episode: EpisodeHook | None = None) -> E
         config.seeds,
         tuple(rates),
         tuple(results),
+        built.sees,
         usage,
     )

@@ -21,6 +21,7 @@ from demoforge.policy.act.config import ACTConfig
 from demoforge.policy.config import PolicyConfig
 from demoforge.policy.errors import PolicyError
 from demoforge.policy.mlp.config import MLPConfig
+from demoforge.policy.vision.config import VisionConfig
 from demoforge.text import did_you_mean
 
 if TYPE_CHECKING:
@@ -46,13 +47,21 @@ FAMILIES: dict[str, PolicyFamily] = {
             "mlp",
             MLPConfig,
             "demoforge.policy.mlp.model:ChunkMLP",
-            "residual MLP over the state, action chunks, L1 (the default)",
+            "residual MLP over the robot's state and every object's ground-truth pose, "
+            "action chunks, L1 (the default)",
         ),
         PolicyFamily(
             "act",
             ACTConfig,
             "demoforge.policy.act.model:ACTModel",
-            "action-chunking transformer trained as a CVAE (Zhao et al. 2023)",
+            "action-chunking transformer trained as a CVAE (Zhao et al. 2023), over the "
+            "robot's state and every object's ground-truth pose",
+        ),
+        PolicyFamily(
+            "vision",
+            VisionConfig,
+            "demoforge.policy.mlp.model:ChunkMLP",
+            "the residual MLP over camera images and the robot's own state, no object poses",
         ),
     )
 }

@@ -1,11 +1,12 @@
 """What the policy sees and predicts, as flat vectors: the observation layout and action codec.
 
 State (``D`` values, world frame): end-effector position [m] (3), its orientation as the
-continuous 6D representation (6), gripper width [m] (1), then for every object of the task,
-in the task's fixed order, position [m] (3, unless ``object_world_positions`` is off) and 6D
-orientation (6); with ``object_offsets``, then every object's position minus the end
-effector's [m] (3 each). The goal of our tasks
-is an object (``goal_region``), so it is part of the state like any other.
+continuous 6D representation (6), gripper width [m] (1): the robot's own state; then, for a
+policy that observes object poses, for every object of the task, in the task's fixed order,
+position [m] (3, unless ``object_world_positions`` is off) and 6D orientation (6); with
+``object_offsets``, then every object's position minus the end effector's [m] (3 each). The
+goal of our tasks is an object (``goal_region``), so it is part of the state like any other.
+A vision policy's state is the robot's own alone: it learns of the objects from the camera.
 
 Actions (``A`` values): goal position [m] (3), goal orientation (:class:`RotationRepr`),
 gripper command (1; -1 open). They are decoded back to the dataset's 8-value absolute goals.
@@ -82,15 +83,24 @@ def pose_features(pos_quat: ArrayLike) -> NDArray[np.float64]:
     return np.concatenate([p[..., :3], rot6d_from_quat(p[..., 3:7])], axis=-1)
 
 
+ROBOT_STATE = "the robot's own state (end-effector pose, gripper width)"
+
+
 @dataclass(frozen=True)
 class ObsLayout:
-    """The state vector of a task: which objects, in which order, and the camera if any."""
+    """What a policy observes: the state vector's objects, in order, and the camera if any.
+
+    ``object_names`` are the objects whose poses the state holds (none for a policy that
+    sees them only in images); ``image_shape`` is ``(height, width)`` [px] of the camera's
+    frames in the training data, which every observation's frame must match.
+    """
 
     task: str
     object_names: tuple[str, ...]
     camera: str | None = None
     object_offsets: bool = False
     object_world_positions: bool = True
+    image_shape: tuple[int, int] | None = None
 
     @classmethod
     def for_task(
@@ -99,10 +109,29 @@ class ObsLayout:
         camera: str | None = None,
         object_offsets: bool = False,
         object_world_positions: bool = True,
+        *,
+        object_poses: bool = True,
+        image_shape: tuple[int, int] | None = None,
     ) -> ObsLayout:
-        """The layout of ``task``: its objects in the registry's order."""
-        names = tuple(task_spec(task).object_names)
-        return cls(task, names, camera, object_offsets, object_world_positions)
+        """The layout of ``task``: its objects in the registry's order (none without poses)."""
+        names = tuple(task_spec(task).object_names) if object_poses else ()
+        return cls(task, names, camera, object_offsets, object_world_positions, image_shape)
+
+    def sees(self) -> str:
+        """What the policy is given at every step, in words (stored in its checkpoint)."""
+        parts, lacks = [], []
+        if self.camera is not None:
+            parts.append(f"camera {self.camera!r} images{self.frame_size()}")
+        else:
+            lacks.append("camera")
+        parts.append(ROBOT_STATE)
+        if self.object_names:
+            names = ", ".join(self.object_names)
+            parts.append(f"the ground-truth pose of every object ({names}) at every step")
+        else:
+            lacks.append("object poses")
+        text = ", ".join(parts[:-1]) + " and " + parts[-1] if len(parts) > 1 else parts[0]
+        return text + ("; no " + ", no ".join(lacks) if lacks else "")
 
     @property
     def state_dim(self) -> int:
@@ -117,8 +146,14 @@ class ObsLayout:
         """``'37 values (eef, gripper, blue_block, ...)'``, for messages."""
         world = "" if self.object_world_positions else ", no object world positions"
         offsets = ", object offsets" if self.object_offsets else ""
-        names = ", ".join(self.object_names)
-        return f"{self.state_dim} values (eef, gripper, {names}{world}{offsets})"
+        names = "".join(f", {name}" for name in self.object_names)
+        return f"{self.state_dim} values (eef, gripper{names}{world}{offsets})"
+
+    def frame_size(self) -> str:
+        """``' (84x84 px)'``: the training frames' width and height, for messages ('' unknown)."""
+        if self.image_shape is None:
+            return ""
+        return f" ({self.image_shape[1]}x{self.image_shape[0]} px)"
 
     def eef_position_columns(self) -> tuple[int, int, int]:
         """The state's columns of the end-effector position (x, y, z)."""
@@ -176,18 +211,21 @@ class ObsLayout:
             "camera": self.camera,
             "object_offsets": self.object_offsets,
             "object_world_positions": self.object_world_positions,
+            "image_shape": None if self.image_shape is None else list(self.image_shape),
             "state_dim": self.state_dim,
         }
 
     @classmethod
     def from_dict(cls, values: Mapping[str, Any]) -> ObsLayout:
-        """Inverse of :meth:`to_dict`."""
+        """Inverse of :meth:`to_dict` (a layout stored without ``image_shape`` has none)."""
+        shape = values.get("image_shape")
         return cls(
             str(values["task"]),
             tuple(values["object_names"]),
             values.get("camera"),
             bool(values["object_offsets"]),
             bool(values["object_world_positions"]),
+            None if shape is None else (int(shape[0]), int(shape[1])),
         )
 
 

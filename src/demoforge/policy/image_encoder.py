@@ -1,7 +1,9 @@
-"""A small conv encoder that turns one camera image into transformer tokens (no torchvision).
+"""Small conv encoders of one camera image (no torchvision), and the random-shift augmentation.
 
-Four stride-2 convolutions take an ``S x S`` RGB image to an ``S/16 x S/16`` feature map; a
-1x1 convolution projects each cell to ``d_model``; the cells are the tokens, row-major.
+:class:`ConvStack`: four stride-2 convolutions take an ``S x S`` RGB image to a feature map of
+side ``ceil(S / 16)``. :class:`ConvImageEncoder` turns its cells into transformer tokens (a
+1x1 convolution to ``d_model``, row-major); :class:`ConvImageFeatures` flattens the whole map
+into one vector, keeping where in the image each feature is.
 """
 
 from __future__ import annotations
@@ -13,6 +15,7 @@ from numpy.typing import NDArray
 from torch import nn
 
 _MEAN, _STD = 0.5, 0.25  # pixel normalisation after scaling to [0, 1]
+N_CONVS = 4
 
 
 def prepare_images(frames: NDArray[np.uint8], size: int) -> torch.Tensor:
@@ -24,24 +27,82 @@ def prepare_images(frames: NDArray[np.uint8], size: int) -> torch.Tensor:
     return resized.round().clamp(0, 255).to(torch.uint8)
 
 
-class ConvImageEncoder(nn.Module):
-    """``(B, 3, S, S)`` uint8 images -> ``(B, (S/16)², d_model)`` tokens."""
+def feature_side(image_size: int) -> int:
+    """The side of :class:`ConvStack`'s feature map for ``image_size`` [px] images."""
+    side = image_size
+    for _ in range(N_CONVS):
+        side = (side + 1) // 2  # kernel 3, stride 2, padding 1
+    return side
 
-    def __init__(self, image_size: int, channels: int, d_model: int) -> None:
+
+def random_shift(images: torch.Tensor, pad: int, generator: torch.Generator) -> torch.Tensor:
+    """Each of ``(B, 3, S, S)`` images moved by its own whole-pixel shift in ``[-pad, pad]²``.
+
+    The image is padded by repeating its border pixels and cut back to ``S x S`` at the drawn
+    offset (DrQ, Kostrikov et al. 2021): the same scene seen from a camera a few pixels off,
+    so that a policy trained on few demos does not key on exact pixel positions.
+    """
+    if pad == 0:
+        return images
+    b, _, height, width = images.shape
+    padded = F.pad(images.float(), (pad, pad, pad, pad), mode="replicate")
+    offsets = torch.randint(0, 2 * pad + 1, (b, 2), generator=generator)
+    rows = (offsets[:, 0, None] + torch.arange(height))[:, None, :, None]
+    cols = (offsets[:, 1, None] + torch.arange(width))[:, None, None, :]
+    batch = torch.arange(b)[:, None, None, None]
+    channels = torch.arange(images.shape[1])[None, :, None, None]
+    return padded[batch, channels, rows, cols].to(images.dtype)
+
+
+class ConvStack(nn.Module):
+    """``(B, 3, S', S')`` uint8 images -> ``(B, channels, s, s)`` features, ``s = ceil(S / 16)``.
+
+    Images of another size than ``image_size`` (``S``) are area-resized to it first.
+    """
+
+    def __init__(self, image_size: int, channels: int) -> None:
         super().__init__()
         widths = [3, max(channels // 4, 8), max(channels // 2, 16), channels, channels]
         layers: list[nn.Module] = []
         for c_in, c_out in zip(widths[:-1], widths[1:], strict=True):
             layers += [nn.Conv2d(c_in, c_out, 3, stride=2, padding=1), nn.ReLU()]
         self.convs = nn.Sequential(*layers)
-        self.project = nn.Conv2d(channels, d_model, 1)
         self.image_size = image_size
-        self.n_tokens = (image_size // 16) ** 2
+        self.side = feature_side(image_size)
 
     def forward(self, images: torch.Tensor) -> torch.Tensor:
-        """Tokens of ``images`` (resized to ``image_size`` if they are not)."""
+        """The feature map of ``images``."""
         x = images.float() / 255.0
         if x.shape[-2:] != (self.image_size, self.image_size):
             x = F.interpolate(x, size=(self.image_size, self.image_size), mode="area")
-        features = self.project(self.convs((x - _MEAN) / _STD))
-        return features.flatten(2).transpose(1, 2)
+        result: torch.Tensor = self.convs((x - _MEAN) / _STD)
+        return result
+
+
+class ConvImageEncoder(nn.Module):
+    """``(B, 3, S, S)`` uint8 images -> ``(B, ceil(S/16)², d_model)`` tokens."""
+
+    def __init__(self, image_size: int, channels: int, d_model: int) -> None:
+        super().__init__()
+        self.stack = ConvStack(image_size, channels)
+        self.project = nn.Conv2d(channels, d_model, 1)
+        self.n_tokens = self.stack.side**2
+
+    def forward(self, images: torch.Tensor) -> torch.Tensor:
+        """Tokens of ``images``."""
+        return self.project(self.stack(images)).flatten(2).transpose(1, 2)
+
+
+class ConvImageFeatures(nn.Module):
+    """``(B, 3, S, S)`` uint8 images -> ``(B, width)``: the flattened map, projected, normed."""
+
+    def __init__(self, image_size: int, channels: int, width: int) -> None:
+        super().__init__()
+        self.stack = ConvStack(image_size, channels)
+        self.project = nn.Linear(channels * self.stack.side**2, width)
+        self.norm = nn.LayerNorm(width)
+
+    def forward(self, images: torch.Tensor) -> torch.Tensor:
+        """One feature vector per image."""
+        result: torch.Tensor = self.norm(self.project(self.stack(images).flatten(1)))
+        return result

@@ -39,13 +39,32 @@ class TrainedPolicy:
         return self.stats.layout
 
     def check_task(self, task: str, source: str = "this policy") -> None:
-        """Raise :class:`CheckpointError` unless ``task``'s observations fit the network."""
-        wanted = ObsLayout.for_task(task, self.layout.camera)
-        if wanted.object_names != self.layout.object_names:
+        """Raise :class:`CheckpointError` unless ``task`` is one the network was trained for.
+
+        Its objects must be the training task's (for a policy that observes their poses, they
+        decide the observation's size and meaning), and so must the camera it reads.
+        """
+        spec = task_spec(task)
+        objects = self.layout.object_names or tuple(task_spec(self.task).object_names)
+        wanted = ObsLayout.for_task(task, self.layout.camera, object_poses=True)
+        if wanted.object_names != objects:
             raise CheckpointError(self._other_observations(task, wanted, source))
-        task_spec(task)
+        camera = self.layout.camera
+        if camera is not None and camera not in spec.cameras:
+            raise CheckpointError(
+                f"{source} reads camera {camera!r} images{self.layout.frame_size()}, as its "
+                f"training data had; task {task!r} has no such camera (it has "
+                f"{', '.join(spec.cameras)}): train on images of one of those (demoforge "
+                "render DATA --out NEW.hdf5 --camera NAME)"
+            )
 
     def _other_observations(self, task: str, wanted: ObsLayout, source: str) -> str:
+        if not self.layout.object_names:
+            return (
+                f"{source} was trained on task {self.task!r}, whose scenes hold "
+                f"{', '.join(task_spec(self.task).object_names)}; task {task!r} holds "
+                f"{', '.join(wanted.object_names)}"
+            )
         if wanted.state_dim != self.layout.state_dim:
             return (
                 f"{source} was trained on task {self.task!r} with observations of "
@@ -73,6 +92,13 @@ class TrainedPolicy:
                 raise PolicyError(
                     f"the policy reads camera {self.config.camera!r}, which this observation "
                     f"lacks (it has {sorted(obs.images) or 'no images'}); render every step"
+                )
+            shape = tuple(np.shape(frame)[:2])
+            if self.layout.image_shape is not None and shape != self.layout.image_shape:
+                (h, w), (th, tw) = shape, self.layout.image_shape
+                raise PolicyError(
+                    f"this observation's {self.config.camera!r} image is {w}x{h} px; the policy "
+                    f"was trained on {tw}x{th} px images of it: render the camera at that size"
                 )
             images = prepare_images(np.asarray(frame)[None], self.config.image_size)
         x = torch.from_numpy(state).float()[None]

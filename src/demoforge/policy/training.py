@@ -32,12 +32,14 @@ from demoforge.policy.dataset import (
     build_chunk_data,
     fit_statistics,
     load_training_demos,
+    missing_images,
+    observation_layout,
     without_idle_steps,
 )
 from demoforge.policy.deps import require_pyplot
 from demoforge.policy.errors import PolicyError
 from demoforge.policy.families import DEFAULT_FAMILY, build_network, policy_family
-from demoforge.policy.features import ObsLayout
+from demoforge.policy.image_encoder import random_shift
 from demoforge.policy.network import PolicyNetwork
 from demoforge.policy.trained import TrainedPolicy
 
@@ -50,6 +52,9 @@ MIN_STEPS = 6000
 DEFAULT_EEF_SHIFT = 0.01
 """[m] Std of the corrective EE shift (:class:`~demoforge.policy.dataset.EEFShift`): on stack
 at 100 demos it lifted IL alone from 44 to 80 % (benchmarks/results/il-ablation.md)."""
+DEFAULT_IMAGE_SHIFT = 4
+"""[px] A policy that reads images sees each training image moved by up to this many pixels
+each way (:func:`~demoforge.policy.image_encoder.random_shift`; DrQ's 4 at 84 px)."""
 WARMUP_FRACTION = 0.02  # of all optimiser steps: linear warm-up, then cosine decay
 FINAL_LR_FRACTION = 0.1
 
@@ -66,13 +71,14 @@ class TrainConfig(BaseModel):
     (:class:`~demoforge.policy.dataset.EEFShift`; 0: none); ``keep_idle``: train on the
     demos' idle steps too (they are dropped by default:
     :func:`~demoforge.policy.dataset.active_steps`);
-    ``epochs``: passes over the data; ``steps``: optimiser steps (rounded up to whole
-    epochs). Given neither, a run takes :data:`DEFAULT_EPOCHS` epochs and at least
-    :data:`MIN_STEPS` steps. ``obs_noise``: std of the Gaussian noise added to the
-    normalised training states; ``lr_schedule``: ``cosine`` (linear warm-up, then cosine
-    decay to a tenth) or ``constant``; ``threads``: torch's CPU threads (``None``: torch's
-    default). One by default: on a shared CPU a second thread makes every step wait for a
-    core (measured 13x slower on a busy 2-core machine).
+    ``image_shift``: the largest random shift [px] of a training image (0: none; only for
+    a policy that reads images); ``epochs``: passes over the data; ``steps``: optimiser
+    steps (rounded up to whole epochs). Given neither, a run takes :data:`DEFAULT_EPOCHS`
+    epochs and at least :data:`MIN_STEPS` steps. ``obs_noise``: std of the Gaussian noise
+    added to the normalised training states; ``lr_schedule``: ``cosine`` (linear warm-up,
+    then cosine decay to a tenth) or ``constant``; ``threads``: torch's CPU threads
+    (``None``: torch's default). One by default: on a shared CPU a second thread makes every
+    step wait for a core (measured 13x slower on a busy 2-core machine).
     """
 
     model_config = ConfigDict(frozen=True, extra="forbid", arbitrary_types_allowed=True)
@@ -90,6 +96,7 @@ class TrainConfig(BaseModel):
     grad_clip: float = Field(default=10.0, gt=0.0)
     obs_noise: float = Field(default=0.0, ge=0.0, allow_inf_nan=False)
     eef_shift: float = Field(default=DEFAULT_EEF_SHIFT, ge=0.0, allow_inf_nan=False)
+    image_shift: int = Field(default=DEFAULT_IMAGE_SHIFT, ge=0)
     keep_idle: bool = False
     threads: int | None = Field(default=1, ge=1)
     policy: InstanceOf[PolicyConfig] = Field(default_factory=_default_policy)
@@ -112,7 +119,10 @@ class TrainConfig(BaseModel):
 
 @dataclass(frozen=True)
 class TrainResult:
-    """Where the outputs are and how training went (``samples_per_s``: training throughput)."""
+    """Where the outputs are and how training went (``samples_per_s``: training throughput).
+
+    ``sees``: what the policy is given at every step, in words.
+    """
 
     out: Path
     checkpoint: Path
@@ -122,6 +132,7 @@ class TrainResult:
     n_frames: int
     seconds: float
     samples_per_s: float
+    sees: str
 
 
 EpochHook = Callable[[EpochStats, int], None]
@@ -168,6 +179,9 @@ def _epoch(
         batch = data.batch(order[start : start + config.batch_size])
         if shift is not None:
             batch = shift.apply(batch, generator)
+        if batch.images is not None:
+            moved = random_shift(batch.images, config.image_shift, generator)
+            batch = batch._replace(images=moved)
         if config.obs_noise > 0.0:
             noise = torch.randn(batch.states.shape, generator=generator) * config.obs_noise
             batch = batch._replace(states=batch.states + noise)
@@ -189,7 +203,9 @@ def _epoch(
 def train_policy(config: TrainConfig, on_epoch: EpochHook | None = None) -> TrainResult:
     """Train on the first ``config.num_demos`` demos of ``config.data``; write ``config.out``."""
     require_pyplot()  # fail before training, not after it
-    summary = dataset_summary(config.data)
+    summary, policy = dataset_summary(config.data), config.policy
+    if policy.use_images and policy.camera not in summary.cameras:  # before any demo is read
+        raise missing_images(policy, str(config.data), summary.cameras, str(config.data))
     _prepare_out(config)
     if config.threads is not None:
         torch.set_num_threads(config.threads)
@@ -198,15 +214,10 @@ def train_policy(config: TrainConfig, on_epoch: EpochHook | None = None) -> Trai
     demos = load_training_demos(config.data, config.num_demos)
     if not config.keep_idle:
         demos = [without_idle_steps(d) for d in demos]
-    layout = ObsLayout.for_task(
-        summary.env_name,
-        config.policy.camera if config.policy.use_images else None,
-        config.policy.object_offsets,
-        config.policy.object_world_positions,
-    )
-    stats = fit_statistics(demos, layout, config.policy)
-    data = build_chunk_data(demos, stats, config.policy)
-    model = build_network(config.policy, layout.state_dim, stats.codec.dim, generator)
+    layout = observation_layout(summary.env_name, policy, demos)
+    stats = fit_statistics(demos, layout, policy)
+    data = build_chunk_data(demos, stats, policy)
+    model = build_network(policy, layout.state_dim, stats.codec.dim, generator)
     optimizer = torch.optim.AdamW(
         model.parameters(), lr=config.lr, weight_decay=config.weight_decay
     )
@@ -236,6 +247,7 @@ def train_policy(config: TrainConfig, on_epoch: EpochHook | None = None) -> Trai
         "lr": config.lr,
         "lr_schedule": config.lr_schedule,
         "eef_shift": config.eef_shift,
+        "image_shift": config.image_shift,
         "obs_noise": config.obs_noise,
         "keep_idle": config.keep_idle,
         "num_demos": stats.n_demos,
@@ -243,8 +255,8 @@ def train_policy(config: TrainConfig, on_epoch: EpochHook | None = None) -> Trai
         "seconds": seconds,
         "rng": {"torch_global": torch.get_rng_state(), "generator": generator.get_state()},
     }
-    policy = TrainedPolicy(model, config.policy, stats, summary.env_name, training)
-    checkpoint = save_checkpoint(config.out / CHECKPOINT_NAME, policy)
+    trained = TrainedPolicy(model, policy, stats, summary.env_name, training)
+    checkpoint = save_checkpoint(config.out / CHECKPOINT_NAME, trained)
     write_curve(config.out, curve)
     return TrainResult(
         config.out,
@@ -255,4 +267,5 @@ def train_policy(config: TrainConfig, on_epoch: EpochHook | None = None) -> Trai
         stats.n_frames,
         seconds,
         stats.n_frames * epochs / seconds if seconds > 0 else float("inf"),
+        layout.sees(),
     )

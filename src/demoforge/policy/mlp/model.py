@@ -2,6 +2,9 @@
 
 No latent and no attention: on low-dimensional states a residual MLP fits the data's one
 motion as well as ACT does at a fraction of the compute (benchmarks/results/il-ablation.md).
+An image enters as the whole flattened feature map of a small conv stack
+(:class:`~demoforge.policy.image_encoder.ConvImageFeatures`), which keeps where in the image
+each thing is: what a policy that sees objects only in images must read.
 """
 
 from __future__ import annotations
@@ -10,7 +13,7 @@ import torch
 from torch import nn
 
 from demoforge.policy.dataset import Batch
-from demoforge.policy.image_encoder import ConvImageEncoder
+from demoforge.policy.image_encoder import ConvImageFeatures
 from demoforge.policy.mlp.config import MLPConfig
 from demoforge.policy.network import LossTerms, PolicyNetwork, masked_l1, reset_common_
 
@@ -44,7 +47,7 @@ class ChunkMLP(PolicyNetwork):
         self.config, self.state_dim, self.action_dim = config, state_dim, action_dim
         width = config.hidden
         self.image_encoder = (
-            ConvImageEncoder(config.image_size, config.image_channels, width)
+            ConvImageFeatures(config.image_size, config.image_channels, width)
             if config.use_images
             else None
         )
@@ -58,12 +61,12 @@ class ChunkMLP(PolicyNetwork):
         reset_common_(self, generator)
 
     def forward(self, states: torch.Tensor, images: torch.Tensor | None = None) -> torch.Tensor:
-        """The chunks ``(B, K, A)``; image tokens, mean-pooled, are added to the state's."""
+        """The chunks ``(B, K, A)``; the image's features are added to the state's."""
         x = self.state_in(states)
         if self.image_encoder is not None:
             if images is None:
                 raise ValueError("this policy reads images; pass images (B, 3, S, S)")
-            x = x + self.image_encoder(images).mean(dim=1)
+            x = x + self.image_encoder(images)
         out = self.head(self.blocks(x))
         return out.view(states.shape[0], self.config.chunk_size, self.action_dim)
 

@@ -1,0 +1,38 @@
+"""The vision policy's config: what it sees is fixed, its size is the MLP's (pure Python)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import ClassVar
+
+from demoforge.policy.mlp.config import MLPConfig
+
+
+@dataclass(frozen=True)
+class VisionConfig(MLPConfig):
+    """The chunked MLP given what the paper's policy is given: images and the robot's state.
+
+    The state is the robot's own (end-effector pose, gripper width); of the objects it sees
+    only what ``camera`` shows, so it runs where no object pose is measured at every step
+    (paper §III-A: poses exist for a scene's first observation only). Its network is
+    :class:`~demoforge.policy.mlp.model.ChunkMLP`, with the image's flattened conv features
+    added to the state's. ``image_size`` 84 px is the DrQ/robomimic size; training moves each
+    image by a random shift of up to ``TrainConfig.image_shift`` pixels.
+    """
+
+    family: ClassVar[str] = "vision"
+
+    object_poses: bool = False
+    object_offsets: bool = False
+    object_world_positions: bool = False
+    use_images: bool = True
+    image_size: int = 84
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        if self.object_poses or not self.use_images:
+            raise ValueError(
+                "VisionConfig sees camera images and the robot's own state only: "
+                f"object_poses must be False and use_images True, got {self.object_poses!r} "
+                f"and {self.use_images!r} (a policy given object poses is --policy mlp or act)"
+            )

@@ -1,0 +1,191 @@
+"""The vision policy: camera images and the robot's own state, never an object's pose."""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+
+torch = pytest.importorskip("torch")
+
+from clitools import assert_one_error_line, run_cli  # noqa: E402
+from demoforge.core import Pose  # noqa: E402
+from demoforge.data.hdf5_layout import iter_demos  # noqa: E402
+from demoforge.envs import make_env  # noqa: E402
+from demoforge.envs.registry import register_task, task_spec  # noqa: E402
+from demoforge.plugins import load_object  # noqa: E402
+from demoforge.policy.checkpoint import load_checkpoint, save_checkpoint  # noqa: E402
+from demoforge.policy.errors import PolicyError  # noqa: E402
+from demoforge.policy.evaluate import AgentKind, EvaluateConfig, evaluate  # noqa: E402
+from demoforge.policy.features import ObsLayout  # noqa: E402
+from demoforge.policy.image_encoder import random_shift  # noqa: E402
+from demoforge.policy.trained import TrainedPolicy  # noqa: E402
+from demoforge.policy.training import TrainConfig, train_policy  # noqa: E402
+from demoforge.policy.vision.config import VisionConfig  # noqa: E402
+
+from .conftest import IMAGE_SIZE  # noqa: E402
+
+TINY = VisionConfig(
+    chunk_size=5, hidden=32, n_blocks=1, image_size=IMAGE_SIZE, image_channels=8
+)  # fmt: skip
+SEES = (
+    f"camera 'overview' images ({IMAGE_SIZE}x{IMAGE_SIZE} px) and the robot's own state "
+    "(end-effector pose, gripper width); no object poses"
+)
+
+
+@pytest.fixture(scope="module")
+def vision_policy(stack_images: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
+    out = tmp_path_factory.mktemp("vision") / "policy"
+    result = train_policy(TrainConfig(data=stack_images, out=out, epochs=1, policy=TINY))
+    assert result.sees == SEES
+    return out
+
+
+def _moved(poses: Any, offset: float) -> dict[str, Pose]:
+    return {
+        name: Pose.from_pos_quat(np.r_[pose.position + offset, [0.0, 0.0, 0.0, 1.0]])
+        for name, pose in poses.items()
+    }
+
+
+def test_no_object_pose_reaches_the_policy(vision_policy: Path) -> None:
+    policy = load_checkpoint(vision_policy, "stack")
+    assert policy.layout.object_names == () and policy.layout.state_dim == 10
+    assert policy.layout.sees() == SEES
+    assert torch.load(vision_policy / "policy.pt", weights_only=True)["sees"] == SEES
+    env = make_env("stack", render_every_step=True, image_size=(IMAGE_SIZE, IMAGE_SIZE))
+    try:
+        obs = env.reset(7)
+    finally:
+        env.close()
+    chunk = policy.predict(obs)
+    for poses in (_moved(obs.object_poses, 0.05), _moved(obs.object_poses, -0.3), {}):
+        other = dataclasses.replace(obs, object_poses=poses)
+        assert np.array_equal(
+            policy.layout.observation_state(other), policy.layout.observation_state(obs)
+        )
+        assert np.array_equal(policy.predict(other), chunk)
+    # and what it is trained on does not hold them either
+    demo = next(iter_demos(policy.training["data"]))
+    still = dataclasses.replace(
+        demo, object_poses={n: np.zeros_like(p) for n, p in demo.object_poses.items()}
+    )
+    assert np.array_equal(policy.layout.demo_states(still), policy.layout.demo_states(demo))
+    with pytest.raises(ValueError, match="object_poses must be False"):
+        VisionConfig(object_poses=True)
+
+
+def test_state_policy_says_it_sees_ground_truth_poses() -> None:
+    layout = ObsLayout.for_task("stack")
+    assert layout.sees() == (
+        "the robot's own state (end-effector pose, gripper width) and the ground-truth pose "
+        "of every object (blue_block, green_block, goal_region) at every step; no camera"
+    )
+    assert (
+        "images (128x128 px), the robot's own state"
+        in dataclasses.replace(layout, camera="overview", image_shape=(128, 128)).sees()
+    )
+
+
+def test_random_shift_moves_each_image_by_its_own_whole_pixels() -> None:
+    generator = torch.Generator().manual_seed(0)
+    images = torch.arange(8 * 8, dtype=torch.uint8).reshape(1, 1, 8, 8).repeat(16, 3, 1, 1)
+    assert random_shift(images, 0, generator) is images
+    shifted = random_shift(images, 2, generator)
+    assert shifted.shape == images.shape and shifted.dtype == torch.uint8
+    padded = torch.nn.functional.pad(images[:1].float(), (2, 2, 2, 2), mode="replicate")[0, 0]
+    crops = {
+        (r, c): padded[r : r + 8, c : c + 8].to(torch.uint8) for r in range(5) for c in range(5)
+    }
+    found = [next(k for k, crop in crops.items() if torch.equal(crop, s[0])) for s in shifted]
+    assert len(set(found)) > 3  # shifts differ from image to image
+    assert all(torch.equal(s[0], s[1]) for s in shifted)  # one shift for all channels
+
+
+def test_dataset_without_images_is_one_line(stack_run: Path, tmp_path: Path) -> None:
+    result = run_cli(
+        "train", "--policy", "vision", "--data", stack_run / "demos.hdf5", "--out",
+        tmp_path / "policy", "--epochs", "1",
+    )  # fmt: skip
+    assert_one_error_line(result, "reads camera 'overview' images, which")
+    assert "generate ... --images" in result.stderr and "demoforge render" in result.stderr
+    assert "--size 84" in result.stderr
+    assert not (tmp_path / "policy").exists()
+
+
+def _with_camera(policy: TrainedPolicy, camera: str) -> TrainedPolicy:
+    layout = dataclasses.replace(policy.layout, camera=camera)
+    config = dataclasses.replace(policy.config, camera=camera)
+    stats = dataclasses.replace(policy.stats, layout=layout)
+    return TrainedPolicy(policy.model, config, stats, policy.task, policy.training)
+
+
+def test_a_camera_the_task_lacks_is_one_line(vision_policy: Path, tmp_path: Path) -> None:
+    side = save_checkpoint(
+        tmp_path / "side.pt", _with_camera(load_checkpoint(vision_policy), "side")
+    )
+    result = run_cli(
+        "evaluate", "--task", "stack", "--agent", "il", "--policy", side, "--episodes", "1"
+    )
+    assert_one_error_line(result, f"reads camera 'side' images ({IMAGE_SIZE}x{IMAGE_SIZE} px)")
+    assert "task 'stack' has no such camera (it has overview)" in result.stderr
+
+
+def wide_camera_stack(**kwargs: Any) -> Any:
+    """The stack task with an overview camera that always draws 48 x 48 px."""
+    kwargs.pop("image_size", None)
+    return load_object(task_spec("stack").entry_point, "stack")(image_size=(48, 48), **kwargs)
+
+
+def test_a_camera_of_another_resolution_is_one_line(vision_policy: Path) -> None:
+    spec = dataclasses.replace(
+        task_spec("stack"), name="stack-48px", entry_point=f"{__name__}:wide_camera_stack"
+    )
+    register_task(spec)
+    config = EvaluateConfig(task="stack-48px", agent=AgentKind.IL, episodes=1, policy=vision_policy)
+    with pytest.raises(PolicyError) as raised:
+        evaluate(config)
+    message = str(raised.value)
+    assert "\n" not in message
+    assert f"image is 48x48 px; the policy was trained on {IMAGE_SIZE}x{IMAGE_SIZE} px" in message
+
+
+def test_ensemble_with_the_vision_policy_runs_an_episode(
+    vision_policy: Path, stack_run: Path
+) -> None:
+    result = run_cli(
+        "evaluate", "--task", "stack", "--agent", "ensemble", "--policy", vision_policy,
+        "--annotations", stack_run, "--episodes", "1", "--max-steps", "40",
+    )  # fmt: skip
+    assert result.returncode == 0, result.stderr
+    assert "ensemble on stack: success" in result.stdout
+    assert (
+        "ensemble sees the plan: every object's ground-truth pose in the scene's first "
+        f"observation; the policy: {SEES}"
+    ) in " ".join(result.stdout.split())
+    report = evaluate(
+        EvaluateConfig(
+            task="stack", agent=AgentKind.ENSEMBLE, episodes=1, max_steps=40,
+            policy=vision_policy, annotations=stack_run,
+        )
+    )  # fmt: skip
+    (episode,) = report.episodes
+    assert episode.steps >= 1 and "switches" in episode.log
+    assert report.sees.endswith(SEES)
+
+
+def test_train_help_says_what_each_policy_sees() -> None:
+    import typer
+
+    from demoforge.cli import app
+
+    train = typer.main.get_command(app).commands["train"]  # type: ignore[attr-defined]
+    (text,) = [p.help for p in train.params if p.name == "policy_name"]
+    assert "mlp (chunked residual MLP, the default) and act" in text
+    assert "see the robot's own state and the ground-truth pose of every object" in text
+    assert "vision (the chunked MLP) sees the camera's images and the robot's own state" in text
+    assert "no object poses" in text
