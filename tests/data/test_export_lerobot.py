@@ -148,6 +148,54 @@ def test_the_loader_imports_after_perception_hid_a_broken_torchvision() -> None:
     assert done.returncode == 0, done.stderr[-2000:]
 
 
+def test_one_training_step_of_lerobots_act_on_the_export(tmp_path: Path, source: Path) -> None:
+    """lerobot's own ACT, fed what the paper's is (camera images and the robot's state)."""
+    pytest.importorskip("lerobot")
+    import torch
+
+    from demoforge import make_torchvision_importable
+    from demoforge.data.export_lerobot import import_lerobot_dataset
+
+    make_torchvision_importable()  # ACT's backbone is torchvision's resnet18
+    from lerobot.configs.types import FeatureType
+    from lerobot.datasets.lerobot_dataset import LeRobotDatasetMetadata
+    from lerobot.datasets.utils import dataset_to_policy_features
+    from lerobot.policies.act.configuration_act import ACTConfig
+    from lerobot.policies.act.modeling_act import ACTPolicy
+    from lerobot.policies.factory import make_pre_post_processors
+
+    out = tmp_path / "lerobot"
+    export_dataset(source, out, "lerobot", fps=10)
+    meta = LeRobotDatasetMetadata("demoforge/stack", root=out)
+    features = dataset_to_policy_features(meta.features)
+    seen = {k: f for k, f in features.items() if f.type in (FeatureType.STATE, FeatureType.VISUAL)}
+    assert set(seen) == {"observation.state", "observation.images.agentview"}
+    config = ACTConfig(
+        input_features=seen,
+        output_features={k: f for k, f in features.items() if f.type is FeatureType.ACTION},
+        chunk_size=4, n_action_steps=4, dim_model=32, n_heads=2, dim_feedforward=64,
+        n_encoder_layers=1, n_decoder_layers=1, latent_dim=8,
+        pretrained_backbone_weights=None, device="cpu",
+    )  # fmt: skip
+    torch.manual_seed(0)
+    policy = ACTPolicy(config)
+    preprocess, _ = make_pre_post_processors(config, dataset_stats=meta.stats)
+    chunk = {"action": [i / meta.fps for i in range(config.chunk_size)]}
+    dataset = import_lerobot_dataset()("demoforge/stack", root=out, delta_timestamps=chunk)
+    batch = preprocess(next(iter(torch.utils.data.DataLoader(dataset, batch_size=4))))
+    assert batch["action"].shape == (4, 4, 8) and batch["action_is_pad"].shape == (4, 4)
+    optimizer = torch.optim.AdamW(policy.parameters(), lr=1e-3)
+    before = [p.detach().clone() for p in policy.parameters()]
+    policy.train()
+    loss, terms = policy.forward(batch)
+    optimizer.zero_grad()
+    loss.backward()
+    optimizer.step()
+    assert torch.isfinite(loss) and terms["l1_loss"] > 0
+    moved = [not torch.equal(a, p) for a, p in zip(before, policy.parameters(), strict=True)]
+    assert sum(moved) > len(moved) // 2
+
+
 def test_lerobot_video_export(tmp_path: Path, source: Path, demos: list[Demo]) -> None:
     pytest.importorskip("lerobot")
     av = pytest.importorskip("av")
