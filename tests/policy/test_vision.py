@@ -18,7 +18,7 @@ from demoforge.envs import make_env  # noqa: E402
 from demoforge.envs.registry import register_task, task_spec  # noqa: E402
 from demoforge.plugins import load_object  # noqa: E402
 from demoforge.policy.checkpoint import load_checkpoint, save_checkpoint  # noqa: E402
-from demoforge.policy.errors import PolicyError  # noqa: E402
+from demoforge.policy.errors import CheckpointError, PolicyError  # noqa: E402
 from demoforge.policy.evaluate import AgentKind, EvaluateConfig, evaluate  # noqa: E402
 from demoforge.policy.features import ObsLayout  # noqa: E402
 from demoforge.policy.image_encoder import random_shift  # noqa: E402
@@ -189,3 +189,9 @@ def test_train_help_says_what_each_policy_sees() -> None:
     assert "see the robot's own state and the ground-truth pose of every object" in text
     assert "vision (the chunked MLP) sees the camera's images and the robot's own state" in text
     assert "no object poses" in text
+
+
+def test_a_task_of_other_objects_is_refused(vision_policy: Path) -> None:
+    policy = load_checkpoint(vision_policy, "stack-walking")  # the same objects: runs
+    with pytest.raises(CheckpointError, match="on task 'stack', whose scenes hold blue_block"):
+        policy.check_task("pick-place")
