@@ -1,19 +1,20 @@
 """robosuite's OSC_POSE control step, its physics substeps run in compiled code.
 
-robosuite runs its controller stack in Python at every physics substep (20 a control step
-here): 86% of a control step's time went there, 14% to MuJoCo (issue 32's profile). This
-module runs the same substeps in one numba-compiled call: MuJoCo's own ``mj_step1`` /
-``mj_step2`` / ``mj_jacSite`` / ``mj_fullM`` through its C library, and between them the
-equations of robosuite 1.5's ``OperationalSpaceController.run_controller`` in robosuite's
-order, calling robosuite's own compiled ``opspace_matrices`` and ``orientation_error``.
+robosuite runs its controller stack in Python at each of a control step's 20 physics
+substeps, which made a control step several times MuJoCo's own cost
+(benchmarks/results/env-speed.md). This module runs the same substeps in one numba-compiled
+call: MuJoCo's ``mj_step1`` / ``mj_step2`` / ``mj_jacSite`` / ``mj_fullM`` from its C library,
+and between them the equations of robosuite 1.5's ``OperationalSpaceController`` in
+robosuite's order, with robosuite's own compiled ``opspace_matrices`` and
+``orientation_error``. The trajectories are robosuite's, bit for bit.
 
-What happens once a control step stays robosuite's own Python: the composite controller sets
-its goals (the OSC goal, the gripper's ramped command), and the gripper controller's output,
-which does not depend on the state, is clipped as ``Robot.control`` clips it. Only the
-per-substep arm torques move here, and only for what our tasks configure: absolute
-world-frame goals, fixed impedance, no interpolators, ``lite_physics``; anything else is
-refused at construction. What robosuite keeps only for observers (its recent-torque and
-end-effector buffers) is not updated.
+What happens once a control step stays robosuite's Python: the composite controller sets its
+goals (the OSC goal, the gripper's ramped command), skipping the refresh of the controllers'
+Python copies of the state that absolute goals never read; the gripper controller's output,
+which does not depend on the state, is clipped as ``Robot.control`` clips it. Only what our
+tasks configure is supported (absolute world-frame goals, fixed impedance, no interpolators,
+``lite_physics``, one arm); anything else is refused at its first step. What robosuite keeps
+only for observers (its recent-torque and end-effector buffers) is not updated.
 """
 
 from __future__ import annotations
@@ -163,6 +164,9 @@ class CompiledOSC:
         if arm is not self._checked:
             self._check_supported(arm)
         robot.composite_controller.update_state()
+        # set_goal would first refresh the controllers' Python copies of the state (Jacobians,
+        # mass matrix); nothing of our goals reads them (absolute goals), so they are skipped
+        arm.new_update = gripper.new_update = False
         robot.composite_controller.set_goal(action)
         data = env.sim.data
         data.ctrl[self._gripper_actuators] = np.clip(
