@@ -193,7 +193,7 @@ def test_virtual_new_arm_starts_at_one_success(sampler: VirtualSampler) -> None:
     # old arm Beta(1, 1) with true rate 0, new arm Beta(2, 1) with true rate 1: the first
     # virtual step earns P(Beta(2, 1) > U(0, 1)) = 2/3 (1/2 if the new arm started at 0/0)
     k = 20000
-    runs = _simulate(BanditState((0,), (0,)), np.zeros((k, 1)), np.ones(k), 1, rng(0), sampler)
+    (runs,) = _simulate(BanditState((0,), (0,)), np.zeros((k, 1)), np.ones(k), 1, rng(0), sampler)
     assert runs.last[0].mean() == 0.0 and runs.before_last.max() == 0.0
     assert runs.last[1].mean() == pytest.approx(2 / 3, abs=0.015)
 
@@ -269,6 +269,8 @@ def test_new_arm_prior_pools_all_posteriors() -> None:
         ("sampler", "gauss", r"BanditConfig\.sampler must be one of 'logit_normal', 'beta', got"),
         ("charge_z", -1.0, r"BanditConfig\.charge_z must be finite and >= 0, got -1\.0"),
         ("charge_z", float("nan"), r"BanditConfig\.charge_z must be .* got nan"),
+        ("stop_z", -0.5, r"BanditConfig\.stop_z must be >= 0 \(inf: never stop\), got -0\.5"),
+        ("stop_z", float("nan"), r"BanditConfig\.stop_z must be >= 0 .* got nan"),
     ],
 )
 def test_config_validation(field: str, value: object, message: str) -> None:

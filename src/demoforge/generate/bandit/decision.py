@@ -10,7 +10,7 @@ import numpy as np
 
 from demoforge.generate.bandit.state import BanditConfig, BanditState, require_int
 from demoforge.generate.bandit.thompson import select_arm
-from demoforge.generate.bandit.values import estimate_values, planning_horizon
+from demoforge.generate.bandit.values import ValueEstimates, estimate_values, planning_horizon
 
 
 class DecisionKind(StrEnum):
@@ -28,7 +28,8 @@ class Decision:
     arms there is nothing to estimate: the estimates are NaN and ``horizon`` is 0.
     ``annotation_cost`` is the cost a new annotation was charged, in rollouts (0: the paper's
     rule), ``marginal_rate`` what one more pull returns at the end of the horizon and
-    ``gain_se`` the Monte-Carlo standard error of ``e_add - e_t``.
+    ``gain_se`` the Monte-Carlo standard error of ``e_add - e_t`` and ``virtual_runs`` the
+    virtual runs it rests on (fewer than ``k`` when they settled the decision early).
     """
 
     kind: DecisionKind
@@ -45,6 +46,7 @@ class Decision:
     annotation_cost: float = 0.0
     marginal_rate: float = math.nan
     gain_se: float = math.nan
+    virtual_runs: int = 0
 
 
 def decide(
@@ -66,6 +68,10 @@ def decide(
     end of the horizon, ``σ`` the standard error of ``E_add - E_T(P)`` and ``z`` the
     config's ``charge_z``: the annotation must add more than ``c`` more pulls would, by more than
     the estimate's own noise. At 0, or a charge within the noise, it is the paper's rule.
+
+    The virtual runs stop early once those made tell which side of the bar ``E_add`` is
+    on: by more than the config's ``stop_z`` standard errors (looked at every
+    :data:`~demoforge.generate.bandit.values.RUN_CHUNK` runs).
     """
     require_int("decide", "n_remaining_successes", n_remaining_successes, 1)
     if not (math.isfinite(annotation_cost) and annotation_cost >= 0):
@@ -89,11 +95,18 @@ def decide(
         )
     config = config or BanditConfig()
     horizon = planning_horizon(state, n_remaining_successes)
-    est = estimate_values(state, horizon, rng, config)
+
+    def bar(est: ValueEstimates) -> float:  # what E_add must exceed
+        charge = annotation_cost * est.marginal_rate - config.charge_z * est.gain_se(p_add)
+        return est.e_t + max(0.0, charge)
+
+    def settled(est: ValueEstimates) -> bool:  # the runs so far tell which side E_add is on
+        return abs(est.e_add(p_add) - bar(est)) > config.stop_z * est.gain_se(p_add)
+
+    est = estimate_values(state, horizon, rng, config, settled)
     e_add = est.e_add(p_add)
     gain_se = est.gain_se(p_add)
-    charge = max(0.0, annotation_cost * est.marginal_rate - config.charge_z * gain_se)
-    new = e_add > est.e_t + charge
+    new = e_add > bar(est)
     return Decision(
         kind=DecisionKind.NEW_ANNOTATION if new else DecisionKind.PULL,
         arm=None if new else select_arm(state, rng),
@@ -109,6 +122,7 @@ def decide(
         annotation_cost=annotation_cost,
         marginal_rate=est.marginal_rate,
         gain_se=gain_se,
+        virtual_runs=est.n_runs,
     )
 
 

@@ -61,6 +61,10 @@ class BanditConfig:
             standard errors of ``E_add - E_T``. Below that a charge shifts decisions the
             estimate cannot resolve, and the runs that lose by it are those that stop
             searching just before a rare good annotation (bandit.md). 0: the bare charge.
+        stop_z: the virtual runs stop before all ``k`` once ``E_add`` lies more than this
+            many standard errors of ``E_add - E_T`` from what it must exceed: the runs not
+            made would rarely move it across (benchmarks/results/bandit-stopping.md).
+            ``inf``: always all ``k``.
     """
 
     n_virtual_runs: int = 1000
@@ -68,6 +72,7 @@ class BanditConfig:
     max_simulated_steps: int = 1000
     sampler: VirtualSampler = VirtualSampler.LOGIT_NORMAL
     charge_z: float = 2.0
+    stop_z: float = 3.0
 
     def __post_init__(self) -> None:
         require_int("BanditConfig", "n_virtual_runs", self.n_virtual_runs, 1)
@@ -76,6 +81,9 @@ class BanditConfig:
         z = self.charge_z
         if isinstance(z, bool) or not isinstance(z, int | float) or not 0 <= z < math.inf:
             raise ValueError(f"BanditConfig.charge_z must be finite and >= 0, got {z!r}")
+        stop = self.stop_z
+        if isinstance(stop, bool) or not isinstance(stop, int | float) or not stop >= 0:
+            raise ValueError(f"BanditConfig.stop_z must be >= 0 (inf: never stop), got {stop!r}")
         try:
             sampler = VirtualSampler(self.sampler)
         except ValueError:

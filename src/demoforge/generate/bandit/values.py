@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from functools import lru_cache
 
@@ -20,6 +21,7 @@ from demoforge.generate.bandit.state import (
 )
 
 _NOISE_LEVELS = 1 << 16  # the normal noise is a 16-bit quantile table
+RUN_CHUNK = 128  # virtual runs simulated between two looks at whether a decision is settled
 
 
 @dataclass(frozen=True)
@@ -89,32 +91,40 @@ def _simulate(
     steps: int,
     rng: np.random.Generator,
     sampler: VirtualSampler,
-) -> _RunTotals:
+    chunk: int | None = None,
+) -> Iterator[_RunTotals]:
     """Run 0 (arms P) and run 1 (P plus a new arm at 1/0) in lockstep, ``k`` lanes each.
 
     ``truth`` is ``(k, n_arms)`` and ``truth_new`` ``(k,)``: true success rates of each
     lane. Lanes share the outcome uniforms, so both runs see common random numbers.
     Rewards are Rao-Blackwellised: a pull adds its true rate, not its 0/1 outcome.
+
+    Yields the totals of the lanes simulated so far: with the logit-normal sampler ``chunk``
+    lanes more each time (all ``k`` at once for ``None``), the same numbers for each lane
+    however they are split; the Beta sampler simulates every lane at once.
     """
     window = max(1, steps // 10)
     if sampler is VirtualSampler.BETA:
-        return _simulate_beta(state, truth, truth_new, steps, window, rng)
+        yield _simulate_beta(state, truth, truth_new, steps, window, rng)
+        return
     from demoforge.generate.bandit.virtual_runs import logit_normal_runs  # lazy: numba compiles
 
     s, f = np.asarray(state.successes, np.int64), np.asarray(state.failures, np.int64)
     counts = np.arange(int(max(s.max(), f.max(), 1)) + steps + 1, dtype=np.float64) + 1.0
-    total, before_last, tail = logit_normal_runs(
-        s,
-        f,
-        np.column_stack([truth, truth_new]).astype(np.float32),
+    tables = (
         special.digamma(counts).astype(np.float32),  # [c] -> ψ(c + 1)
         special.polygamma(1, counts).astype(np.float32),  # [c] -> ψ'(c + 1)
         _normal_table(),
         np.uint64(rng.integers(0, np.iinfo(np.int64).max)),
-        steps,
-        window,
     )
-    return _RunTotals(total, before_last, tail / window)
+    lanes = np.column_stack([truth, truth_new]).astype(np.float32)
+    k = lanes.shape[0]
+    parts: list[tuple[NDArray[np.float64], ...]] = []
+    for first in range(0, k, chunk or k):
+        rows = lanes[first : first + (chunk or k)]
+        parts.append(logit_normal_runs(s, f, rows, *tables, steps, window, first))
+        total, before_last, tail = (np.concatenate(p, axis=1) for p in zip(*parts, strict=True))
+        yield _RunTotals(total, before_last, tail / window)
 
 
 def _simulate_beta(
@@ -163,7 +173,11 @@ def planning_horizon(state: BanditState, n_remaining_successes: int) -> int:
 
 
 def estimate_values(
-    state: BanditState, horizon: int, rng: np.random.Generator, config: BanditConfig | None = None
+    state: BanditState,
+    horizon: int,
+    rng: np.random.Generator,
+    config: BanditConfig | None = None,
+    settled: Callable[[ValueEstimates], bool] | None = None,
 ) -> ValueEstimates:
     """``E_T(P)``, ``E_{T-1}(P)`` and ``E_{T-1}(P ∪ {p_new})`` from ``k`` virtual runs.
 
@@ -173,6 +187,12 @@ def estimate_values(
     ``T - 1`` steps); a longer one is simulated for ``max_simulated_steps`` steps, and each
     further step counts at the run's mean reward over its last
     ``max(1, max_simulated_steps // 10)`` simulated steps.
+
+    ``settled(estimates)``, when given, is asked after every ``RUN_CHUNK`` runs (the
+    logit-normal sampler only) whether the estimates of the runs so far already decide;
+    the first "yes" ends the simulation there, and the estimates are those of the runs made
+    (``n_runs`` of them). Every random draw is made as for all ``k``, so ``rng`` ends in the
+    same state either way.
     """
     config = config or BanditConfig()
     require_arms(state)
@@ -183,7 +203,16 @@ def estimate_values(
     truth = rng.beta(alpha, beta, size=(k, state.n_arms))  # (k, n_arms)
     truth_new = rng.beta(prior.alpha, prior.beta, size=k)  # (k,)
     steps = min(horizon, config.max_simulated_steps)
-    runs = _simulate(state, truth, truth_new, steps, rng, config.sampler)
+    chunk = None if settled is None else RUN_CHUNK
+    for runs in _simulate(state, truth, truth_new, steps, rng, config.sampler, chunk):
+        estimates = _estimates(runs, horizon, steps, prior)
+        if settled is not None and settled(estimates):
+            break
+    return estimates
+
+
+def _estimates(runs: _RunTotals, horizon: int, steps: int, prior: BetaPrior) -> ValueEstimates:
+    """The estimates from the runs' totals (their means, and the moments of the gain)."""
     if horizon == steps:
         e_t, e_t1, e_new = runs.last[0], runs.before_last[0], runs.before_last[1]
     else:  # extrapolate the unsimulated steps at each run's tail rate
@@ -191,6 +220,7 @@ def estimate_values(
         e_t = runs.last[0] + extra * runs.tail_rate[0]
         e_t1 = runs.last[0] + (extra - 1) * runs.tail_rate[0]
         e_new = runs.last[1] + (extra - 1) * runs.tail_rate[1]
+    k = e_t.shape[0]
     moments = np.cov(e_new - e_t1, e_t1 - e_t) if k > 1 else np.zeros((2, 2))
     return ValueEstimates(
         float(e_t.mean()),

@@ -66,6 +66,7 @@ def logit_normal_runs(
     seed: np.uint64,
     steps: int,
     window: int,
+    first_lane: int = 0,
 ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
     """Simulate ``k`` paired virtual runs of ``steps`` Thompson-sampling pulls.
 
@@ -73,13 +74,15 @@ def logit_normal_runs(
         successes: ``(n_arms,)`` int64 successes of the real arms.
         failures: ``(n_arms,)`` int64 failures of the real arms.
         truth: ``(k, n_arms + 1)`` float32 true success rates per lane; the last column is the
-            virtual new arm's.
+            virtual new arm's. Its row ``i`` is lane ``first_lane + i``.
         psi: ``ψ(c + 1)`` for counts ``c`` up to the largest count plus ``steps``.
         psi1: ``ψ'(c + 1)`` for the same counts.
         normal_table: standard-normal quantiles at ``(i + 1/2) / 2**16``.
         seed: the counter-based hash's seed (``numpy.uint64``).
         steps: pulls per run (at least 1).
         window: the last ``window`` steps whose rewards are summed into ``tail``.
+        first_lane: the number of the first lane; lane ``i`` draws the same random numbers
+            whichever call simulates it, so the lanes can be simulated a chunk at a time.
 
     Returns:
         ``(total, before_last, tail)``, each ``(2, k)``: expected successes after all steps
@@ -117,7 +120,7 @@ def logit_normal_runs(
         bits = np.empty(width, np.uint64)
         n_groups = (n_arms + 3) // 4
         for j in range(width):
-            lane_key[j] = _mix(seed ^ (np.uint64(first + j) * _GOLDEN))
+            lane_key[j] = _mix(seed ^ (np.uint64(first_lane + first + j) * _GOLDEN))
         z = np.empty((n_arms, width), np.float32)
         best_key = np.empty((2, width), np.float32)
         best_arm = np.empty((2, width), np.int64)
