@@ -13,7 +13,7 @@ from demoforge.data.hdf5_layout import iter_demos
 from demoforge.envs import make_env
 from demoforge.envs.base import Redrawable
 from demoforge.envs.blocks import world
-from demoforge.envs.rollout import execute_actions
+from demoforge.envs.rollout import draw, execute_actions
 
 
 def _states(demo: object) -> np.ndarray:
@@ -60,6 +60,44 @@ def test_frames_drawn_after_the_episode_equal_frames_drawn_live(
         live_env.step(actions[-1]).eef_pose.as_pos_quat(),
         later_env.step(actions[-1]).eef_pose.as_pos_quat(),
     )
+
+
+def _frames(env: Redrawable, snapshots: list[object]) -> np.ndarray:
+    side = CameraView("side", (0.6, 0.5, 0.5), (-0.1, 0.0, 0.0), 60, 128, 128)
+    return np.stack([*draw(env, snapshots, "overview"), *draw(env, snapshots, side)])
+
+
+def test_frames_drawn_over_the_tables_picture_equal_frames_with_the_table_drawn_in(
+    source_file: Callable[[str, int], Path], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    source = next(iter(iter_demos(source_file("stack-walking", 0))))  # blocks move on their own
+    env = make_env("stack-walking", render_on_reset=False)
+    assert isinstance(env, Redrawable)
+    env.reset_to(source.scene)
+    snapshots = []
+    for action in source.actions[::2]:  # the blocks walk, are carried, pass the goal ghosts
+        snapshots.append(env.pose_snapshot())
+        env.step(action)
+    over = _frames(env, snapshots)
+    monkeypatch.setattr(world, "eye_height", lambda view: -1.0)  # as from below: table drawn in
+    drawn_in = _frames(env, snapshots)
+    env.close()
+    assert len({frame.tobytes() for frame in over}) > len(snapshots)  # two cameras, a moving scene
+    # Only where a block's or ghost's bottom face lies on the table's top (z = 0) can they
+    # differ: the Tiny renderer breaks that depth tie pixel by pixel, drawn over the table's
+    # picture the block always wins. Here 7 pixels of 2 frames in 184 (3 million pixels).
+    differ = (over != drawn_in).any(axis=-1)
+    assert differ.sum() <= 10 and differ.any(axis=(1, 2)).sum() <= 2
+
+
+def test_the_eye_height_of_a_view_matrix() -> None:
+    import pybullet as p
+
+    assert world.eye_height(p.computeViewMatrix((0.3, -0.2, 0.7), (0, 0, 0), (0, 0, 1))) == (
+        pytest.approx(0.7)
+    )
+    below = p.computeViewMatrixFromYawPitchRoll((0, 0, 0), 0.9, 90.0, 50.0, 0.0, 2)
+    assert world.eye_height(below) == pytest.approx(-0.9 * np.sin(np.radians(50.0)))
 
 
 def test_a_failed_episode_is_drawn_only_when_asked(

@@ -15,7 +15,7 @@ from abc import abstractmethod
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import cast
+from typing import Any, cast
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -140,6 +140,7 @@ class BlockWorld(SceneEpisodes):
         self.render_every_step = render_every_step
         self.render_on_reset = render_on_reset
         self._solids: list[str] = []
+        self._backgrounds: dict[tuple[object, ...], NDArray[np.uint32]] = {}  # per camera
         self._build_world()
         self._scene: Scene | None = None
         self._step = 0
@@ -173,34 +174,17 @@ class BlockWorld(SceneEpisodes):
         self._fresh = True
 
     def _draw_fewer_triangles(self) -> None:
-        """Draw the floor as background and the table without its bottom.
+        """Draw the floor as background and the table without its bottom, once per camera.
 
         No camera above the floor sees the bottom, but the Tiny renderer culls no faces: it
         cost 0.5 ms a frame. The table drawn is a body with no collision shape, and the box
-        that collides is hidden: the physics is as built.
+        that collides is hidden: the physics is as built. The table drawn is hidden too: a
+        camera above its top sees it only where nothing else is (see :meth:`_draw`).
         """
-        import pybullet as p
-
         client = self.sim.physics_client
         for body in ("plane", "table"):
             client.changeVisualShape(self.sim._bodies_idx[body], -1, rgbaColor=[0.0, 0.0, 0.0, 0.0])
-        half = np.asarray(TABLE) / 2
-        vertices: list[list[float]] = []
-        normals: list[list[int]] = []
-        indices: list[int] = []
-        for normal, corners in _BOX_FACES_BUT_THE_BOTTOM:
-            indices += [len(vertices) + i for i in (0, 1, 2, 0, 2, 3)]
-            vertices += [(np.asarray(corner) * half).tolist() for corner in corners]
-            normals += [list(normal)] * 4
-        shape = client.createVisualShape(
-            p.GEOM_MESH,
-            vertices=vertices,
-            indices=indices,
-            normals=normals,
-            rgbaColor=[*TABLE_RGB, 1.0],
-            specularColor=[0.0, 0.0, 0.0],
-        )
-        client.createMultiBody(0.0, -1, shape, [-0.3, 0.0, -TABLE[2] / 2])
+        self._table_drawn = _add_drawn_table(client, alpha=0.0)
 
     # -- subclass hooks -----------------------------------------------------------------------
     @abstractmethod
@@ -270,19 +254,28 @@ class BlockWorld(SceneEpisodes):
     def _draw(
         self, view: Sequence[float], fov: float, width: int, height: int
     ) -> NDArray[np.uint8]:
-        import pybullet as p
+        """The picture from ``view``; from above the table, over a picture of the table.
 
+        Nothing that moves is ever below the table's top, so from above it the table hides
+        nothing and nothing lights or shades it: its pixels are those of the table drawn
+        alone, wherever the bodies drawn without it leave the picture empty, and the table's
+        half of the Tiny renderer's work is done once per camera. The pixels are those of
+        the table drawn with the bodies but where a body's bottom face lies on the table's
+        top: that depth tie the renderer broke pixel by pixel, now the body always wins
+        (8 pixels of 5342 frames, tests/envs/test_rendering.py, rendering.md).
+        """
         client = self.sim.physics_client
         proj = client.computeProjectionMatrixFOV(fov, width / height, 0.05, 5.0)
-        _, _, rgba, _, segmentation = client.getCameraImage(
-            width, height, view, proj, renderer=p.ER_TINY_RENDERER
-        )
-        # each pixel's RGBA as one uint32: filling the floor in is then one masked store
-        # (10 us; a masked store of RGB triples takes 350 us, a tenth of the frame)
-        pixels = np.ascontiguousarray(rgba, dtype=np.uint8).reshape(height, width, 4)
-        packed = pixels.view(np.uint32).reshape(height, width)
-        packed[np.asarray(segmentation).reshape(height, width) < 0] = _FLOOR_RGBA
-        return pixels[..., :3]
+        if eye_height(view) > 0.0:
+            key = (tuple(view), tuple(proj), width, height)
+            if key not in self._backgrounds:
+                self._backgrounds[key] = _table_picture(view, proj, width, height)
+            return _picture(client, view, proj, width, height, self._backgrounds[key])
+        client.changeVisualShape(self._table_drawn, -1, rgbaColor=[*TABLE_RGB, 1.0])
+        try:
+            return _picture(client, view, proj, width, height, _FLOOR_RGBA)
+        finally:
+            client.changeVisualShape(self._table_drawn, -1, rgbaColor=[0.0, 0.0, 0.0, 0.0])
 
     def pose_snapshot(self) -> BodyPoses:
         """Pose and velocity of every body and joint."""
@@ -412,6 +405,75 @@ class BlockWorld(SceneEpisodes):
             position=np.array([0.0, 0.0, BLOCK_SIZE / 2]),
             rgba_color=np.array([*rgb, GHOST_ALPHA if ghost else 1.0]),
         )
+
+
+def eye_height(view: Sequence[float]) -> float:
+    """The height [m] of the eye of a pybullet view matrix (16 values, column-major)."""
+    matrix = np.asarray(view, dtype=np.float64).reshape(4, 4).T  # world -> camera
+    return float(-(matrix[:3, :3].T @ matrix[:3, 3])[2])
+
+
+def _add_drawn_table(client: Any, alpha: float) -> int:
+    """Add the table as drawn (its faces but the bottom, no collision shape) to ``client``."""
+    import pybullet as p
+
+    half = np.asarray(TABLE) / 2
+    vertices: list[list[float]] = []
+    normals: list[list[int]] = []
+    indices: list[int] = []
+    for normal, corners in _BOX_FACES_BUT_THE_BOTTOM:
+        indices += [len(vertices) + i for i in (0, 1, 2, 0, 2, 3)]
+        vertices += [(np.asarray(corner) * half).tolist() for corner in corners]
+        normals += [list(normal)] * 4
+    shape = client.createVisualShape(
+        p.GEOM_MESH,
+        vertices=vertices,
+        indices=indices,
+        normals=normals,
+        rgbaColor=[*TABLE_RGB, alpha],
+        specularColor=[0.0, 0.0, 0.0],
+    )
+    return int(client.createMultiBody(0.0, -1, shape, [-0.3, 0.0, -TABLE[2] / 2]))
+
+
+def _picture(
+    client: Any,
+    view: Sequence[float],
+    proj: Sequence[float],
+    width: int,
+    height: int,
+    under: NDArray[np.uint32] | np.uint32,
+) -> NDArray[np.uint8]:
+    """RGB ``(height, width, 3)`` of the Tiny renderer, ``under`` where nothing was drawn."""
+    import pybullet as p
+
+    _, _, rgba, _, segmentation = client.getCameraImage(
+        width, height, view, proj, renderer=p.ER_TINY_RENDERER
+    )
+    # each pixel's RGBA as one uint32: filling the empty pixels in is then one masked copy
+    # (10 us; a masked store of RGB triples takes 350 us, a tenth of the frame)
+    pixels = np.ascontiguousarray(rgba, dtype=np.uint8).reshape(height, width, 4)
+    packed = pixels.view(np.uint32).reshape(height, width)
+    np.copyto(packed, under, where=np.asarray(segmentation).reshape(height, width) < 0)
+    return pixels[..., :3]
+
+
+def _table_picture(
+    view: Sequence[float], proj: Sequence[float], width: int, height: int
+) -> NDArray[np.uint32]:
+    """The table alone on the floor from ``view``, each pixel's RGBA as one uint32."""
+    import pybullet as p
+    from pybullet_utils.bullet_client import BulletClient
+
+    with c_output_silenced():
+        client = BulletClient(connection_mode=p.DIRECT)
+    try:
+        _add_drawn_table(client, alpha=1.0)
+        picture = _picture(client, view, proj, width, height, _FLOOR_RGBA)
+    finally:
+        client.disconnect()
+    rgba = np.concatenate([picture, np.full((height, width, 1), 255, np.uint8)], axis=2)
+    return rgba.view(np.uint32).reshape(height, width)
 
 
 def pose_params(poses: Mapping[str, Pose]) -> dict[str, list[float]]:
