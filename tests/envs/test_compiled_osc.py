@@ -128,3 +128,15 @@ def test_an_unsupported_controller_setting_is_refused_in_one_line(
 def test_an_unknown_control_loop_is_refused() -> None:
     with pytest.raises(ValueError, match="control_loop must be one of"):
         make_env("coffee", control_loop="fast")
+
+
+def test_a_mujoco_without_its_c_library_names_the_way_out(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    from demoforge.envs.robosuite_tasks import compiled_osc
+    from demoforge.errors import DependencyNotInstalled
+
+    monkeypatch.setattr(compiled_osc, "_LIBRARY", None)
+    with pytest.raises(DependencyNotInstalled, match="control_loop='robosuite'"):
+        make_env("coffee", render_on_reset=False)
+    make_env("coffee", render_on_reset=False, control_loop="robosuite").close()

@@ -30,12 +30,20 @@ import numpy as np
 from numpy.typing import NDArray
 from robosuite.utils.control_utils import opspace_matrices, orientation_error
 
+from demoforge.errors import DependencyNotInstalled
+
 NULLSPACE_KP = 10.0  # robosuite's nullspace_torques default joint_kp
 
-# MuJoCo's C functions, bound by symbol name so that numba can cache the compiled loop. Pointers
-# pass as 64-bit integers (numba's intp), which the x86-64 and AArch64 calling conventions pass
-# as they pass pointers.
-llvm.load_library_permanently(str(next(Path(mujoco.__file__).parent.glob("libmujoco.so*"))))
+# MuJoCo's C library as its Python package ships it (Linux, macOS, Windows)
+_LIBRARY_NAMES = ("libmujoco.so*", "libmujoco*.dylib", "mujoco.dll")
+_LIBRARY = next(
+    (path for name in _LIBRARY_NAMES for path in Path(mujoco.__file__).parent.glob(name)), None
+)
+# Its functions, bound by symbol name so that numba can cache the compiled loop. Pointers pass
+# as 64-bit integers (numba's intp), which the x86-64 and AArch64 calling conventions pass as
+# they pass pointers.
+if _LIBRARY is not None:
+    llvm.load_library_permanently(str(_LIBRARY))
 _POINTER = numba.types.intp
 _mj_step1: Any = numba.types.ExternalFunction("mj_step1", numba.types.void(_POINTER, _POINTER))
 _mj_step2: Any = numba.types.ExternalFunction("mj_step2", numba.types.void(_POINTER, _POINTER))
@@ -135,6 +143,12 @@ class CompiledOSC:
     """
 
     def __init__(self, env: Any) -> None:
+        if _LIBRARY is None:
+            raise DependencyNotInstalled(
+                f"the compiled control loop needs MuJoCo's C library ({' or '.join(_LIBRARY_NAMES)}"
+                f" beside {mujoco.__file__}), which this MuJoCo install lacks; "
+                "make the task with control_loop='robosuite'"
+            )
         robot = env.robots[0]
         self._env = env
         self._checked: Any = None  # the arm controller last checked by _check_supported
