@@ -46,7 +46,7 @@ class TrainedPolicy:
         """
         spec = task_spec(task)
         objects = self.layout.object_names or tuple(task_spec(self.task).object_names)
-        wanted = ObsLayout.for_task(task, self.layout.camera, object_poses=True)
+        wanted = ObsLayout.for_task(task, self.layout.camera)
         if wanted.object_names != objects:
             raise CheckpointError(self._other_observations(task, wanted, source))
         camera = self.layout.camera
