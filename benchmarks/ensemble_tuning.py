@@ -40,14 +40,16 @@ from typing import Any
 import numpy as np
 from il_benchmark import (
     DISTURBANCE,
+)
+from study_cells import (
     STUDY_DEMOS,
     Study,
-    _cached,
-    _claim,
-    _log,
-    _save,
     add_run_arguments,
+    cached_record,
+    claim,
     ensure_policy,
+    log,
+    save_record,
     study_run,
 )
 
@@ -110,7 +112,7 @@ class Grid:
         name = "-".join([agent, condition.replace(", ", "-")] + ([] if agent == "ff" else
                                                                  [str(size)]))  # fmt: skip
         path = self.results / f"{name}.json"
-        if (cached := _cached(path)) is not None:
+        if (cached := cached_record(path)) is not None:
             return cached
         kind = AgentKind(agent) if agent in ("ff", "il") else AgentKind.ENSEMBLE
         run, policy = self._inputs(size)
@@ -121,16 +123,16 @@ class Grid:
             disturb=DISTURBANCE if "disturbed" in condition else None,
             ensemble=POINTS.get(agent, EnsembleConfig()),
         )  # fmt: skip
-        with _claim(f"tuning-{name}", self.study, self.skipped) as held:
+        with claim(f"tuning-{name}", self.study, self.skipped) as held:
             if not held:
                 return None
-            if (cached := _cached(path)) is not None:  # made while this process waited
+            if (cached := cached_record(path)) is not None:  # made while this process waited
                 return cached
-            _log(f"evaluating {name}")
+            log(f"evaluating {name}")
             start = time.perf_counter()
             report = evaluate(config)
             switches = [e.log.get("switches", []) for e in report.episodes]
-            return _save(path, {
+            return save_record(path, {
                 "success_rate": report.mean,
                 "seconds": time.perf_counter() - start,
                 "switches_per_episode": float(np.mean([len(s) for s in switches])),

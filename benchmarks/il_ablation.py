@@ -31,15 +31,15 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from il_benchmark import (
+from study_cells import (
     Study,
-    _cached,
-    _claim,
-    _log,
-    _names,
-    _numbers,
-    _save,
     add_run_arguments,
+    cached_record,
+    claim,
+    comma_separated,
+    comma_separated_ints,
+    log,
+    save_record,
     study_run,
 )
 
@@ -195,7 +195,7 @@ def _train_config(variant: Variant, data: Path, out: Path, seed: int) -> TrainCo
 def ensure_cell(name: str, seed: int, data: Path, results: Path, work: Path) -> dict[str, Any]:
     """Train and evaluate one variant with one training seed (or read its record)."""
     path = results / f"{name}-seed{seed}.json"
-    if (record := _cached(path)) is not None:
+    if (record := cached_record(path)) is not None:
         return record
     variant = VARIANTS[name]
     trained_as = variant.evaluates or name
@@ -203,7 +203,7 @@ def ensure_cell(name: str, seed: int, data: Path, results: Path, work: Path) -> 
     if variant.evaluates is not None and (out / "policy.pt").exists():
         train_record: dict[str, Any] = {}  # the evaluated variant's record has its training
     else:
-        _log(f"training {trained_as}, seed {seed}")
+        log(f"training {trained_as}, seed {seed}")
         result = train_policy(_train_config(VARIANTS[trained_as], data, out, seed))
         train_record = {
             "seconds": result.seconds,
@@ -212,7 +212,7 @@ def ensure_cell(name: str, seed: int, data: Path, results: Path, work: Path) -> 
             "frames": result.n_frames,
             "final_loss": result.curve[-1].loss,
         }
-    _log(f"evaluating {name}, seed {seed}")
+    log(f"evaluating {name}, seed {seed}")
     start = time.perf_counter()
     report = evaluate(
         EvaluateConfig(
@@ -221,7 +221,7 @@ def ensure_cell(name: str, seed: int, data: Path, results: Path, work: Path) -> 
             temporal=TemporalConfig(**variant.temporal),
         )
     )  # fmt: skip
-    return _save(
+    return save_record(
         path,
         {
             "variant": name,
@@ -253,7 +253,7 @@ def markdown(results: Path, command: str) -> str:
         "|---|---|---|---:|---:|---:|---:|",
     ]
     for name, variant in VARIANTS.items():
-        records = [r for r in map(_cached, sorted(results.glob(f"{name}-seed*.json"))) if r]
+        records = [r for r in map(cached_record, sorted(results.glob(f"{name}-seed*.json"))) if r]
         if not records:
             continue
         rates = [100 * r["success_rate"] for r in records]
@@ -272,8 +272,8 @@ def main() -> None:
     parser = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
-    parser.add_argument("--variants", type=_names, help="comma-separated (default: all)")
-    parser.add_argument("--seeds", type=_numbers, default=(0,), help="training seeds")
+    parser.add_argument("--variants", type=comma_separated, help="comma-separated (default: all)")
+    parser.add_argument("--seeds", type=comma_separated_ints, default=(0,), help="training seeds")
     parser.add_argument("--results", type=Path, default=Path("benchmarks/results/il-ablation"))
     add_run_arguments(parser)
     parser.add_argument("--out", type=Path, default=Path("benchmarks/results/il-ablation.md"))
@@ -296,7 +296,7 @@ def main() -> None:
     # the trained variants first: the evaluation-only ones reuse their policies
     for name in sorted(names, key=lambda n: VARIANTS[n].evaluates is not None):
         for seed in args.seeds:
-            with _claim(f"ablation-{name}-seed{seed}", study, []) as held:
+            with claim(f"ablation-{name}-seed{seed}", study, []) as held:
                 if held:
                     ensure_cell(name, seed, run / "demos.hdf5", args.results, work)
     text = markdown(args.results, "python benchmarks/il_ablation.py")

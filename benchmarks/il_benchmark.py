@@ -39,40 +39,41 @@ table, in ``benchmarks/results/il-study-2026-12-17/``.
 from __future__ import annotations
 
 import argparse
-import fcntl
-import json
 import os
 import platform
 import shlex
-import shutil
-import sys
 import tempfile
 import time
-from collections.abc import Callable, Iterator
-from contextlib import contextmanager
-from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+from study_cells import (
+    STUDY_DEMOS,
+    STUDY_SCRATCH,
+    Study,
+    cached_record,
+    claim,
+    comma_separated,
+    comma_separated_ints,
+    ensure_eval,
+    ensure_policy,
+    ensure_run,
+    eval_path,
+    log,
+    paper_cell,
+    pct,
+    save_record,
+    study_arguments,
+    tagged,
+)
 
-from demoforge.core import Demo
-from demoforge.data.hdf5_layout import dataset_digest, dataset_summary
-from demoforge.data.sources import record_expert_demos, write_source_dataset
-from demoforge.envs import make_env
-from demoforge.generate.config import GenerateConfig
-from demoforge.generate.loop import generate
-from demoforge.policy.checkpoint import CHECKPOINT_NAME, load_checkpoint
 from demoforge.policy.disturb import DisturbConfig
 from demoforge.policy.evaluate import (
     AgentKind,
     EvaluateConfig,
-    build_agent,
-    evaluate,
-    run_episode,
 )
 from demoforge.policy.families import DEFAULT_FAMILY
-from demoforge.policy.training import TrainConfig, train_policy
 
 # Paper Tables II (OneACTPlay tasks: ACT baseline, ours IL, ours ensembled) and III
 # (stack walking: IL, ensembled), success [%] as (mean, std).
@@ -113,270 +114,6 @@ DISTURBED_SIZES = (100, 200)
 AGENT_COLUMNS = ("il", "ensemble", "il at default steps", "ensemble at default steps")
 
 
-@dataclass(frozen=True)
-class Study:
-    """What one invocation measures."""
-
-    tasks: tuple[str, ...]
-    sizes: tuple[int, ...]
-    train_seeds: tuple[int, ...]
-    episodes: int
-    epochs: int | None
-    steps: int | None  # None: demoforge train's default
-    results: Path  # kept: datasets and records
-    work: Path  # scratch: checkpoints
-    quick: bool
-    disturbed: tuple[int, ...] = ()  # sizes also evaluated with a disturbance (DISTURBED tasks)
-
-
-def _tagged(name: str, study: Study) -> str:
-    """A record's name; an ablation's records carry their step count."""
-    return name if study.steps is None else f"{name}-steps{study.steps}"
-
-
-def _log(message: str) -> None:
-    print(f"[{time.strftime('%H:%M:%S')}] {message}", flush=True)
-
-
-def _cached(path: Path) -> dict[str, Any] | None:
-    return json.loads(path.read_text()) if path.exists() else None
-
-
-def _save(path: Path, value: dict[str, Any]) -> dict[str, Any]:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_suffix(".tmp")
-    tmp.write_text(json.dumps(value, indent=2))
-    os.replace(tmp, path)
-    return value
-
-
-RUN_RECORDS = ("run.json", "stats.json", "journal.jsonl", "annotations")
-"""What a generation run keeps in ``--results``: everything but its datasets (and their
-digest, ``digest.json``, which a run made again must match)."""
-STUDY_DEMOS = 400
-"""Demos of each study run (the largest cell); the other benchmarks share these runs."""
-STUDY_SCRATCH = Path.home() / ".cache" / "demoforge-studies" / "il-benchmark"
-"""Where the study's datasets and checkpoints go by default: big, remade from their seeds."""
-REPOSITORY = Path(__file__).resolve().parents[1]
-
-
-def ensure_run(
-    task: str,
-    study: Study,
-    *,
-    annotator: str = "heuristic",
-    name: str | None = None,
-    sources: Callable[[], list[Demo]] | None = None,
-) -> Path:
-    """A generation run of ``max(sizes)`` demos of ``task`` in ``--work``.
-
-    The run is named ``name`` (default: the task). Its source, ``--results/TASK/source.hdf5``,
-    is made by ``sources`` (default: the expert demo of seed 0) when missing; runs of one task
-    share it. A run cut short, or made for fewer demos, is resumed. Its records
-    (:data:`RUN_RECORDS`) are copied to ``--results/NAME/run``.
-    """
-    name = name or task
-    source = study.results / task / "source.hdf5"
-    if not source.exists():
-        source.parent.mkdir(parents=True, exist_ok=True)
-        demos = sources() if sources else list(record_expert_demos(task, 1, 0))
-        write_source_dataset(source, task, demos, 0)
-    run = study.work / name / "run"
-    wanted = max(study.sizes)
-    demos_file = run / "demos.hdf5"
-    if not demos_file.exists() or len(dataset_summary(demos_file).demos) < wanted:
-        _log(f"generating {wanted} {task} demos ({annotator})")
-        config = GenerateConfig(
-            task=task, source=source, out=run, num_demos=wanted, annotator=annotator
-        )
-        result = generate(config, resume=(run / "run.json").exists())
-        if not result.complete:
-            raise SystemExit(f"generation of {name} did not complete: {result.message}")
-    kept = study.results / name / "run"
-    check_digest(demos_file, wanted, kept / "digest.json")
-    for record in RUN_RECORDS:
-        if (run / record).is_dir():
-            shutil.copytree(run / record, kept / record, dirs_exist_ok=True)
-        elif (run / record).exists():
-            kept.mkdir(parents=True, exist_ok=True)
-            shutil.copy2(run / record, kept / record)
-    settings = json.loads((run / "run.json").read_text())  # kept without this machine's paths
-    _save(kept / "run.json", settings | {"out": _shown(run), "source": _shown(source)})
-    return run
-
-
-def _shown(path: Path) -> str:
-    """``path`` as the records show it: from the repository's root, or from ``~``."""
-    full = path.resolve()
-    for root, shown in ((REPOSITORY, Path()), (Path.home(), Path("~"))):
-        if full.is_relative_to(root):
-            return str(shown / full.relative_to(root))
-    return full.name
-
-
-def check_digest(demos: Path, count: int, record: Path) -> None:
-    """Record the digest of ``demos``' first ``count`` demos, or check it against the record.
-
-    A run is seeded, so one made again (its dataset lost with its scratch folder) holds the
-    same demos; if it does not, the kept records describe other data, and the study stops.
-    """
-    made = _cached(record)
-    if made is None:
-        _save(record, {"demos": count, "sha256": dataset_digest(demos, count)})
-        return
-    compared = min(count, int(made["demos"]))  # the first demos of a longer run are the same
-    digest = dataset_digest(demos, compared)
-    if compared == made["demos"] and digest != made["sha256"]:
-        raise SystemExit(
-            f"{demos} holds other demos than the run the records in {record.parent} were made "
-            f"from (sha256 of the first {compared}: {digest}, recorded {made['sha256']}): the "
-            "code that generates them, or this machine's arithmetic, differs from theirs; start "
-            "the study anew in another --results"
-        )
-
-
-def ensure_policy(
-    task: str, run: Path, size: int, seed: int, study: Study, *, checkpoint: bool
-) -> dict[str, Any]:
-    """Train (or reuse) the policy on the first ``size`` demos with training seed ``seed``.
-
-    With ``checkpoint`` the policy itself is needed, so a record whose checkpoint is gone
-    (a fresh clone, a cleaned scratch folder) is trained again.
-    """
-    out = study.work / task / _tagged(f"policy-{size}-seed{seed}", study)
-    path = study.results / "policies" / f"{_tagged(f'{task}-{size}-seed{seed}', study)}.json"
-    record = _cached(path)
-    if record is None and (out / CHECKPOINT_NAME).exists():  # trained, its record not written
-        record = _save(path, _policy_record(out, study))
-    if record is not None and not (checkpoint and not out.exists()):
-        return record
-    _log(f"training {task}: {size} demos, seed {seed}" + (f", {study.steps} steps"
-                                                          if study.steps else ""))  # fmt: skip
-    fields: dict[str, Any] = {"epochs": study.epochs} if study.epochs is not None else {}
-    if study.steps is not None:
-        fields["steps"] = study.steps
-    config = TrainConfig(
-        data=run / "demos.hdf5", out=out, num_demos=size, seed=seed, force=True, **fields
-    )
-    train_policy(config)
-    return _save(path, _policy_record(out, study))
-
-
-def _policy_record(out: Path, study: Study) -> dict[str, Any]:
-    """What a trained policy's record keeps, read from its checkpoint."""
-    policy = load_checkpoint(out)
-    seconds = float(policy.training["seconds"])
-    epochs = int(policy.training["epochs"])
-    frames = policy.stats.n_frames
-    return {
-        "policy": str(out.relative_to(study.work)),  # in --work: scratch
-        "seconds": seconds,
-        "samples_per_s": frames * epochs / seconds,
-        "frames": frames,
-        "epochs": epochs,
-        "final_loss": float(policy.training["final_loss"]),
-    }
-
-
-def _eval_path(name: str, study: Study) -> Path:
-    return study.results / "evals" / f"{name}.json"
-
-
-def ensure_eval(name: str, config: EvaluateConfig, study: Study) -> dict[str, Any]:
-    """Evaluate (or reuse) one agent; the cached record holds the rates and wall time.
-
-    Per episode: outcome, steps, the switches and the steps under each agent (ensemble),
-    whether the plan alone succeeds on the same scene (ensemble), the disturbance (if any),
-    why the episode could not start.
-    """
-    path = _eval_path(name, study)
-    record = _cached(path)
-    settings = eval_settings(config)
-    if record is not None:
-        made = record.get("settings", settings)  # a record from before they were kept: as asked
-        if made != settings:
-            changed = sorted(k for k in settings if made.get(k) != settings[k])
-            raise SystemExit(
-                f"{path} was made with other {', '.join(changed)} than this study asks for "
-                f"({made} against {settings}): move it away to make it again"
-            )
-        return record
-    _log(f"evaluating {name}")
-    start = time.perf_counter()
-    report = evaluate(config)
-    seconds = time.perf_counter() - start
-    switches = [len(e.log.get("switches", [])) for e in report.episodes]
-    plan_alone = (
-        plan_outcomes(config, [e.scene_seed for e in report.episodes])
-        if config.agent is AgentKind.ENSEMBLE
-        else {}
-    )
-    kept = ("switches", "il_steps", "ff_steps", "disturbance", "failure", "plan_error")
-    return _save(
-        path,
-        {
-            "settings": settings,
-            "success_rates": list(report.success_rates),
-            "seconds": seconds,
-            "mean_switches": float(np.mean(switches)) if switches else 0.0,
-            "episodes": [
-                {"scene_seed": e.scene_seed, "success": e.success, "steps": e.steps}
-                | {k: e.log[k] for k in kept if k in e.log and e.log[k] is not None}
-                | ({"ff_success": plan_alone[e.scene_seed]} if plan_alone else {})
-                for e in report.episodes
-            ],
-        },
-    )
-
-
-def eval_settings(config: EvaluateConfig) -> dict[str, Any]:
-    """What an evaluation record must have been made with to be reused (as JSON reads back)."""
-    settings = {
-        "episodes": config.episodes,
-        "max_steps": config.max_steps,
-        "temporal": asdict(config.temporal),
-        "ensemble": asdict(config.ensemble) if config.agent is AgentKind.ENSEMBLE else None,
-        "disturb": asdict(config.disturb) if config.disturb is not None else None,
-    }
-    return dict(json.loads(json.dumps(settings)))
-
-
-def plan_outcomes(config: EvaluateConfig, scene_seeds: list[int]) -> dict[int, bool]:
-    """Whether the feed-forward plan alone succeeds on each scene (as ``config`` disturbs it)."""
-    ff = config.model_copy(update={"agent": AgentKind.FF, "policy": None})
-    built = build_agent(ff)
-    env = make_env(ff.task, render_on_reset=built.render_on_reset)
-    try:
-        budget = ff.max_steps or env.spec.step_budget
-        return {s: run_episode(env, built.agent, s, budget, ff.disturb)[0] for s in scene_seeds}
-    finally:
-        env.close()
-
-
-@contextmanager
-def _claim(name: str, study: Study, skipped: list[str]) -> Iterator[bool]:
-    """Hold one cell for this process; False while another process holds it.
-
-    An advisory lock on a file in ``--work``: the kernel drops it when its holder exits,
-    however it exits, so a crashed process never leaves a cell claimed. A cell another
-    process holds is logged and appended to ``skipped``.
-    """
-    path = study.work / "claims" / f"{name}.lock"
-    path.parent.mkdir(parents=True, exist_ok=True)
-    with path.open("w") as handle:
-        try:
-            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except BlockingIOError:
-            _log(f"skipping {name}: another process is making it")
-            skipped.append(name)
-            yield False
-            return
-        try:
-            yield True
-        finally:
-            fcntl.flock(handle, fcntl.LOCK_UN)
-
-
 def run_study(study: Study, trained_on: str | None = None, il_only: bool = False) -> dict[str, Any]:
     """Every cell: per task and size, IL and ensemble per training seed; FF per task.
 
@@ -394,7 +131,7 @@ def run_study(study: Study, trained_on: str | None = None, il_only: bool = False
     skipped: list[str] = []
     eval_seconds = 0.0
     for task in (t for t in study.tasks if TRAINED_ON[t] in runs):
-        with _claim(f"{task}-ff", study, skipped) as held:
+        with claim(f"{task}-ff", study, skipped) as held:
             ff = None if not held else ensure_eval(
                 f"{task}-ff",
                 EvaluateConfig(task=task, agent=AgentKind.FF, episodes=study.episodes,
@@ -410,7 +147,7 @@ def run_study(study: Study, trained_on: str | None = None, il_only: bool = False
             },
         }
         if task in DISTURBED and study.disturbed and not il_only:
-            with _claim(f"{task}-disturbed-ff", study, skipped) as held:
+            with claim(f"{task}-disturbed-ff", study, skipped) as held:
                 cells[task]["disturbed ff"] = None if not held else ensure_eval(
                     f"{task}-disturbed-ff",
                     EvaluateConfig(task=task, agent=AgentKind.FF, episodes=study.episodes,
@@ -435,12 +172,12 @@ def run_study(study: Study, trained_on: str | None = None, il_only: bool = False
                     and size in study.disturbed and not il_only
                     for agent in agents
                 ]  # fmt: skip
-                cell = _tagged(f"{trained_on}-{size}-seed{seed}", study)
-                with _claim(cell, study, skipped) as held:
+                cell = tagged(f"{trained_on}-{size}-seed{seed}", study)
+                with claim(cell, study, skipped) as held:
                     if not held:
                         continue
                     pending = any(
-                        _cached(_eval_path(_tagged(name, study), study)) is None
+                        cached_record(eval_path(tagged(name, study), study)) is None
                         for _, _, name, _ in evals
                     )
                     record = ensure_policy(trained_on, run, size, seed, study, checkpoint=pending)
@@ -453,11 +190,11 @@ def run_study(study: Study, trained_on: str | None = None, il_only: bool = False
                         )  # fmt: skip
                         kind = "disturbed" if disturb else "sizes"
                         row = cells[task][kind][size]
-                        made = ensure_eval(_tagged(name, study), config, study)
+                        made = ensure_eval(tagged(name, study), config, study)
                         row[agent.value] += made["success_rates"]
                         eval_seconds += made["seconds"]
                         if study.steps is not None and (
-                            default := _cached(_eval_path(name, study))
+                            default := cached_record(eval_path(name, study))
                         ):
                             row[f"{agent.value} at default steps"] += default["success_rates"]
     return {
@@ -466,19 +203,6 @@ def run_study(study: Study, trained_on: str | None = None, il_only: bool = False
         "eval_seconds": eval_seconds,
         "skipped": skipped,
     }
-
-
-def _pct(rates: list[float]) -> str:
-    return f"{100 * np.mean(rates):.1f} ± {100 * np.std(rates):.1f}"
-
-
-PaperTable = dict[str, dict[int, dict[str, tuple[float, float]]]]
-
-
-def paper_cell(table: PaperTable, task: str, size: int, key: str) -> str:
-    """A paper's ``mean ± std`` for one cell of ``table``, or ``-`` where it gives none."""
-    value = table.get(task, {}).get(size, {}).get(key)
-    return f"{value[0]:.1f} ± {value[1]:.1f}" if value else "-"
 
 
 def markdown(study: Study, results: dict[str, Any], command: str, wall_s: float) -> str:
@@ -519,7 +243,7 @@ def markdown(study: Study, results: dict[str, Any], command: str, wall_s: float)
             f"## {task}" + (" (policies and annotation trained on stack)"
                             if TRAINED_ON[task] != task else ""),
             "",
-            f"Feed-forward agent alone: {_pct(ff)} % (paper: {PAPER_FF[task]}).",
+            f"Feed-forward agent alone: {pct(ff)} % (paper: {PAPER_FF[task]}).",
             "",
             "| demos | IL | ensemble | "
             + ("IL, default steps | ensemble, default steps | " if ablation
@@ -529,7 +253,7 @@ def markdown(study: Study, results: dict[str, Any], command: str, wall_s: float)
         ]  # fmt: skip
         for size, row in cell["sizes"].items():
             agents = AGENT_COLUMNS if ablation else AGENT_COLUMNS[:2]
-            ours = " | ".join(_pct(row[k]) if row[k] else "-" for k in agents)
+            ours = " | ".join(pct(row[k]) if row[k] else "-" for k in agents)
             paper = " | ".join(
                 paper_cell(PAPER, task, int(size), k) for k in ("act", "il", "ensemble")
             )
@@ -577,8 +301,8 @@ def disturbance_tables(study: Study, results: dict[str, Any]) -> list[str]:
         cell = results["cells"][task]
         ff = cell.get("disturbed ff")
         for size, row in cell["disturbed"].items():
-            ours = " | ".join(_pct(row[k]) if row[k] else "-" for k in ("il", "ensemble"))
-            lines.append(f"| {task} | {size} | {_pct(ff['success_rates']) if ff else '-'} | "
+            ours = " | ".join(pct(row[k]) if row[k] else "-" for k in ("il", "ensemble"))
+            lines.append(f"| {task} | {size} | {pct(ff['success_rates']) if ff else '-'} | "
                          f"{ours} |")  # fmt: skip
     return [*lines, ""]
 
@@ -600,53 +324,13 @@ def switch_table(study: Study, results: dict[str, Any]) -> list[str]:
                 split: dict[bool, list[int]] = {False: [], True: []}
                 for seed in study.train_seeds:
                     infix = "-disturbed" if kind == "disturbed" else ""
-                    name = _tagged(f"{task}{infix}-ensemble-{size}-seed{seed}", study)
-                    for e in (_cached(_eval_path(name, study)) or {}).get("episodes", []):
+                    name = tagged(f"{task}{infix}-ensemble-{size}-seed{seed}", study)
+                    for e in (cached_record(eval_path(name, study)) or {}).get("episodes", []):
                         if "ff_success" in e and "plan_error" not in e:  # no plan: IL alone
                             split[e["ff_success"]].append(len(e.get("switches", [])))
                 cells = [f"{np.mean(v):.2f} ({len(v)})" if v else "-" for v in split.values()]
                 lines.append(f"| {label} | {size} | {' | '.join(cells)} |")
     return [*lines, ""]
-
-
-def _names(text: str) -> tuple[str, ...]:
-    return tuple(t.strip() for t in text.split(",") if t.strip())
-
-
-def _numbers(text: str) -> tuple[int, ...]:
-    try:
-        numbers = tuple(int(t) for t in _names(text))
-    except ValueError:
-        raise argparse.ArgumentTypeError(
-            f"{text!r} is not a comma-separated list of integers"
-        ) from None
-    if not numbers or min(numbers) < 0:
-        raise argparse.ArgumentTypeError(f"{text!r}: give one or more non-negative integers")
-    return numbers
-
-
-def add_run_arguments(parser: argparse.ArgumentParser) -> None:
-    """``--study`` and ``--work``, for the benchmarks that share the study's runs."""
-    parser.add_argument(
-        "--study",
-        type=Path,
-        default=Path("benchmarks/results/il-study"),
-        help="the IL study's records (its source demos and run records)",
-    )
-    parser.add_argument("--work", type=Path, default=STUDY_SCRATCH,
-                        help="scratch, outside the work tree: the study's runs and checkpoints "
-                        "(default ~/.cache/demoforge-studies/il-benchmark)")  # fmt: skip
-
-
-def study_run(task: str, results: Path, work: Path) -> Path:
-    """The IL study's run of ``task`` (made or resumed as :func:`ensure_run` does)."""
-    return ensure_run(task, Study((task,), (STUDY_DEMOS,), (0,), 1, None, None, results, work,
-                                  False))  # fmt: skip
-
-
-def _study_arguments() -> list[str]:
-    """This invocation's arguments, less those that only say how it ran (``--nice``)."""
-    return [a for a in sys.argv[1:] if a != "--nice"]
 
 
 def main() -> None:
@@ -674,9 +358,15 @@ def main() -> None:
     parser.add_argument(
         "--steps", type=int, help="ablation: optimiser steps per policy (default: by data size)"
     )
-    parser.add_argument("--tasks", type=_names, help="comma-separated (default: all three)")
-    parser.add_argument("--sizes", type=_numbers, help="demos per policy, comma-separated")
-    parser.add_argument("--seeds", type=_numbers, help="training seeds, comma-separated")
+    parser.add_argument(
+        "--tasks", type=comma_separated, help="comma-separated (default: all three)"
+    )
+    parser.add_argument(
+        "--sizes", type=comma_separated_ints, help="demos per policy, comma-separated"
+    )
+    parser.add_argument(
+        "--seeds", type=comma_separated_ints, help="training seeds, comma-separated"
+    )
     args = parser.parse_args()
     if args.nice:
         os.nice(19)
@@ -725,11 +415,11 @@ def main() -> None:
             f"({', '.join(results['skipped'])}): rerun when they are done for the table"
         )
     if args.trained_on or args.il_only:
-        _log("the cells asked for are done; rerun without --trained-on/--il-only for the table")
+        log("the cells asked for are done; rerun without --trained-on/--il-only for the table")
         return
-    command = shlex.join(["python", "benchmarks/il_benchmark.py", *_study_arguments()])
+    command = shlex.join(["python", "benchmarks/il_benchmark.py", *study_arguments()])
     text = markdown(study, results, command, time.perf_counter() - start)
-    _save(study.results / f"{out.stem}.json", results)
+    save_record(study.results / f"{out.stem}.json", results)
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(text + "\n")
     print(text)

@@ -34,24 +34,24 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from il_benchmark import (
+from provenance import commit_and_date
+from robosuite_tasks import record_sources
+from study_cells import (
     Study,
-    _cached,
-    _claim,
-    _eval_path,
-    _log,
-    _names,
-    _numbers,
-    _pct,
-    _save,
-    _study_arguments,
+    cached_record,
+    claim,
+    comma_separated,
+    comma_separated_ints,
     ensure_eval,
     ensure_policy,
     ensure_run,
+    eval_path,
+    log,
     paper_cell,
+    pct,
+    save_record,
+    study_arguments,
 )
-from provenance import commit_and_date
-from robosuite_tasks import record_sources
 
 from demoforge.policy.evaluate import AgentKind, EvaluateConfig
 from demoforge.policy.families import DEFAULT_FAMILY
@@ -98,7 +98,7 @@ def run_study(study: Study, sources: int) -> dict[str, Any]:
     for task in study.tasks:
         for annotator in COLUMNS:
             name = _dataset(task, annotator)
-            with _claim(f"{name}-run", study, skipped) as held:
+            with claim(f"{name}-run", study, skipped) as held:
                 if held:
                     runs[task, annotator] = ensure_run(
                         task,
@@ -118,7 +118,7 @@ def run_study(study: Study, sources: int) -> dict[str, Any]:
     for task in study.tasks:
         if (task, "heuristic") not in runs:
             continue
-        with _claim(f"{task}-ff", study, skipped) as held:
+        with claim(f"{task}-ff", study, skipped) as held:
             if held:
                 ff = ensure_eval(
                     f"{task}-ff",
@@ -141,10 +141,10 @@ def run_study(study: Study, sources: int) -> dict[str, Any]:
                          f"{name}-{column}-{size}-seed{seed}")
                         for column in columns
                     ]  # fmt: skip
-                    with _claim(f"{name}-{size}-seed{seed}", study, skipped) as held:
+                    with claim(f"{name}-{size}-seed{seed}", study, skipped) as held:
                         if not held:
                             continue
-                        pending = any(_cached(_eval_path(e, study)) is None for *_, e in evals)
+                        pending = any(cached_record(eval_path(e, study)) is None for *_, e in evals)
                         record = ensure_policy(
                             name, runs[task, annotator], size, seed, study, checkpoint=pending
                         )
@@ -166,7 +166,7 @@ def run_study(study: Study, sources: int) -> dict[str, Any]:
 def _ours(rates: list[float], trials: int) -> str:
     if not rates:
         return "-"
-    shown = _pct(rates)
+    shown = pct(rates)
     return shown if len(rates) == trials else f"{shown} ({len(rates)} of {trials} trials)"
 
 
@@ -210,7 +210,7 @@ def markdown(
             f"## {task}",
             "",
             "Feed-forward agent alone (compiled retargeting): "
-            + (f"{_pct(ff['success_rates'])} %." if ff else "not evaluated yet."),
+            + (f"{pct(ff['success_rates'])} %." if ff else "not evaluated yet."),
             "",
             "| demos | IL on MimicGen's data | IL on ours | ensemble on ours | paper MimicGen "
             "| paper IL | paper ensemble |",
@@ -249,9 +249,15 @@ def main() -> None:
     parser.add_argument("--results", type=Path, help="kept results: sources, JSON records")
     parser.add_argument("--work", type=Path, help="scratch: generated datasets, checkpoints")
     parser.add_argument("--out", type=Path, help="the markdown table")
-    parser.add_argument("--tasks", type=_names, help="comma-separated (default: all three)")
-    parser.add_argument("--sizes", type=_numbers, help="demos per policy, comma-separated")
-    parser.add_argument("--seeds", type=_numbers, help="training seeds, comma-separated")
+    parser.add_argument(
+        "--tasks", type=comma_separated, help="comma-separated (default: all three)"
+    )
+    parser.add_argument(
+        "--sizes", type=comma_separated_ints, help="demos per policy, comma-separated"
+    )
+    parser.add_argument(
+        "--seeds", type=comma_separated_ints, help="training seeds, comma-separated"
+    )
     parser.add_argument("--episodes", type=int, help="evaluation episodes per trial")
     args = parser.parse_args()
     if args.nice:
@@ -279,13 +285,13 @@ def main() -> None:
     sources = 2 if quick else SOURCES
     results = run_study(study, sources)
     if results["skipped"]:
-        _log(f"{len(results['skipped'])} cells are being made by other processes; the table "
+        log(f"{len(results['skipped'])} cells are being made by other processes; the table "
              "shows what is done")  # fmt: skip
-    command = shlex.join(["python", "benchmarks/il_robosuite.py", *_study_arguments()])
+    command = shlex.join(["python", "benchmarks/il_robosuite.py", *study_arguments()])
     text = markdown(study, results, sources, command, time.perf_counter() - start)
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(text + "\n")
-    _save(study.results / "il-robosuite.json", results)
+    save_record(study.results / "il-robosuite.json", results)
     print(text)
 
 

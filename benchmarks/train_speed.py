@@ -21,7 +21,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from il_benchmark import add_run_arguments, study_run
+from study_cells import add_run_arguments, study_run
 
 from demoforge.policy.families import FAMILIES
 from demoforge.policy.training import TrainConfig, train_policy

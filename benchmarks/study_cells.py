@@ -1,0 +1,360 @@
+"""What the IL studies share: a study's settings, its records kept as they finish, the cells a
+process claims, and the generation runs, policies and evaluations they are made from.
+
+``benchmarks/il_benchmark.py`` (the block tasks' Tables II-III), ``il_robosuite.py``,
+``il_ablation.py`` and ``ensemble_tuning.py`` build on these. Every result is a JSON record in
+the study's ``results`` folder, written atomically when it is made and reused when it is
+there, so a stopped study goes on where it stopped; datasets and checkpoints live in its
+``work`` folder (scratch, outside the work tree), and a lost dataset is made again from its
+seed and checked against its recorded digest.
+"""
+
+from __future__ import annotations
+
+import argparse
+import fcntl
+import json
+import os
+import shutil
+import sys
+import time
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from demoforge.core import Demo
+from demoforge.data.hdf5_layout import dataset_digest, dataset_summary
+from demoforge.data.sources import record_expert_demos, write_source_dataset
+from demoforge.envs import make_env
+from demoforge.generate.config import GenerateConfig
+from demoforge.generate.loop import generate
+from demoforge.policy.checkpoint import CHECKPOINT_NAME, load_checkpoint
+from demoforge.policy.evaluate import (
+    AgentKind,
+    EvaluateConfig,
+    build_agent,
+    evaluate,
+    run_episode,
+)
+from demoforge.policy.training import TrainConfig, train_policy
+
+
+@dataclass(frozen=True)
+class Study:
+    """What one invocation measures."""
+
+    tasks: tuple[str, ...]
+    sizes: tuple[int, ...]
+    train_seeds: tuple[int, ...]
+    episodes: int
+    epochs: int | None
+    steps: int | None  # None: demoforge train's default
+    results: Path  # kept: datasets and records
+    work: Path  # scratch: checkpoints
+    quick: bool
+    disturbed: tuple[int, ...] = ()  # sizes also evaluated with a disturbance (DISTURBED tasks)
+
+
+def tagged(name: str, study: Study) -> str:
+    """A record's name; an ablation's records carry their step count."""
+    return name if study.steps is None else f"{name}-steps{study.steps}"
+
+
+def log(message: str) -> None:
+    print(f"[{time.strftime('%H:%M:%S')}] {message}", flush=True)
+
+
+def cached_record(path: Path) -> dict[str, Any] | None:
+    return json.loads(path.read_text()) if path.exists() else None
+
+
+def save_record(path: Path, value: dict[str, Any]) -> dict[str, Any]:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_suffix(".tmp")
+    tmp.write_text(json.dumps(value, indent=2))
+    os.replace(tmp, path)
+    return value
+
+
+RUN_RECORDS = ("run.json", "stats.json", "journal.jsonl", "annotations")
+"""What a generation run keeps in ``--results``: everything but its datasets (and their
+digest, ``digest.json``, which a run made again must match)."""
+STUDY_DEMOS = 400
+"""Demos of each study run (the largest cell); the other benchmarks share these runs."""
+STUDY_SCRATCH = Path.home() / ".cache" / "demoforge-studies" / "il-benchmark"
+"""Where the study's datasets and checkpoints go by default: big, remade from their seeds."""
+REPOSITORY = Path(__file__).resolve().parents[1]
+
+
+def ensure_run(
+    task: str,
+    study: Study,
+    *,
+    annotator: str = "heuristic",
+    name: str | None = None,
+    sources: Callable[[], list[Demo]] | None = None,
+) -> Path:
+    """A generation run of ``max(sizes)`` demos of ``task`` in ``--work``.
+
+    The run is named ``name`` (default: the task). Its source, ``--results/TASK/source.hdf5``,
+    is made by ``sources`` (default: the expert demo of seed 0) when missing; runs of one task
+    share it. A run cut short, or made for fewer demos, is resumed. Its records
+    (:data:`RUN_RECORDS`) are copied to ``--results/NAME/run``.
+    """
+    name = name or task
+    source = study.results / task / "source.hdf5"
+    if not source.exists():
+        source.parent.mkdir(parents=True, exist_ok=True)
+        demos = sources() if sources else list(record_expert_demos(task, 1, 0))
+        write_source_dataset(source, task, demos, 0)
+    run = study.work / name / "run"
+    wanted = max(study.sizes)
+    demos_file = run / "demos.hdf5"
+    if not demos_file.exists() or len(dataset_summary(demos_file).demos) < wanted:
+        log(f"generating {wanted} {task} demos ({annotator})")
+        config = GenerateConfig(
+            task=task, source=source, out=run, num_demos=wanted, annotator=annotator
+        )
+        result = generate(config, resume=(run / "run.json").exists())
+        if not result.complete:
+            raise SystemExit(f"generation of {name} did not complete: {result.message}")
+    kept = study.results / name / "run"
+    check_digest(demos_file, wanted, kept / "digest.json")
+    for record in RUN_RECORDS:
+        if (run / record).is_dir():
+            shutil.copytree(run / record, kept / record, dirs_exist_ok=True)
+        elif (run / record).exists():
+            kept.mkdir(parents=True, exist_ok=True)
+            shutil.copy2(run / record, kept / record)
+    settings = json.loads((run / "run.json").read_text())  # kept without this machine's paths
+    save_record(kept / "run.json", settings | {"out": _shown(run), "source": _shown(source)})
+    return run
+
+
+def _shown(path: Path) -> str:
+    """``path`` as the records show it: from the repository's root, or from ``~``."""
+    full = path.resolve()
+    for root, shown in ((REPOSITORY, Path()), (Path.home(), Path("~"))):
+        if full.is_relative_to(root):
+            return str(shown / full.relative_to(root))
+    return full.name
+
+
+def check_digest(demos: Path, count: int, record: Path) -> None:
+    """Record the digest of ``demos``' first ``count`` demos, or check it against the record.
+
+    A run is seeded, so one made again (its dataset lost with its scratch folder) holds the
+    same demos; if it does not, the kept records describe other data, and the study stops.
+    """
+    made = cached_record(record)
+    if made is None:
+        save_record(record, {"demos": count, "sha256": dataset_digest(demos, count)})
+        return
+    compared = min(count, int(made["demos"]))  # the first demos of a longer run are the same
+    digest = dataset_digest(demos, compared)
+    if compared == made["demos"] and digest != made["sha256"]:
+        raise SystemExit(
+            f"{demos} holds other demos than the run the records in {record.parent} were made "
+            f"from (sha256 of the first {compared}: {digest}, recorded {made['sha256']}): the "
+            "code that generates them, or this machine's arithmetic, differs from theirs; start "
+            "the study anew in another --results"
+        )
+
+
+def ensure_policy(
+    task: str, run: Path, size: int, seed: int, study: Study, *, checkpoint: bool
+) -> dict[str, Any]:
+    """Train (or reuse) the policy on the first ``size`` demos with training seed ``seed``.
+
+    With ``checkpoint`` the policy itself is needed, so a record whose checkpoint is gone
+    (a fresh clone, a cleaned scratch folder) is trained again.
+    """
+    out = study.work / task / tagged(f"policy-{size}-seed{seed}", study)
+    path = study.results / "policies" / f"{tagged(f'{task}-{size}-seed{seed}', study)}.json"
+    record = cached_record(path)
+    if record is None and (out / CHECKPOINT_NAME).exists():  # trained, its record not written
+        record = save_record(path, _policy_record(out, study))
+    if record is not None and not (checkpoint and not out.exists()):
+        return record
+    log(f"training {task}: {size} demos, seed {seed}" + (f", {study.steps} steps"
+                                                          if study.steps else ""))  # fmt: skip
+    fields: dict[str, Any] = {"epochs": study.epochs} if study.epochs is not None else {}
+    if study.steps is not None:
+        fields["steps"] = study.steps
+    config = TrainConfig(
+        data=run / "demos.hdf5", out=out, num_demos=size, seed=seed, force=True, **fields
+    )
+    train_policy(config)
+    return save_record(path, _policy_record(out, study))
+
+
+def _policy_record(out: Path, study: Study) -> dict[str, Any]:
+    """What a trained policy's record keeps, read from its checkpoint."""
+    policy = load_checkpoint(out)
+    seconds = float(policy.training["seconds"])
+    epochs = int(policy.training["epochs"])
+    frames = policy.stats.n_frames
+    return {
+        "policy": str(out.relative_to(study.work)),  # in --work: scratch
+        "seconds": seconds,
+        "samples_per_s": frames * epochs / seconds,
+        "frames": frames,
+        "epochs": epochs,
+        "final_loss": float(policy.training["final_loss"]),
+    }
+
+
+def eval_path(name: str, study: Study) -> Path:
+    return study.results / "evals" / f"{name}.json"
+
+
+def ensure_eval(name: str, config: EvaluateConfig, study: Study) -> dict[str, Any]:
+    """Evaluate (or reuse) one agent; the cached record holds the rates and wall time.
+
+    Per episode: outcome, steps, the switches and the steps under each agent (ensemble),
+    whether the plan alone succeeds on the same scene (ensemble), the disturbance (if any),
+    why the episode could not start.
+    """
+    path = eval_path(name, study)
+    record = cached_record(path)
+    settings = eval_settings(config)
+    if record is not None:
+        made = record.get("settings", settings)  # a record from before they were kept: as asked
+        if made != settings:
+            changed = sorted(k for k in settings if made.get(k) != settings[k])
+            raise SystemExit(
+                f"{path} was made with other {', '.join(changed)} than this study asks for "
+                f"({made} against {settings}): move it away to make it again"
+            )
+        return record
+    log(f"evaluating {name}")
+    start = time.perf_counter()
+    report = evaluate(config)
+    seconds = time.perf_counter() - start
+    switches = [len(e.log.get("switches", [])) for e in report.episodes]
+    plan_alone = (
+        plan_outcomes(config, [e.scene_seed for e in report.episodes])
+        if config.agent is AgentKind.ENSEMBLE
+        else {}
+    )
+    kept = ("switches", "il_steps", "ff_steps", "disturbance", "failure", "plan_error")
+    return save_record(
+        path,
+        {
+            "settings": settings,
+            "success_rates": list(report.success_rates),
+            "seconds": seconds,
+            "mean_switches": float(np.mean(switches)) if switches else 0.0,
+            "episodes": [
+                {"scene_seed": e.scene_seed, "success": e.success, "steps": e.steps}
+                | {k: e.log[k] for k in kept if k in e.log and e.log[k] is not None}
+                | ({"ff_success": plan_alone[e.scene_seed]} if plan_alone else {})
+                for e in report.episodes
+            ],
+        },
+    )
+
+
+def eval_settings(config: EvaluateConfig) -> dict[str, Any]:
+    """What an evaluation record must have been made with to be reused (as JSON reads back)."""
+    settings = {
+        "episodes": config.episodes,
+        "max_steps": config.max_steps,
+        "temporal": asdict(config.temporal),
+        "ensemble": asdict(config.ensemble) if config.agent is AgentKind.ENSEMBLE else None,
+        "disturb": asdict(config.disturb) if config.disturb is not None else None,
+    }
+    return dict(json.loads(json.dumps(settings)))
+
+
+def plan_outcomes(config: EvaluateConfig, scene_seeds: list[int]) -> dict[int, bool]:
+    """Whether the feed-forward plan alone succeeds on each scene (as ``config`` disturbs it)."""
+    ff = config.model_copy(update={"agent": AgentKind.FF, "policy": None})
+    built = build_agent(ff)
+    env = make_env(ff.task, render_on_reset=built.render_on_reset)
+    try:
+        budget = ff.max_steps or env.spec.step_budget
+        return {s: run_episode(env, built.agent, s, budget, ff.disturb)[0] for s in scene_seeds}
+    finally:
+        env.close()
+
+
+@contextmanager
+def claim(name: str, study: Study, skipped: list[str]) -> Iterator[bool]:
+    """Hold one cell for this process; False while another process holds it.
+
+    An advisory lock on a file in ``--work``: the kernel drops it when its holder exits,
+    however it exits, so a crashed process never leaves a cell claimed. A cell another
+    process holds is logged and appended to ``skipped``.
+    """
+    path = study.work / "claims" / f"{name}.lock"
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with path.open("w") as handle:
+        try:
+            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            log(f"skipping {name}: another process is making it")
+            skipped.append(name)
+            yield False
+            return
+        try:
+            yield True
+        finally:
+            fcntl.flock(handle, fcntl.LOCK_UN)
+
+
+def pct(rates: list[float]) -> str:
+    return f"{100 * np.mean(rates):.1f} ± {100 * np.std(rates):.1f}"
+
+
+PaperTable = dict[str, dict[int, dict[str, tuple[float, float]]]]
+
+
+def paper_cell(table: PaperTable, task: str, size: int, key: str) -> str:
+    """A paper's ``mean ± std`` for one cell of ``table``, or ``-`` where it gives none."""
+    value = table.get(task, {}).get(size, {}).get(key)
+    return f"{value[0]:.1f} ± {value[1]:.1f}" if value else "-"
+
+
+def comma_separated(text: str) -> tuple[str, ...]:
+    return tuple(t.strip() for t in text.split(",") if t.strip())
+
+
+def comma_separated_ints(text: str) -> tuple[int, ...]:
+    try:
+        numbers = tuple(int(t) for t in comma_separated(text))
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"{text!r} is not a comma-separated list of integers"
+        ) from None
+    if not numbers or min(comma_separated_ints) < 0:
+        raise argparse.ArgumentTypeError(f"{text!r}: give one or more non-negative integers")
+    return comma_separated_ints
+
+
+def add_run_arguments(parser: argparse.ArgumentParser) -> None:
+    """``--study`` and ``--work``, for the benchmarks that share the study's runs."""
+    parser.add_argument(
+        "--study",
+        type=Path,
+        default=Path("benchmarks/results/il-study"),
+        help="the IL study's records (its source demos and run records)",
+    )
+    parser.add_argument("--work", type=Path, default=STUDY_SCRATCH,
+                        help="scratch, outside the work tree: the study's runs and checkpoints "
+                        "(default ~/.cache/demoforge-studies/il-benchmark)")  # fmt: skip
+
+
+def study_run(task: str, results: Path, work: Path) -> Path:
+    """The IL study's run of ``task`` (made or resumed as :func:`ensure_run` does)."""
+    return ensure_run(task, Study((task,), (STUDY_DEMOS,), (0,), 1, None, None, results, work,
+                                  False))  # fmt: skip
+
+
+def study_arguments() -> list[str]:
+    """This invocation's arguments, less those that only say how it ran (``--nice``)."""
+    return [a for a in sys.argv[1:] if a != "--nice"]
