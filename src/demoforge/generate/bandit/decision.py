@@ -71,7 +71,8 @@ def decide(
 
     The virtual runs stop early once those made tell which side of the bar ``E_add`` is
     on: by more than the config's ``stop_z`` standard errors (looked at every
-    :data:`~demoforge.generate.bandit.values.RUN_CHUNK` runs).
+    :data:`~demoforge.generate.bandit.values.RUN_CHUNK` runs, from the
+    :data:`~demoforge.generate.bandit.values.FIRST_LOOK`-th on).
     """
     require_int("decide", "n_remaining_successes", n_remaining_successes, 1)
     if not (math.isfinite(annotation_cost) and annotation_cost >= 0):

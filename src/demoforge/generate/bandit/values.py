@@ -22,6 +22,9 @@ from demoforge.generate.bandit.state import (
 
 _NOISE_LEVELS = 1 << 16  # the normal noise is a 16-bit quantile table
 RUN_CHUNK = 128  # virtual runs simulated between two looks at whether a decision is settled
+# the first look: a run's gain is heavy-tailed where the arms are few and young, and the
+# first 128 runs can show a standard error far below that of all (same-seed.md, attempt 7)
+FIRST_LOOK = 256
 
 
 @dataclass(frozen=True)
@@ -188,11 +191,11 @@ def estimate_values(
     further step counts at the run's mean reward over its last
     ``max(1, max_simulated_steps // 10)`` simulated steps.
 
-    ``settled(estimates)``, when given, is asked after every ``RUN_CHUNK`` runs (the
-    logit-normal sampler only) whether the estimates of the runs so far already decide;
-    the first "yes" ends the simulation there, and the estimates are those of the runs made
-    (``n_runs`` of them). Every random draw is made as for all ``k``, so ``rng`` ends in the
-    same state either way.
+    ``settled(estimates)``, when given, is asked after every ``RUN_CHUNK`` runs from the
+    ``FIRST_LOOK``-th on (the logit-normal sampler only) whether the estimates of the runs
+    so far already decide; the first "yes" ends the simulation there, and the estimates are
+    those of the runs made (``n_runs`` of them). Every random draw is made as for all
+    ``k``, so ``rng`` ends in the same state either way.
     """
     config = config or BanditConfig()
     require_arms(state)
@@ -206,7 +209,7 @@ def estimate_values(
     chunk = None if settled is None else RUN_CHUNK
     for runs in _simulate(state, truth, truth_new, steps, rng, config.sampler, chunk):
         estimates = _estimates(runs, horizon, steps, prior)
-        if settled is not None and settled(estimates):
+        if settled is not None and estimates.n_runs >= FIRST_LOOK and settled(estimates):
             break
     return estimates
 
