@@ -5,8 +5,10 @@
 Each family's default (``demoforge train --policy NAME``, and for ``act`` the recipe before
 the IL ablation: ACT, batches of 64, idle steps kept) trains on the first 100 demos of the
 IL study's stack run for ``--steps`` optimiser steps, on one thread and then on every core,
-one after the other in this process. Samples per second are the ratio that matters:
-run it on an idle machine (the table records the load average before each measurement).
+one after the other in this process. The vision policy trains on the same demos with their
+overview images, drawn once into ``WORK/stack/run-overview-<size>/`` at the size it reads
+(``demoforge render``). Samples per second are the ratio that matters: run it on an idle
+machine (the table records the load average before each measurement).
 """
 
 from __future__ import annotations
@@ -23,6 +25,7 @@ from typing import Any
 
 from study_cells import add_run_arguments, study_run
 
+from demoforge.data.render import render_dataset
 from demoforge.policy.families import FAMILIES
 from demoforge.policy.training import TrainConfig, train_policy
 
@@ -34,18 +37,34 @@ RECIPES: dict[str, dict[str, Any]] = {
         "keep_idle": True,
         "eef_shift": 0.0,
     },
+    "vision (default)": {"policy": FAMILIES["vision"].config()},
 }
+IMAGE_SIZE = FAMILIES["vision"].config().image_size  # [px]
 
 
-def measure(data: Path, steps: int, threads: int) -> list[dict[str, Any]]:
-    """Samples per second of every recipe with ``threads`` torch threads."""
+def image_run(data: Path, work: Path) -> Path:
+    """``data`` with overview images at the vision policy's size (drawn on the first call)."""
+    out = work / "stack" / f"run-overview-{IMAGE_SIZE}" / "demos.hdf5"
+    if not out.exists():
+        out.parent.mkdir(parents=True, exist_ok=True)
+        size = (IMAGE_SIZE, IMAGE_SIZE)
+        render_dataset(data, out, "overview", size=size, workers=os.cpu_count() or 1)
+    return out
+
+
+def measure(data: Path, images: Path, steps: int, threads: int) -> list[dict[str, Any]]:
+    """Samples per second of every recipe with ``threads`` torch threads.
+
+    A recipe whose policy reads images trains on ``images``, the others on ``data``.
+    """
     rows = []
     for name, fields in RECIPES.items():
+        source = images if fields["policy"].use_images else data
         with tempfile.TemporaryDirectory() as scratch:
             load = os.getloadavg()[0]
             start = time.perf_counter()
             result = train_policy(
-                TrainConfig(data=data, out=Path(scratch), num_demos=100, steps=steps,
+                TrainConfig(data=source, out=Path(scratch), num_demos=100, steps=steps,
                             threads=threads, **fields)
             )  # fmt: skip
             rows.append(
@@ -69,7 +88,9 @@ def main() -> None:
     parser.add_argument("--out", type=Path, default=Path("benchmarks/results/train-speed.md"))
     args = parser.parse_args()
     data = study_run("stack", args.study, args.work) / "demos.hdf5"
-    rows = measure(data, args.steps, 1) + measure(data, args.steps, os.cpu_count() or 1)
+    images = image_run(data, args.work)
+    cores = os.cpu_count() or 1
+    rows = measure(data, images, args.steps, 1) + measure(data, images, args.steps, cores)
     base = next(r["samples_per_s"] for r in rows if r["recipe"] == "act (before)")
     command = shlex.join(["python", "benchmarks/train_speed.py", *sys.argv[1:]])
     lines = [
@@ -78,8 +99,9 @@ def main() -> None:
         f"Command: `{command}`  ",
         f"Machine: {os.cpu_count()} logical CPUs, {platform.processor() or platform.machine()}; "
         f"Python {platform.python_version()}. Stack, 100 demos, {args.steps} optimiser steps "
-        "per row, in one process, one row after the other. Load: the 1-minute load average "
-        "before the row (other processes on the machine).",
+        "per row, in one process, one row after the other; the vision policy on the same "
+        f"demos' overview images at {IMAGE_SIZE} x {IMAGE_SIZE} px. Load: the 1-minute load "
+        "average before the row (other processes on the machine).",
         "",
         "| recipe | threads | samples/s | vs act, 1 thread | load |",
         "|---|---:|---:|---:|---:|",
