@@ -47,6 +47,7 @@ from demoforge.generate.bandit import (
     BanditConfig,
     BanditState,
     CostModel,
+    Decision,
     VirtualSampler,
     decide,
     record_new_annotation,
@@ -222,15 +223,21 @@ def run_ts_fixed(
 
 
 def run_full(
-    pool: AnnotationPool, goal: int, seed: int, config: BanditConfig, annotation_cost: float = 0.0
+    pool: AnnotationPool,
+    goal: int,
+    seed: int,
+    config: BanditConfig,
+    annotation_cost: float = 0.0,
+    decider: Callable[..., Decision] = decide,
 ) -> tuple[int, int]:
+    """The paper's bandit; ``decider``: :func:`decide`, or one that looks at its decisions."""
     arms: list[int] = []
     state = BanditState()
     rollouts = successes = 0
     while successes < goal:
         # A generator per step: two rules in the same state decide alike.
         rng = np.random.default_rng([seed, 3, rollouts])
-        decision = decide(state, goal - successes, rng, config, annotation_cost)
+        decision = decider(state, goal - successes, rng, config, annotation_cost)
         if decision.arm is None:
             annotation = pool.new()
             ok = pool.rollout(annotation)

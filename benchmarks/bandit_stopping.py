@@ -24,11 +24,10 @@ from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
-from bandit_benchmark import POPULATIONS, AnnotationPool, latency_state
+from bandit_benchmark import POPULATIONS, AnnotationPool, latency_state, run_full
 from provenance import commit_and_date
 
-from demoforge.generate.bandit import BanditConfig, BanditState, decide, record_new_annotation
-from demoforge.generate.bandit import update as update_state
+from demoforge.generate.bandit import BanditConfig, BanditState, Decision, decide
 
 STOP_ZS = (2.0, 3.0, 4.0, 5.0)
 FULL = BanditConfig(stop_z=math.inf)
@@ -39,30 +38,22 @@ Found = dict[float, list[tuple[bool, float, int]]]  # per stop_z: (changed, z-sc
 
 def compare_run(population: str, seed: int, goal: int) -> Found:
     """Per ``stop_z``, per decision of one full-k run: (changed, full z-score, runs used)."""
-    pool = AnnotationPool(POPULATIONS[population], seed)
-    arms: list[int] = []
-    state, rollouts, successes = BanditState(), 0, 0
     found: Found = {z: [] for z in STOP_ZS}
-    while successes < goal:
-        step_seed = [seed, 3, rollouts]
-        full = decide(state, goal - successes, np.random.default_rng(step_seed), FULL)
+
+    def deciding(
+        state: BanditState, n: int, rng: np.random.Generator, config: BanditConfig, cost: float
+    ) -> Decision:
+        start = rng.bit_generator.state
+        full = decide(state, n, rng, config, cost)
         score = (full.e_add - full.e_t) / full.gain_se if full.gain_se > 0 else math.inf
         for z in STOP_ZS:
-            early = decide(
-                state, goal - successes, np.random.default_rng(step_seed), replace(FULL, stop_z=z)
-            )
+            again = np.random.default_rng()
+            again.bit_generator.state = start  # the same generator, from the same point
+            early = decide(state, n, again, replace(config, stop_z=z), cost)
             found[z].append((early.kind != full.kind, score, early.virtual_runs))
-        if full.arm is None:
-            annotation = pool.new()
-            ok = pool.rollout(annotation)
-            state = record_new_annotation(state, ok)
-            arms += [annotation] if ok else []
-        else:
-            arm = pool.thompson(state, arms, rollouts)
-            ok = pool.rollout(arms[arm])
-            state = update_state(state, arm, ok)
-        rollouts += 1
-        successes += ok
+        return full
+
+    run_full(AnnotationPool(POPULATIONS[population], seed), goal, seed, FULL, decider=deciding)
     return found
 
 
