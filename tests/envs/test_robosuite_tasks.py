@@ -16,6 +16,15 @@ pytest.importorskip("robosuite")
 from demoforge.core import Pose, Scene  # noqa: E402
 from demoforge.data.sources import env_kwargs_for, record_expert_demo, replay_demo  # noqa: E402
 from demoforge.envs import TaskEnv, make_env, task_spec  # noqa: E402
+from demoforge.envs.robosuite_tasks.coffee import (  # noqa: E402
+    HOLDER_FLOOR,
+    HOLDER_HALF_HEIGHT,
+    HOLDER_RADII,
+    LID_CLOSED,
+    LID_OPEN,
+    POD_HALF_HEIGHT,
+    POD_RADIUS,
+)
 from demoforge.errors import SceneError  # noqa: E402
 
 SUITE_TASKS = ["coffee", "coffee-d1", "mug-cleanup", "mug-cleanup-d1", "kitchen", "kitchen-d1"]
@@ -123,32 +132,48 @@ def test_scene_for_another_task_is_refused(coffee: TaskEnv) -> None:
         coffee.reset_to(scene)
 
 
-def _with_pod(env: TaskEnv, pod: Pose) -> Scene:
-    env.reset(0)
-    poses = dict(env.scene.object_poses)
-    poses["coffee_pod"] = pod
-    return Scene(env.spec.name, poses, params=dict(env.scene.params))
+# A pod down on the holder's floor: its centre in the holder's frame (the cup's centre).
+FLOOR_TOP = 2 * HOLDER_FLOOR[0] + HOLDER_FLOOR[1] - HOLDER_HALF_HEIGHT
+SEATED = Pose.from_position([0, 0, FLOOR_TOP + POD_HALF_HEIGHT])
 
 
-def _close_lid(env: TaskEnv) -> None:
-    env.set_joint_position("lid_hinge", 0.0)  # type: ignore[attr-defined]
+def _place_pod(env: TaskEnv, in_holder: Pose, *, lid: float, settle: int = 10) -> Pose:
+    """Reset ``env`` with the pod's centre at ``in_holder`` (holder frame) and the lid at
+    ``lid`` [rad]; step ``settle`` times, the arm holding still. Returns the pod, holder frame."""
+    obs = env.reset(0)
+    pod = obs.object_poses["pod_holder"] @ in_holder @ Pose.from_position([0, 0, -POD_HALF_HEIGHT])
+    env.reset_to(env.make_scene(obs.object_poses["coffee_machine"], pod))  # type: ignore[attr-defined]
+    env.set_joint_position("lid_hinge", lid)  # type: ignore[attr-defined]
     env.sim.forward()  # type: ignore[attr-defined]
+    hold = np.concatenate([obs.eef_pose.position, obs.eef_pose.as_quat(), [-1.0]])
+    for _ in range(settle):
+        obs = env.step(hold)
+    return obs.object_poses["pod_holder"].inv() @ obs.object_poses["coffee_pod"]
 
 
-def test_coffee_success_needs_the_pod_in_the_holder_and_the_lid_closed(coffee: TaskEnv) -> None:
-    from demoforge.envs.robosuite_tasks.coffee import POD_HALF_HEIGHT, POD_IN_TOLERANCE
-
-    obs = coffee.reset(0)
-    holder, on_table = obs.object_poses["pod_holder"], obs.object_poses["coffee_pod"]
-    coffee.reset_to(_with_pod(coffee, holder @ Pose.from_position([0, 0, POD_HALF_HEIGHT])))
-    assert coffee.success_report() == {"pod_in_holder": True, "lid_closed": False}
-    _close_lid(coffee)
+def test_coffee_pod_seated_in_the_holder_under_the_shut_lid_succeeds(coffee: TaskEnv) -> None:
+    pod = _place_pod(coffee, SEATED, lid=0.0)
+    assert pod.isclose(SEATED, atol_m=1e-3, atol_rad=0.02), "a seated pod stays seated"
+    assert coffee.success_report() == {"pod_in_holder": True, "lid_closed": True}
     assert coffee.is_success()
-    off_centre = Pose.from_position([POD_IN_TOLERANCE + 0.002, 0, POD_HALF_HEIGHT])
-    for pod in (on_table, holder @ Pose.from_position([0, 0, 0.1]), holder @ off_centre):
-        coffee.reset_to(_with_pod(coffee, pod))
-        _close_lid(coffee)
-        assert coffee.success_report() == {"pod_in_holder": False, "lid_closed": True}
+    for lid, closed in ((LID_CLOSED - 0.02, True), (LID_CLOSED + 0.02, False), (LID_OPEN, False)):
+        _place_pod(coffee, SEATED, lid=lid, settle=0)
+        report = coffee.success_report()
+        assert report == {"pod_in_holder": True, "lid_closed": closed}, f"lid at {lid:.2f} rad"
+
+
+def test_coffee_pod_on_the_holders_rim_or_off_its_axis_fails(coffee: TaskEnv) -> None:
+    # 3 mm off centre (within MimicGen's horizontal bound), its bottom on the rim: it stays up
+    on_rim = Pose.from_position([0.003, 0.0, HOLDER_HALF_HEIGHT + POD_HALF_HEIGHT + 0.001])
+    pod = _place_pod(coffee, on_rim, lid=0.0)
+    assert pod.position[2] > HOLDER_HALF_HEIGHT + 0.02, "the pod rests on the rim, not inside"
+    assert coffee.success_report() == {"pod_in_holder": False, "lid_closed": True}
+    # a state, not physics: seated, but further off the axis than the two radii differ
+    off_axis = SEATED @ Pose.from_position([HOLDER_RADII[1] - POD_RADIUS + 0.001, 0.0, 0.0])
+    _place_pod(coffee, off_axis, lid=0.0, settle=0)
+    assert coffee.success_report() == {"pod_in_holder": False, "lid_closed": True}
+    _place_pod(coffee, SEATED @ Pose.from_position([0.0, 0.0, 0.05]), lid=LID_OPEN, settle=0)
+    assert coffee.success_report()["pod_in_holder"] is False, "a pod above the holder is out"
 
 
 @pytest.fixture(scope="module")

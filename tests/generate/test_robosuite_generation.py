@@ -1,7 +1,7 @@
 """Generation on the robosuite tasks: the warp and retargeting with real rotations.
 
-A source demo recorded with the fixture at yaw 0 is retargeted into a scene where it is
-turned; the generated trajectory must turn the gripper with it and still succeed. Real
+A source demo recorded with the fixture at its d0 yaw is retargeted into a scene where it is
+turned further; the generated trajectory must turn the gripper with it and still succeed. Real
 MuJoCo rollouts; skipped where the ``robosuite`` extra is not installed.
 """
 
@@ -67,7 +67,8 @@ def source(coffee: Coffee) -> Demo:
 def _turned_scene(coffee: Coffee, source: Demo) -> Pose:
     """Reset ``coffee`` to the source scene with the machine turned by TURN and moved."""
     machine = source.scene.object_poses["coffee_machine"]
-    turned = Pose(machine.position + [0.02, 0.04, 0.0], Rotation.from_euler("z", TURN))
+    turn = Rotation.from_euler("z", TURN) * machine.rotation
+    turned = Pose(machine.position + [0.02, 0.04, 0.0], turn)
     pod = source.scene.object_poses["coffee_pod"]
     pod_base = Pose(
         pod.position + [0.03, -0.02, -pod.position[2] + machine.position[2]], pod.rotation
@@ -101,11 +102,16 @@ def _heuristic_rollout(env: SuiteTask, source: Demo) -> Demo:
     return demo
 
 
+def _mimicgen_plan(env: SuiteTask, source: Demo) -> NDArray[np.float64]:
+    """The MimicGen plan's actions for ``env``'s scene."""
+    annotation = mimicgen_annotation(source, SourceRef("memory", 0))
+    return plan_mimicgen(source, annotation, env.observe(render=False), np.random.default_rng(0))
+
+
 def _mimicgen_rollout(env: SuiteTask, source: Demo) -> NDArray[np.float64]:
     """The MimicGen plan for ``env``'s scene, checked to succeed there; its actions."""
     first = env.observe(render=False)
-    annotation = mimicgen_annotation(source, SourceRef("memory", 0))
-    actions = plan_mimicgen(source, annotation, first, np.random.default_rng(0))
+    actions = _mimicgen_plan(env, source)
     demo = execute_actions(env, env.scene, actions, first=first)
     assert demo.success, env.success_report()
     return actions
@@ -134,7 +140,9 @@ def test_mimicgen_moves_whole_segments_with_the_turned_machine(
     coffee: Coffee, source: Demo
 ) -> None:
     turned = _turned_scene(coffee, source)
-    actions = _mimicgen_rollout(coffee, source)
+    # planned only: MimicGen replays the insertion open loop, and with the pod's 0.7 mm of
+    # clearance that misses in some scenes (MimicGen's own coffee generates at 78 %)
+    actions = _mimicgen_plan(coffee, source)
     first = coffee.observe(render=False)
     lid_goal = (
         Rotation.from_quat(actions[-1, 3:7]) * Rotation.from_quat(source.actions[-1, 3:7]).inv()

@@ -23,11 +23,14 @@ def _stack() -> ExpertSpec:
     return ExpertSpec(phases, anchors)
 
 
+COFFEE_OFFSET = (5, 10)  # MimicGen's own for coffee (its scripts/generate_core_configs.py)
+
+
 def _coffee() -> ExpertSpec:
     # MimicGen's Coffee: grasp the pod (pod frame), then insert it and close the lid (machine
     # frame). The anchors add the release over the holder and the second close (lid push).
     phases = (
-        Mark(Event.CLOSE, "coffee_pod", 1, MIMICGEN_OFFSET),
+        Mark(Event.CLOSE, "coffee_pod", 1, COFFEE_OFFSET),
         Mark(Event.END, "coffee_machine"),
     )
     anchors = (

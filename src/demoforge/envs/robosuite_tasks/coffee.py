@@ -1,9 +1,15 @@
-"""Coffee: pick up the pod, place it into the machine's holder, close the lid.
+"""Coffee, to MimicGen's definition: the pod into the machine's pod holder, then the lid shut.
 
-The machine (a fixture) is a base box carrying an open-top square holder; a lid hinged at
-the holder's back edge starts open, leaning back past vertical against its joint limit.
-Machine frame: origin on the table under the holder's centre, x pointing away from the
-robot (the lid's hinge is on the +x side), z up.
+Sizes, joint range, placement ranges and the success check are MimicGen's
+(``mimicgen/envs/robosuite/coffee.py`` and the coffee machine's parts under
+``mimicgen/models/robosuite/``); benchmarks/results/robosuite-fidelity.md lists each with its
+source. The bodies are ours, from primitives: a part MimicGen draws as a mesh is a box (a
+cylinder for the pod) of the mesh's bounding size, and the pod holder is a cup of 64 boxes
+with a floor, as MimicGen's CupObject builds it.
+
+Machine frame: origin on the table under MimicGen's machine origin, z up; the tower stands at
+−y, the pod holder and the lid stick out over +y. The lid's hinge runs along x at the tower's
+front; the lid starts open at its limit of 2π/3, leaning back over the tower.
 """
 
 from __future__ import annotations
@@ -14,77 +20,138 @@ from scipy.spatial.transform import Rotation
 from demoforge.core import Pose, Scene
 from demoforge.envs.registry import task_spec
 from demoforge.envs.robosuite_tasks import mjcf
-from demoforge.envs.robosuite_tasks.world import TABLE_TOP, SuiteTask, relative_pose, yaw_pose
+from demoforge.envs.robosuite_tasks.world import TABLE_TOP, SuiteTask, yaw_pose
 
-BASE_HALF = (0.05, 0.05, 0.03)  # [m] machine base box; its top is the holder's floor
-FLOOR = 2 * BASE_HALF[2]  # [m] holder floor above the table
-HOLDER_INNER = 0.026  # [m] half-width of the holder's opening
-WALL = 0.006  # [m] holder wall thickness
-WALL_HEIGHT = 0.035  # [m] holder walls above the floor
-HINGE = (HOLDER_INNER + WALL, FLOOR + WALL_HEIGHT + 0.025)  # [m] (x, z) of the lid hinge
-LID_HALF = (0.036, 0.036, 0.004)  # [m] lid plate; closed, it covers the holder
-LID_OPEN = 2.0  # [rad] the lid's start angle, past vertical, on its joint limit
-POD_RADIUS = 0.02  # [m]
-POD_HALF_HEIGHT = 0.02  # [m]
-POD_IN_TOLERANCE = 0.012  # [m] pod axis from the holder's centre, in the holder plane
-LID_CLOSED = 0.1  # [rad] a lid below this angle is closed
+# MimicGen's parts by their bounding half-sizes [m] (the sites of objects/coffee_*.xml)
+BODY_HALF = (0.0865, 0.1005, 0.1105)  # the tower
+LID_HALF = (0.0295, 0.044, 0.0095)
+BASE_HALF = (0.042, 0.05, 0.005)  # the drip plate in front of the tower
+BRIDGE_HALF = (0.01, 0.9 * (LID_HALF[1] - LID_HALF[0]), 0.005)  # tower to pod holder
+HOLDER_RADII = (0.025, LID_HALF[0])  # [m] pod holder: inner, outer
+HOLDER_HALF_HEIGHT = 0.028  # [m]
+HOLDER_FLOOR = (0.005, 0.002)  # [m] floor half-thickness, its lift off the cup's bottom
+MUG_RADII = (0.025, 0.03)  # [m] the cup fixed on the drip plate
+MUG_HALF_HEIGHT = 0.025  # [m]
+MUG_FLOOR = (0.005, 0.005)  # [m]
+MUG_HANDLE_RADII = (0.01, 0.015)  # [m] a half ring
+MUG_HANDLE_HALF_THICKNESS = 0.003  # [m]
+RING_BOXES = 64  # boxes per ring (each cup; the handle keeps 33)
+POD_RADIUS = 0.0243  # [m]
+POD_HALF_HEIGHT = 0.023103  # [m]
+LID_OPEN = 2 * np.pi / 3  # [rad] the hinge's upper limit, where the lid starts
+LID_DAMPING = 0.005  # [N·m·s/rad]
+LID_CLOSED = float(np.radians(15.0))  # [rad] a lid below this angle is closed
 
-MACHINE_COLOUR = (0.25, 0.25, 0.28, 1.0)
-LID_COLOUR = (0.6, 0.6, 0.65, 1.0)
-POD_COLOUR = (0.8, 0.35, 0.1, 1.0)
+# Where MimicGen's layout puts the parts, machine frame [m]: the tower's front face, the
+# hinge 1 cm in front of it at mid-lid height, the lid's underside 5 mm above the holder's rim.
+TOWER_FRONT = BODY_HALF[1] - BASE_HALF[1]
+HINGE = (TOWER_FRONT + 0.01, 2 * BODY_HALF[2] - LID_HALF[2] + 0.005)  # (y, z)
+RIM = 2 * BODY_HALF[2] - 2 * LID_HALF[2]  # height of the holder's rim and the bridge's top
+HOLDER_CENTRE = (TOWER_FRONT + 2 * BRIDGE_HALF[1] + HOLDER_RADII[1], RIM - HOLDER_HALF_HEIGHT)
+# The tower's mesh leaves room under the open lid; our box's top is cut to the closed lid's
+# underside, which clears the lid at 2π/3.
+TOWER_TOP = HINGE[1] - LID_HALF[2]
 
-D0_MACHINE = (0.08, -0.12, 0.0)  # x, y [m], yaw [rad]
-D0_POD = ((-0.11, 0.09), (-0.05, 0.15))  # (x range, y range) [m]
-D1_MACHINE = ((0.02, 0.12), (-0.2, -0.06), (-np.pi / 6, np.pi / 6))
-D1_POD = ((-0.12, 0.02), (0.04, 0.2))
-MIN_POD_CLEARANCE = 0.15  # [m] pod to holder centre, in xy
-_LID_OPEN_ROTATION = Rotation.from_euler("y", LID_OPEN)
-_LID_CENTRE = Pose.from_position([-LID_HALF[0], 0.0, 0.0])  # plate centre in the hinge frame
+BODY_COLOUR = (0.13, 0.13, 0.13, 1.0)
+SILVER = (0.839, 0.839, 0.839, 1.0)
+HOLDER_COLOUR = (1.0, 0.0, 0.0, 1.0)
+# contact of MimicGen's mesh parts (tower, lid, drip plate, pod) and of its cups
+MESH_CONTACT = 'solimp="0.998 0.998 0.001" solref="0.001 1" condim="4"'
+CUP_CONTACT = 'solimp="0.9 0.95 0.001" solref="0.02 1" condim="4"'
+CUP_FLOOR_CONTACT = 'solimp="0.998 0.998 0.001" solref="0.02 1"'
+
+# MimicGen's placement ranges (x, y [m] about the table's centre; yaw [rad]). The pod's
+# range never comes within reach of the machine's, so MimicGen's overlap test never fires.
+D0_MACHINE = (0.0, -0.1, -np.pi / 6)
+D0_POD = ((-0.13, -0.07), (0.17, 0.23))
+D1_MACHINE = ((0.05, 0.15), (-0.2, -0.1), (-np.pi / 6, np.pi / 3))
+D1_POD = ((-0.2, 0.05), (0.17, 0.3))
+_LID_CENTRE = Pose.from_position([0.0, LID_HALF[1], 0.0])  # the lid's centre, hinge frame
+
+
+def _cup(
+    name: str,
+    centre: tuple[float, float, float],
+    radii: tuple[float, float],
+    half_height: float,
+    floor: tuple[float, float],
+    rgba: tuple[float, ...],
+) -> list[str]:
+    """A cup as MimicGen's CupObject: a ring of boxes and a floor disc a little off its bottom."""
+    walls = mjcf.ring(
+        f"{name}_wall", centre, radii, half_height, rgba, count=RING_BOXES, extra=CUP_CONTACT
+    )
+    middle = np.cos(np.pi / RING_BOXES) * (radii[0] + radii[1]) / 2  # the ring's mid radius
+    floor_z = centre[2] - half_height + floor[0] + floor[1]
+    disc = mjcf.cylinder(
+        f"{name}_floor",
+        (centre[0], centre[1], floor_z),
+        middle,
+        floor[0],
+        rgba,
+        extra=CUP_FLOOR_CONTACT,
+    )
+    return [*walls, disc]
+
+
+def _mug() -> list[str]:
+    """The cup fixed on the drip plate, under the pod holder, its handle toward machine +x."""
+    centre = (0.0, HOLDER_CENTRE[0], 2 * BASE_HALF[2] + MUG_HALF_HEIGHT)
+    cup = _cup("mug", centre, MUG_RADII, MUG_HALF_HEIGHT, MUG_FLOOR, SILVER)
+    # the handle ring stands upright on the cup's side, in the x-z plane
+    turn = Rotation.from_euler("z", -np.pi / 2) * Rotation.from_euler("y", np.pi / 2)
+    offset = MUG_RADII[1] + MUG_HANDLE_RADII[1] * np.sin(np.pi / RING_BOXES)
+    handle = mjcf.ring(
+        "mug_handle",
+        (offset, centre[1], centre[2]),
+        MUG_HANDLE_RADII,
+        MUG_HANDLE_HALF_THICKNESS,
+        SILVER,
+        count=RING_BOXES,
+        half=True,
+        rotation=turn,
+        extra=CUP_CONTACT,
+    )
+    return [*cup, *handle]
 
 
 def _machine() -> str:
-    hx, hz = HINGE
-    zc = FLOOR + WALL_HEIGHT / 2
-    side = HOLDER_INNER + WALL / 2
-    walls = [
-        mjcf.box(
-            "holder_front",
-            (-side, 0, zc),
-            (WALL / 2, HOLDER_INNER + WALL, WALL_HEIGHT / 2),
-            MACHINE_COLOUR,
-        ),
-        mjcf.box(
-            "holder_back",
-            (side, 0, zc),
-            (WALL / 2, HOLDER_INNER + WALL, WALL_HEIGHT / 2),
-            MACHINE_COLOUR,
-        ),
-        mjcf.box(
-            "holder_left", (0, side, zc), (HOLDER_INNER, WALL / 2, WALL_HEIGHT / 2), MACHINE_COLOUR
-        ),
-        mjcf.box(
-            "holder_right",
-            (0, -side, zc),
-            (HOLDER_INNER, WALL / 2, WALL_HEIGHT / 2),
-            MACHINE_COLOUR,
-        ),
-    ]
-    post = mjcf.box(
-        "hinge_post",
-        (hx + 0.004, 0, (FLOOR + hz) / 2),
-        (0.004, 0.012, (hz - FLOOR) / 2),
-        MACHINE_COLOUR,
-        collide=False,
+    tower_y = TOWER_FRONT - BODY_HALF[1]
+    tower = mjcf.box(
+        "tower",
+        (0, tower_y, TOWER_TOP / 2),
+        (BODY_HALF[0], BODY_HALF[1], TOWER_TOP / 2),
+        BODY_COLOUR,
+        extra=MESH_CONTACT,
+    )
+    base = mjcf.box(
+        "drip_plate",
+        (0, TOWER_FRONT + BASE_HALF[1], BASE_HALF[2]),
+        BASE_HALF,
+        BODY_COLOUR,
+        extra=MESH_CONTACT,
+    )
+    bridge = mjcf.box(
+        "bridge", (0, TOWER_FRONT + BRIDGE_HALF[1], RIM - BRIDGE_HALF[2]), BRIDGE_HALF, SILVER
+    )
+    # the holder is a body of its own, at the cup's centre (MimicGen's pod holder frame)
+    cup = _cup("holder", (0, 0, 0), HOLDER_RADII, HOLDER_HALF_HEIGHT, HOLDER_FLOOR, HOLDER_COLOUR)
+    holder = mjcf.body("pod_holder", (0, *HOLDER_CENTRE), cup)
+    plate = mjcf.box(
+        "lid_plate",
+        (0.0, LID_HALF[1], 0.0),
+        LID_HALF,
+        SILVER,
+        extra=f'density="1000" friction="0.95 0.3 0.1" {MESH_CONTACT}',
     )
     lid = mjcf.body(
         "lid",
-        (hx, 0, hz),
-        [mjcf.box("lid_plate", (-LID_HALF[0], 0, 0), LID_HALF, LID_COLOUR, extra='density="300"')],
-        joint=mjcf.hinge("lid_hinge", (0, 1, 0), 0.0, LID_OPEN, damping=0.002),
+        (0, *HINGE),
+        [plate],
+        joint=mjcf.hinge("lid_hinge", (1, 0, 0), 0.0, LID_OPEN, damping=LID_DAMPING),
     )
-    holder = mjcf.body("pod_holder", (0, 0, FLOOR), [])
-    base = mjcf.box("machine_base", (0, 0, BASE_HALF[2]), BASE_HALF, MACHINE_COLOUR)
-    return mjcf.body("coffee_machine", (0, 0, TABLE_TOP), [base, *walls, post, holder, lid])
+    parts = [tower, base, bridge, *_mug(), holder, lid]
+    return mjcf.body("coffee_machine", (0, 0, TABLE_TOP), parts)
 
 
 def _pod() -> str:
@@ -93,18 +160,14 @@ def _pod() -> str:
         (0, 0, 0),
         POD_RADIUS,
         POD_HALF_HEIGHT,
-        POD_COLOUR,
-        extra=mjcf.object_attrs(600.0),
+        SILVER,
+        extra=f'density="100" friction="1 1 1" {MESH_CONTACT}',
     )
     return mjcf.free_body("coffee_pod", [geom])
 
 
-def _xy_clear(a: np.ndarray, b: np.ndarray) -> bool:
-    return bool(np.linalg.norm(a[:2] - b[:2]) >= MIN_POD_CLEARANCE)
-
-
 class Coffee(SuiteTask):
-    """Pod into the coffee machine's holder, then the lid closed; ``d0`` scenes."""
+    """Pod into the coffee machine's pod holder, then the lid closed; ``d0`` scenes."""
 
     spec = task_spec("coffee")
     # the plan validator boxes these; the machine, with its holder, is no box
@@ -115,35 +178,31 @@ class Coffee(SuiteTask):
         return [_machine(), _pod(), mjcf.OVERVIEW_CAMERA]
 
     def sample_scene(self, rng: np.random.Generator, seed: int | None) -> Scene:
-        """d0: the machine fixed, the pod in a 6 cm square; d1: both move, yaw included."""
+        """d0: the machine fixed, the pod in a 6 cm square; d1: MimicGen's wider ranges."""
         if self.distribution == "d0":
             machine = yaw_pose(D0_MACHINE[0], D0_MACHINE[1], TABLE_TOP, D0_MACHINE[2])
-            pod_ranges = D0_POD
+            (px, py) = D0_POD
         else:
             (x0, x1), (y0, y1), (a0, a1) = D1_MACHINE
             machine = yaw_pose(
                 rng.uniform(x0, x1), rng.uniform(y0, y1), TABLE_TOP, rng.uniform(a0, a1)
             )
-            pod_ranges = D1_POD
-        for _ in range(1000):
-            xy = np.array([rng.uniform(*pod_ranges[0]), rng.uniform(*pod_ranges[1])])
-            if _xy_clear(xy, machine.position):
-                break
-        yaw = rng.uniform(-np.pi, np.pi) if self.distribution == "d1" else 0.0
-        return self.make_scene(machine, yaw_pose(xy[0], xy[1], TABLE_TOP, yaw), seed)
+            (px, py) = D1_POD
+        pod = yaw_pose(rng.uniform(*px), rng.uniform(*py), TABLE_TOP, 0.0)
+        return self.make_scene(machine, pod, seed)
 
     def make_scene(self, machine: Pose, pod: Pose, seed: int | None = None) -> Scene:
         """The scene with the machine and the pod at these poses (``pod`` at its base [m]).
 
         The holder and the (open) lid follow from the machine.
         """
-        lid = Pose(np.array([HINGE[0], 0.0, HINGE[1]]), _LID_OPEN_ROTATION) @ _LID_CENTRE
+        hinge = Pose(np.array([0.0, *HINGE]), Rotation.from_euler("x", LID_OPEN))
         return Scene(
             self.spec.name,
             {
                 "coffee_machine": machine,
-                "pod_holder": machine @ Pose.from_position([0.0, 0.0, FLOOR]),
-                "lid": machine @ lid,
+                "pod_holder": machine @ Pose.from_position([0.0, *HOLDER_CENTRE]),
+                "lid": machine @ hinge @ _LID_CENTRE,
                 "coffee_pod": pod @ Pose.from_position([0.0, 0.0, POD_HALF_HEIGHT]),
             },
             params={"distribution": self.distribution},
@@ -152,31 +211,38 @@ class Coffee(SuiteTask):
 
     def apply_scene(self, scene: Scene) -> None:
         """Place the machine and the pod; open the lid."""
-        machine = scene.object_poses["coffee_machine"]
-        self.set_fixture_pose("coffee_machine", machine)
+        self.set_fixture_pose("coffee_machine", scene.object_poses["coffee_machine"])
         self.set_free_pose("coffee_pod", scene.object_poses["coffee_pod"])
         self.set_joint_position("lid_hinge", LID_OPEN)
 
     def object_poses(self) -> dict[str, Pose]:
-        """Machine, holder (its floor centre), lid (its plate's centre: it moves as it shuts)."""
+        """Machine, pod holder (the cup's centre), lid (its centre: it moves as it shuts), pod."""
         poses = {name: self.body_pose(name) for name in ("coffee_machine", "pod_holder")}
         poses["lid"] = self.body_pose("lid") @ _LID_CENTRE
         poses["coffee_pod"] = self.body_pose("coffee_pod")
         return poses
 
     def success_report(self) -> dict[str, bool]:
-        """The pod sits in the holder (centred, down on the floor) and the lid is closed."""
-        pod = relative_pose(self.body_pose("pod_holder"), self.body_pose("coffee_pod"))
-        centred = bool(np.linalg.norm(pod.position[:2]) < POD_IN_TOLERANCE)
-        down = bool(pod.position[2] < POD_HALF_HEIGHT + 0.012)
+        """MimicGen's check: the pod within the holder, between its bottom and the lid; lid shut.
+
+        Within: the pod's axis no further from the holder's than the outer radii differ
+        (MimicGen's ``r_diff``); between: the pod's bottom above the holder cup's bottom, its
+        top below the lid's underside.
+        """
+        holder = self.body_pose("pod_holder").position
+        pod = self.body_pose("coffee_pod").position
+        lid = (self.body_pose("lid") @ _LID_CENTRE).position
+        within = np.linalg.norm(pod[:2] - holder[:2]) <= HOLDER_RADII[1] - POD_RADIUS
+        above_bottom = pod[2] - POD_HALF_HEIGHT >= holder[2] - HOLDER_HALF_HEIGHT
+        below_lid = pod[2] + POD_HALF_HEIGHT <= lid[2] - LID_HALF[2]
         return {
-            "pod_in_holder": centred and down,
+            "pod_in_holder": bool(within and above_bottom and below_lid),
             "lid_closed": self.joint_position("lid_hinge") < LID_CLOSED,
         }
 
 
 class CoffeeD1(Coffee):
-    """Coffee with ``d1`` scenes: the machine moves and turns by up to 30°, the pod too."""
+    """Coffee with MimicGen's ``d1`` scenes: the machine moves and turns (−30° to 60°)."""
 
     spec = task_spec("coffee-d1")
     distribution = "d1"

@@ -10,6 +10,9 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
+import numpy as np
+from scipy.spatial.transform import Rotation
+
 Vec = Sequence[float]
 
 OBJECT_FRICTION = "1.5 0.02 0.001"  # sliding, torsional, rolling: grippable, does not spin
@@ -32,10 +35,63 @@ def _geom(name: str, shape: str, collide: bool, extra: str) -> str:
     return f'<geom name="{name}" {shape} group="0" {extra}/>{visual}'
 
 
-def box(name: str, pos: Vec, half: Vec, rgba: Vec, *, collide: bool = True, extra: str = "") -> str:
-    """A box geom centred at ``pos`` with half-extents ``half``."""
+def box(
+    name: str,
+    pos: Vec,
+    half: Vec,
+    rgba: Vec,
+    *,
+    collide: bool = True,
+    extra: str = "",
+    rotation: Rotation | None = None,
+) -> str:
+    """A box geom centred at ``pos`` with half-extents ``half``, turned by ``rotation``."""
     shape = f'type="box" pos="{_v(pos)}" size="{_v(half)}" rgba="{_v(rgba)}"'
+    if rotation is not None:
+        shape += f' quat="{_v(rotation.as_quat(scalar_first=True))}"'
     return _geom(name, shape, collide, extra)
+
+
+def ring(
+    name: str,
+    centre: Vec,
+    radii: tuple[float, float],
+    half_height: float,
+    rgba: Vec,
+    *,
+    count: int,
+    half: bool = False,
+    rotation: Rotation | None = None,
+    extra: str = "",
+) -> list[str]:
+    """A hollow cylinder of ``count`` boxes (``<name>_<i>``), axis z, turned by ``rotation``.
+
+    ``radii`` (inner, outer) [m], as MimicGen's HollowCylinderObject lays them out: a box's
+    inner face lies ``inner·cos(π/count)`` from the axis, its depth is ``(outer − inner)·
+    cos(π/count)`` and its width ``2·outer·sin(π/count)``. ``half`` keeps the
+    ``count // 2 + 1`` boxes at angles π down to 0, the +y half (a handle).
+    """
+    inner, outer = radii
+    step = np.pi / count
+    radial = (outer - inner) * np.cos(step) / 2  # half-depth of a box
+    tangential = outer * np.sin(step)  # half-width of a box
+    middle = inner * np.cos(step) + radial  # radius of the box centres
+    turn = rotation or Rotation.identity()
+    geoms = []
+    for i in range(count // 2 + 1 if half else count):
+        angle = np.pi - 2 * step * i
+        local = middle * np.array([np.cos(angle), np.sin(angle), 0.0])
+        geoms.append(
+            box(
+                f"{name}_{i}",
+                np.asarray(centre) + turn.apply(local),
+                (radial, tangential, half_height),
+                rgba,
+                extra=extra,
+                rotation=turn * Rotation.from_euler("z", angle),
+            )
+        )
+    return geoms
 
 
 def cylinder(
