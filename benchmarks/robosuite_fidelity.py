@@ -310,21 +310,19 @@ COFFEE: list[Row] = [
         [0.8, 0.8, 0.05, 0.8],
         f"{ENV} (__init__)",
         lambda e: [*world.TABLE_SIZE, world.TABLE_TOP],
-        "shared by our three tasks (world.py): 1.2 m wide; aligned for all three at once",
     ),
     Row(
         "control frequency [Hz] (shared)",
         [20],
         f"{ENV} (__init__)",
-        lambda e: [world.CONTROL_FREQ],
-        "shared by our three tasks (world.py); aligned later",
+        lambda e: [e._env.control_freq],
     ),
     Row(
         "robot start noise: gaussian, magnitude (shared)",
         [0.02],
         f'{ENV} ("default")',
-        lambda e: [e._env.robots[0].initialization_noise["magnitude"]],
-        "our resets are the seed's scene exactly (a replay is exact)",
+        lambda e: [world.START_NOISE],
+        "drawn from the scene's seed, not robosuite's global RNG: a replay is exact",
     ),
 ]
 

@@ -872,9 +872,14 @@ def export(
         Path, typer.Option("--out", "-o", help="Folder to create (must not exist yet).")
     ],
     fps: Annotated[
-        int,
-        typer.Option("--fps", min=1, help="LeRobot frame rate [Hz] (the tasks step at 25)."),
-    ] = 25,
+        int | None,
+        typer.Option(
+            "--fps",
+            min=1,
+            help="LeRobot frame rate [Hz] (default: the task's control rate, 25 for the block "
+            "tasks, 20 for the robosuite tasks).",
+        ),
+    ] = None,
     video: Annotated[
         bool,
         typer.Option("--video", help="LeRobot: store each camera as mp4 instead of PNG frames."),
@@ -1006,8 +1011,13 @@ def video(
         ),
     ] = None,
     fps: Annotated[
-        float, typer.Option("--fps", min=0.1, help="Frames per second (25 is real time).")
-    ] = 25.0,
+        float | None,
+        typer.Option(
+            "--fps",
+            min=0.1,
+            help="Frames per second (default: the task's control rate, real time).",
+        ),
+    ] = None,
     camera: Annotated[
         str | None, typer.Option("--camera", help="Camera to show (default: the first).")
     ] = None,

@@ -94,7 +94,8 @@ def test_both_loops_run_the_same_physics(coffee: tuple[TaskEnv, TaskEnv]) -> Non
     for field in MODEL_FIELDS:
         np.testing.assert_array_equal(getattr(old_sim.model, field), getattr(new_sim.model, field))
     assert new_sim.model.opt.timestep == SIMULATION_TIMESTEP  # robosuite's own
-    # the controller's gains and the substeps: one control step is 40 ms in 2 ms physics steps
+    # the controller's gains and the substeps: a control step is the task's 50 ms (20 Hz) in
+    # 2 ms physics steps
     old_arm = old._robot.part_controllers["right"]  # type: ignore[attr-defined]
     new_arm = new._robot.part_controllers["right"]  # type: ignore[attr-defined]
     np.testing.assert_array_equal(new_arm.kp, old_arm.kp)
@@ -105,7 +106,8 @@ def test_both_loops_run_the_same_physics(coffee: tuple[TaskEnv, TaskEnv]) -> Non
         before = sim.data.time
         env.step(goal)
         env.step(goal)  # the second: the first after a reset is robosuite's own on both
-        assert sim.data.time - before == pytest.approx(0.08, abs=1e-12)
+        assert sim.data.time - before == pytest.approx(2 * new.spec.control_period, abs=1e-12)
+    assert new.spec.control_period == 0.05  # MimicGen's 20 Hz
 
 
 def test_an_unsupported_controller_setting_is_refused_in_one_line(

@@ -48,6 +48,7 @@ from demoforge.core.annotation import (
     Provenance,
 )
 from demoforge.core.demo import Demo
+from demoforge.envs.registry import task_spec
 
 if TYPE_CHECKING:
     from demoforge.annotate.registry import AnnotatorContext
@@ -58,7 +59,8 @@ class HeuristicConfig:
     """Options of the heuristic annotator.
 
     ``pause_speed`` [m/s], ``min_pause_steps``, ``jitter`` and ``merge_within`` [steps],
-    ``control_dt`` [s] (time between demo steps; 0.04 for the block tasks) and
+    ``control_dt`` [s] (time between demo steps; ``None``: the demo's task's
+    ``control_period``) and
     ``anchor_tolerance`` [m] (an object moved this far from its step-0 position is no anchor).
     """
 
@@ -67,12 +69,14 @@ class HeuristicConfig:
     include_pauses: bool = True
     jitter: int = 0
     merge_within: int = 3
-    control_dt: float = 0.04
+    control_dt: float | None = None
     anchor_tolerance: float = 0.01
 
     def __post_init__(self) -> None:
         for name in ("pause_speed", "control_dt", "anchor_tolerance"):
             value = getattr(self, name)
+            if name == "control_dt" and value is None:
+                continue
             if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
                 raise ValueError(f"HeuristicConfig.{name} must be positive, got {value!r}")
         for name, low in (("min_pause_steps", 1), ("jitter", 0), ("merge_within", 1)):
@@ -107,7 +111,8 @@ def find_key_frames(
     """The key frames of ``demo`` under ``config`` (see the module docstring)."""
     frames = gripper_events(demo.actions[:, 7])
     if config.include_pauses:
-        speeds = ee_speeds(demo.eef_poses[:, :3], config.control_dt)
+        dt = config.control_dt or task_spec(demo.scene.task).control_period
+        speeds = ee_speeds(demo.eef_poses[:, :3], dt)
         frames += pause_frames(speeds, config.pause_speed, config.min_pause_steps)
     frames = jitter_frames(frames, len(demo), config.jitter, rng)
     return merge_key_frames(frames, len(demo), config.merge_within)

@@ -19,9 +19,8 @@ from enum import StrEnum
 from pathlib import Path
 
 from demoforge.data.hdf5_layout import DatasetSummary, dataset_summary
+from demoforge.envs.registry import task_spec
 from demoforge.errors import ExportError
-
-CONTROL_FPS = 25  # [Hz] the block tasks' control rate: one action every 40 ms
 
 
 class ExportFormat(StrEnum):
@@ -88,7 +87,7 @@ def export_dataset(
     out: str | os.PathLike[str],
     fmt: ExportFormat | str,
     *,
-    fps: int = CONTROL_FPS,
+    fps: int | None = None,
     video: bool = False,
     repo_id: str | None = None,
     seed: int = 0,
@@ -97,7 +96,8 @@ def export_dataset(
 ) -> ExportResult:
     """Export the dataset at ``source`` (or a run folder's) to the new folder ``out``.
 
-    ``fps`` [Hz] is the frame rate recorded in a LeRobot dataset (and its videos);
+    ``fps`` [Hz] is the frame rate recorded in a LeRobot dataset (and its videos; default:
+    the task's control rate, one frame an action);
     ``video`` stores LeRobot camera features as mp4 instead of per-frame PNG images;
     ``repo_id`` names the LeRobot dataset (default ``demoforge/<task>``); ``seed`` draws
     the robomimic train/valid split; ``next_obs`` adds robomimic's ``next_obs`` groups.
@@ -108,7 +108,7 @@ def export_dataset(
     except ValueError:
         known = ", ".join(f.value for f in ExportFormat)
         raise ExportError(f"unknown export format {fmt!r}; choose one of: {known}") from None
-    if fps <= 0:
+    if fps is not None and fps <= 0:
         raise ExportError(f"--fps must be a positive number of frames per second, got {fps}")
     if video and fmt is not ExportFormat.LEROBOT:
         raise ExportError("--video applies to --format lerobot only")
@@ -116,6 +116,8 @@ def export_dataset(
     if source.is_dir():  # a run folder: its dataset
         source = source / "demos.hdf5"
     summary = check_export(source, out)
+    if fps is None:
+        fps = round(1.0 / task_spec(summary.env_name).control_period)
     written = 0
 
     def on_demo() -> None:

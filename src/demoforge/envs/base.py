@@ -56,6 +56,8 @@ class TaskSpec:
     ``(scene, first_obs, rng) -> ScriptedExpert`` (``None``: the task has none, record its
     source from a trajectory or a robot). ``hand_spec``: the hand annotation the MimicGen
     and One ACT Play baselines need (``None``: those baselines cannot run on it).
+    ``control_period`` [s]: the time one action lasts (the block tasks' 25 Hz; the robosuite
+    tasks' 20 Hz, MimicGen's).
     """
 
     name: str
@@ -71,6 +73,7 @@ class TaskSpec:
     expert: str | None = None
     hand_spec: ExpertSpec | None = None
     arms: tuple[str, ...] = ("Panda",)
+    control_period: float = 0.04
 
     def check_arm(self, arm: str | None) -> str:
         """``arm`` if the task runs on it (``None``: its own arm); else an ``UnknownArmError``."""

@@ -24,6 +24,7 @@ _BLOCK_WORKSPACE = Workspace(low=(-0.35, -0.3, 0.0), high=(0.3, 0.3, 0.45))
 _BLOCKS = "demoforge.envs.blocks.tasks"
 _SUITE_WORKSPACE = Workspace(low=(-0.4, -0.45, 0.8), high=(0.35, 0.45, 1.35))
 _SUITE = "demoforge.envs.robosuite_tasks"
+_SUITE_CONTROL_PERIOD = 0.05  # [s] MimicGen's 20 Hz (robosuite's default control_freq)
 _EXPERTS = "demoforge.envs.experts"
 _BLOCK_EXPERT = f"{_EXPERTS}.blocks:block_expert"
 
@@ -56,6 +57,7 @@ def _suite_specs(
         expert=f"{_EXPERTS}.{module}:{module}_expert",
         hand_spec=hand_spec,
         arms=ARMS,
+        control_period=_SUITE_CONTROL_PERIOD,
     )
     d1 = replace(
         d0,

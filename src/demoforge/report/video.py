@@ -19,9 +19,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from demoforge.data.atomic import AtomicOutput
+from demoforge.data.hdf5_layout import dataset_header
+from demoforge.envs.registry import task_spec
 from demoforge.errors import DemoforgeError
-
-DEFAULT_FPS = 25  # [Hz] the block tasks' control rate, so a video plays in real time
 
 
 class VideoError(DemoforgeError):
@@ -124,7 +124,7 @@ def write_demo_video(
     index: int,
     out: str | Path | None = None,
     *,
-    fps: float = DEFAULT_FPS,
+    fps: float | None = None,
     camera: str | None = None,
     force: bool = False,
 ) -> VideoResult:
@@ -134,6 +134,9 @@ def write_demo_video(
     for a GIF, anything else mp4). Without imageio-ffmpeg a GIF is written instead, with
     ``.gif`` as the suffix of the default output.
     """
+    if fps is None:  # the task's control rate: the video plays in real time
+        task = dataset_header(dataset_of(path)).env_args["env_name"]
+        fps = 1.0 / task_spec(task).control_period
     if not fps > 0:
         raise VideoError(f"--fps must be positive, got {fps}")
     gif = (out is not None and Path(out).suffix.lower() == ".gif") or not _has_ffmpeg()

@@ -24,6 +24,7 @@ from demoforge.envs.experts.poses import (
     pose_target,
     yaw_of,
 )
+from demoforge.envs.registry import task_spec
 from demoforge.envs.robosuite_tasks.coffee import (
     HINGE,
     HOLDER_CENTRE,
@@ -176,4 +177,5 @@ def coffee_expert(
     scene: Scene, first_obs: Observation, rng: np.random.Generator, style: HumanStyle | None = None
 ) -> ScriptedExpert:
     """A scripted coffee expert starting from the first observation's EE orientation."""
-    return ScriptedExpert(coffee_plan(scene), first_obs.eef_pose.as_quat(), rng, style)
+    period = task_spec(scene.task).control_period
+    return ScriptedExpert(coffee_plan(scene), first_obs.eef_pose.as_quat(), rng, style, period)

@@ -21,7 +21,7 @@ from demoforge.core import Observation
 from demoforge.core.demo import GRIPPER_OPEN
 
 Target = Callable[[Observation], NDArray[np.float64]]
-CONTROL_DT = 0.04  # [s] one control step (block and robosuite tasks)
+CONTROL_DT = 0.04  # [s] one control step of the block tasks (a task's spec says its own)
 TURN_SPEED = 1.2  # [rad/s] the slowest a segment may turn the gripper
 
 
@@ -70,7 +70,11 @@ def warped_progress(tau: float, warp: float) -> float:
 
 
 class ScriptedExpert:
-    """A closed-loop policy that plays segments with human-looking timing."""
+    """A closed-loop policy that plays segments with human-looking timing.
+
+    ``control_dt`` [s]: how long one action lasts (the task's ``TaskSpec.control_period``);
+    a segment's duration in seconds becomes that many control steps.
+    """
 
     def __init__(
         self,
@@ -78,7 +82,11 @@ class ScriptedExpert:
         quat: NDArray[np.float64],
         rng: np.random.Generator,
         style: HumanStyle | None = None,
+        control_dt: float = CONTROL_DT,
     ) -> None:
+        if not control_dt > 0:
+            raise ValueError(f"control_dt must be positive, got {control_dt}")
+        self.control_dt = control_dt
         self.segments = list(segments)
         self._rotation = Rotation.from_quat(np.asarray(quat, dtype=np.float64))
         self.rng = rng
@@ -118,7 +126,7 @@ class ScriptedExpert:
             if len(target) == 7:
                 turn = (Rotation.from_quat(target[3:7]) * self._start_rotation.inv()).magnitude()
             duration = max(distance / speed, turn / TURN_SPEED)
-            self._steps = max(3, int(np.ceil(duration / CONTROL_DT)))
+            self._steps = max(3, int(np.ceil(duration / self.control_dt)))
         self._warp = self.rng.uniform(-self.style.time_warp, self.style.time_warp)
         self._wobble = self.rng.normal(0.0, self.style.noise, size=3)
 

@@ -10,6 +10,12 @@ to the world) are moved by their model ``body_pos``/``body_quat``, objects by th
 joints. Nothing of the previous episode survives a reset, so a replay reproduces its
 recording exactly.
 
+MimicGen's set-up, shared by every task: the table 0.8 x 0.8 x 0.05 m at 0.8 m, OSC_POSE at
+20 Hz (the task spec's ``control_period``), and the arm's start pose its home joints plus
+robosuite's default gaussian noise of 0.02 rad. The noise is drawn from the scene's seed
+(stream :data:`START_STREAM`), so a scene starts the arm the same way every time it is
+reset to; a scene without a seed (imported, perceived) starts it at home.
+
 MuJoCo's quaternions are ``wxyz``; converted here, at the boundary.
 """
 
@@ -32,6 +38,7 @@ from scipy.spatial.transform import Rotation
 from demoforge.core import Observation, Pose, Scene
 from demoforge.core.camera import CameraView, check_image_size
 from demoforge.core.demo import ACTION_DIM
+from demoforge.core.seeding import derive_rng
 from demoforge.envs.base import SceneEpisodes, TaskSpec
 from demoforge.envs.quiet import c_output_silenced
 from demoforge.envs.robosuite_tasks.arms import ARMS, OSC_STIFFNESS, ArmTool, mend_robot_models
@@ -56,8 +63,9 @@ logging.getLogger("robosuite_logs").setLevel(logging.ERROR)
 mend_robot_models()
 
 TABLE_TOP = 0.8  # [m] height of the table surface, world frame
-TABLE_SIZE = (0.8, 1.2, 0.05)  # [m] full extents; the Panda's base sits at x = -0.56
-CONTROL_FREQ = 25  # [Hz] control steps (40 ms, as the block tasks), 20 physics steps each
+TABLE_SIZE = (0.8, 0.8, 0.05)  # [m] full extents, MimicGen's; the Panda's base at x = -0.56
+START_NOISE = 0.02  # [rad] std of the arm's start joints about home (robosuite's "default")
+START_STREAM = 3  # the start pose's RNG stream of a scene seed (data.sources: expert 1, split 2)
 DISTRIBUTIONS = ("d0", "d1")
 CONTROL_LOOPS = ("compiled", "robosuite")  # who runs a control step's physics substeps
 FINGER_RADIUS = 0.01  # [m] the finger pads around the tool frame, for the plan validator
@@ -178,13 +186,14 @@ class SuiteTask(SceneEpisodes):
                 use_camera_obs=False,
                 has_renderer=False,
                 has_offscreen_renderer=True,
-                control_freq=CONTROL_FREQ,
+                control_freq=1.0 / self.spec.control_period,
                 horizon=10**9,
                 ignore_done=True,
                 hard_reset=False,
             )
         self.sim = self._env.sim
         self._robot = self._env.robots[0]
+        self._home_joints = np.array(self._robot.init_qpos, dtype=np.float64)
         self.control_loop = control_loop
         self._advance: Callable[[NDArray[np.float64]], Any] = (
             CompiledOSC(self._env).step if control_loop == "compiled" else self._env.step
@@ -216,6 +225,7 @@ class SuiteTask(SceneEpisodes):
     def reset_to(self, scene: Scene) -> Observation:
         """Reset the MuJoCo state and the controller, then place everything as ``scene`` says."""
         self.spec.check_scene(scene)
+        self._robot.init_qpos = self._home_joints + self.start_noise(scene)
         self._pending = scene
         try:
             self._env.reset()
@@ -228,13 +238,20 @@ class SuiteTask(SceneEpisodes):
         self.after_reset()
         return self.observe(render=self.render_on_reset)
 
+    def start_noise(self, scene: Scene) -> NDArray[np.float64]:
+        """The offsets [rad] of the arm's start joints from home in ``scene`` (see the module)."""
+        if scene.seed is None:
+            return np.zeros_like(self._home_joints)
+        rng = derive_rng(scene.seed, START_STREAM)
+        return rng.normal(0.0, START_NOISE, size=self._home_joints.shape)
+
     def _place_pending_scene(self) -> None:
         if self._pending is not None:
             self.apply_scene(self._pending)
             self.sim.forward()
 
     def step(self, action: ArrayLike) -> Observation:
-        """Apply one absolute EE-goal action (8 values) for one control step (40 ms)."""
+        """Apply one absolute EE-goal action (8 values) for one control step (50 ms)."""
         goal = np.asarray(action, dtype=np.float64).reshape(-1)
         if goal.shape != (ACTION_DIM,) or not np.all(np.isfinite(goal)):
             raise ValueError(f"action must be {ACTION_DIM} finite values, got {goal}")
