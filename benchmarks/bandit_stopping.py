@@ -106,7 +106,8 @@ def main() -> None:
         f"({', '.join(POPULATIONS)} populations, {args.seeds} seeds each, until "
         f"{args.goal} successes), made with all k = 1000 virtual runs, then again from the "
         "same generator with the runs stopped once "
-        "E_add lies more than stop_z standard errors from E_T (looked at every 128 runs). "
+        "E_add lies more than stop_z standard errors from E_T (looked at every 128 runs from "
+        "the 256th on). "
         "A changed decision's full-k z-score (E_add - E_T) / se says how close it was.",
         "",
         "| stop_z | decisions | changed | their full-k z-scores | mean virtual runs "
