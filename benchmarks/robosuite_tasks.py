@@ -13,17 +13,28 @@ Writes a markdown report (default ``benchmarks/results/robosuite_tasks.md``).
 Every row is kept in ``--records`` as it is made, and a rerun of the same command skips the
 rows there: a stopped study continues where it stopped.
 
-2. Generation: for each count of ``--sources`` (10, as the paper; 1, the one-demo setting
-   of the block tasks), the first successful expert demos of the ``d0`` task (seeds 0..,
-   as MimicGen's source demos come from D0) go to ``generate`` once per annotator (the heuristic
-   annotator with the bandit, and the MimicGen baseline), one worker, run seed 0, until
-   ``--num-demos`` successes in ``d0`` scenes. Rates are read from each run's ``stats.json``;
-   only the paper's figures are written here by hand.
+2. Generation: for each distribution (D0, D1) and each count of ``--sources`` (10, as the
+   paper; 1, the one-demo setting of the block tasks), the first successful expert demos in
+   the ``d0`` scenes of seeds 0.. (MimicGen's source demos come from D0 for every
+   distribution; for D1 they are recorded in the D1 env from the same D0 scenes) go to
+   ``generate`` once per annotator (the heuristic annotator with the bandit, and the MimicGen
+   baseline), one worker, run seed 0, until ``--num-demos`` successes in the distribution's
+   scenes. Rates are read from each run's ``stats.json``; only the paper's and MimicGen's
+   published figures are written here by hand.
+
+The records of the study on the tasks before they were rebuilt to MimicGen's definitions
+(25 Hz control, our own sizes) are kept in ``benchmarks/results/robosuite-tasks-2026-12-21/``.
+
+Plan and sizing (2 cores; the compiled control loop): an expert row is 50 episodes of 200 to
+600 control steps, about 1 to 4 minutes; a generation run of 50 demos 1 to 5 minutes, more
+where the rate is low (MimicGen's own rates go down to 17%). 6 expert rows and 24 runs: about
+1.5 to 2 hours of one core.
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import os
 import platform
@@ -40,6 +51,7 @@ from expert_success import measure
 from provenance import commit_and_date
 
 from demoforge.core import Demo
+from demoforge.core.seeding import np_random
 from demoforge.data.sources import record_expert_demo, write_source_dataset
 from demoforge.envs import make_env
 from demoforge.generate.config import GenerateConfig
@@ -47,8 +59,16 @@ from demoforge.generate.loop import generate
 
 TASKS = ["coffee", "mug-cleanup", "kitchen"]
 ANNOTATORS = ["heuristic", "mimicgen"]
-# Table I of the paper (%): best annotation and the MimicGen baseline.
-PAPER = {"mug-cleanup": (44.0, 29.5), "kitchen": (60.0, 42.7), "coffee": (89.0, 78.2)}
+DISTRIBUTIONS = ("d0", "d1")
+# Table I of the paper (%): its total and best-annotation rate (GPT-4o), and its MimicGen
+# baseline column.
+PAPER = {
+    "coffee": (82.6, 89.0, 78.2),
+    "mug-cleanup": (36.1, 44.0, 29.5),
+    "kitchen": (50.5, 60.0, 42.7),
+}
+# MimicGen's published data generation rates (%), D0 and D1 (MimicGen, Table of its datasets).
+MIMICGEN = {"coffee": (78.2, 63.5), "mug-cleanup": (29.5, 17.0), "kitchen": (100.0, 42.7)}
 
 
 def _kept(records: Path, name: str, make: Callable[[], str]) -> str:
@@ -77,11 +97,18 @@ def expert_row(task: str, seeds: int) -> str:
 
 
 def record_sources(task: str, n: int) -> list[Demo]:
-    env = make_env(task, render_on_reset=False)
+    """The successful expert demos of ``task`` in the D0 scenes of seeds ``0..n-1``."""
+    d0 = task.removesuffix("-d1")
+    scenes = make_env(d0, render_on_reset=False)
+    env = scenes if d0 == task else make_env(task, render_on_reset=False)
     try:
-        demos = [record_expert_demo(env, seed, images=False) for seed in range(n)]
+        demos = []
+        for seed in range(n):
+            scene = dataclasses.replace(scenes.sample_scene(np_random(seed), seed), task=task)
+            demos.append(record_expert_demo(env, seed, images=False, scene=scene))
     finally:
         env.close()
+        scenes.close()
     return [d for d in demos if d.success]
 
 
@@ -102,20 +129,30 @@ def generation_row(
     work: Path,
     num_demos: int,
 ) -> str:
-    """One run: ``annotator`` on the first ``n`` of ``recorded()``, beside the paper's figure."""
+    """One run: ``annotator`` on the first ``n`` of ``recorded()``, beside the published rates."""
     source = work / f"{task}-{n}-sources.hdf5"
     kept = recorded()[:n]  # the one-demo setting uses the first of the ten
     write_source_dataset(source, task, kept, 0)
     stats = run(task, annotator, source, work / f"{task}-{n}-{annotator}", num_demos)
     best = stats["best_annotation"]
     best_rate = f"{best['success_rate']:.1%} ({best['attempts']})" if best else "-"
-    best_paper, baseline_paper = PAPER[task]
-    paper = best_paper if annotator == "heuristic" else baseline_paper
-    return (
-        f"| {task} | {annotator} | {len(kept)} | "
-        f"{stats['successes']}/{stats['attempts']} | {stats['success_rate']:.1%} | "
-        f"{best_rate} | {paper:.1f}% | {stats['time_s']['wall']:.0f} |"
+    base = task.removesuffix("-d1")
+    total, best_paper, baseline_paper = PAPER[base]
+    paper = (
+        f"{total:.1f}% / {best_paper:.1f}%"
+        if annotator == "heuristic"
+        else f"{baseline_paper:.1f}%"
     )
+    published = MIMICGEN[base][DISTRIBUTIONS.index(distribution_of(task))]
+    return (
+        f"| {base} | {distribution_of(task).upper()} | {annotator} | {len(kept)} | "
+        f"{stats['successes']}/{stats['attempts']} | {stats['success_rate']:.1%} | "
+        f"{best_rate} | {published:.1f}% | {paper} | {stats['time_s']['wall']:.0f} |"
+    )
+
+
+def distribution_of(task: str) -> str:
+    return "d1" if task.endswith("-d1") else "d0"
 
 
 def main() -> None:
@@ -155,12 +192,12 @@ def main() -> None:
         f"cores, no GPU; MuJoCo renders offscreen with EGL (images off in these runs); "
         f"{commit_and_date()}. Each row is a kept record, made when the study reached it, "
         "often while other studies shared the cores: its wall "
-        "time and steps/s are that run's, not a measure of speed (throughput.md is one).",
+        "time and steps/s are that run's, not a measure of speed (env-speed.md is one).",
         "",
         "## Scripted experts",
         "",
         f"Seeds 0..{args.seeds - 1}. Replay: the stored actions, re-executed from the stored "
-        "scene, also succeed. Steps/s: control steps (40 ms, 20 physics steps each) per "
+        "scene, also succeed. Steps/s: control steps (50 ms, 25 physics steps each) per "
         "second of wall time, resets included.",
         "",
         "| task | success | replays to success | mean steps | max steps | step budget "
@@ -172,29 +209,33 @@ def main() -> None:
             for task in (base, f"{base}-d1")
         ),
         "",
-        "## Generation, beside the paper's Table I",
+        "## Generation, beside MimicGen's published rates and the paper's Table I",
         "",
         f"{args.num_demos} successes per run from the first successful expert source demos "
-        f"(seeds 0..; {' or '.join(map(str, args.sources))} of them: the sources column) "
-        "of the d0 task, d0 scenes, one worker. Total: successes over "
-        "attempts. Best annotation: the success rate of the bandit's best arm (its "
-        "attempts). The paper's column: its best-annotation rate (GPT-4o) for the "
-        "heuristic row, its MimicGen baseline for the mimicgen row.",
+        f"(D0 scenes of seeds 0..; {' or '.join(map(str, args.sources))} of them: the sources "
+        "column), recorded in the distribution's env, one worker, run seed 0, in the "
+        "distribution's scenes. Total: successes over attempts. Best annotation: the success "
+        "rate of the bandit's best arm (its attempts). MimicGen: its published data generation "
+        "rate for the task and distribution (from its 10 human source demos). Paper: its Table "
+        "I total / best annotation (GPT-4o) for the heuristic rows, its MimicGen baseline for "
+        "the mimicgen rows.",
         "",
-        "| task | annotator | sources | successes/attempts | total | best annotation "
-        "| paper | wall s |",
-        "| --- | --- | --- | --- | --- | --- | --- | --- |",
+        "| task | distribution | annotator | sources | successes/attempts | total "
+        "| best annotation | MimicGen published | paper | wall s |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
     ]
     with tempfile.TemporaryDirectory() as work:
-        for task in args.tasks:
-            recorded = cache(partial(record_sources, task, max(args.sources)))
-            for n in args.sources:
-                for annotator in ANNOTATORS:
-                    name = f"generate-{task}-{n}-{annotator}-{args.num_demos}"
-                    make = partial(
-                        generation_row, task, n, annotator, recorded, Path(work), args.num_demos
-                    )
-                    lines.append(_kept(records, name, make))
+        for base in args.tasks:
+            for task in (base, f"{base}-d1"):
+                recorded = cache(partial(record_sources, task, max(args.sources)))
+                for n in args.sources:
+                    for annotator in ANNOTATORS:
+                        name = f"generate-{task}-{n}-{annotator}-{args.num_demos}"
+                        make = partial(
+                            generation_row, task, n, annotator, recorded, Path(work),
+                            args.num_demos,
+                        )  # fmt: skip
+                        lines.append(_kept(records, name, make))
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text("\n".join(lines) + "\n")
     print("\n".join(lines))

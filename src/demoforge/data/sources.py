@@ -23,9 +23,14 @@ EXPERT_STREAM = 1  # the expert's RNG stream of a seed; the scene is drawn from 
 SPLIT_STREAM = 2  # the train/valid split's stream
 
 
-def record_expert_demo(env: TaskEnv, seed: int, *, images: bool = True) -> Demo:
-    """One scripted-expert demo in the scene drawn from ``seed`` (with overview images)."""
-    first = env.reset(seed)
+def record_expert_demo(
+    env: TaskEnv, seed: int, *, images: bool = True, scene: Scene | None = None
+) -> Demo:
+    """One scripted-expert demo in the scene drawn from ``seed`` (with overview images).
+
+    ``scene``: start there instead (the expert still draws its choices from ``seed``).
+    """
+    first = env.reset(seed) if scene is None else env.reset_to(scene)
     expert = make_expert(env.scene, first, derive_rng(seed, EXPERT_STREAM))
     recorder = EpisodeRecorder(env, first, images=images)
     obs = first
