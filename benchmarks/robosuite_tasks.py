@@ -51,7 +51,6 @@ from expert_success import measure
 from provenance import commit_and_date
 
 from demoforge.core import Demo
-from demoforge.core.seeding import np_random
 from demoforge.data.sources import record_expert_demo, write_source_dataset
 from demoforge.envs import make_env
 from demoforge.generate.config import GenerateConfig
@@ -104,7 +103,8 @@ def record_sources(task: str, n: int) -> list[Demo]:
     try:
         demos = []
         for seed in range(n):
-            scene = dataclasses.replace(scenes.sample_scene(np_random(seed), seed), task=task)
+            scenes.reset(seed)  # the D0 scene of the seed
+            scene = dataclasses.replace(scenes.scene, task=task)
             demos.append(record_expert_demo(env, seed, images=False, scene=scene))
     finally:
         env.close()
