@@ -52,10 +52,9 @@ from study_cells import (
     STUDY_DEMOS,
     STUDY_SCRATCH,
     Study,
+    add_cell_arguments,
     cached_record,
     claim,
-    comma_separated,
-    comma_separated_ints,
     ensure_eval,
     ensure_policy,
     ensure_run,
@@ -358,15 +357,7 @@ def main() -> None:
     parser.add_argument(
         "--steps", type=int, help="ablation: optimiser steps per policy (default: by data size)"
     )
-    parser.add_argument(
-        "--tasks", type=comma_separated, help="comma-separated (default: all three)"
-    )
-    parser.add_argument(
-        "--sizes", type=comma_separated_ints, help="demos per policy, comma-separated"
-    )
-    parser.add_argument(
-        "--seeds", type=comma_separated_ints, help="training seeds, comma-separated"
-    )
+    add_cell_arguments(parser)
     args = parser.parse_args()
     if args.nice:
         os.nice(19)

@@ -38,10 +38,9 @@ from provenance import commit_and_date
 from robosuite_tasks import record_sources
 from study_cells import (
     Study,
+    add_cell_arguments,
     cached_record,
     claim,
-    comma_separated,
-    comma_separated_ints,
     ensure_eval,
     ensure_policy,
     ensure_run,
@@ -249,15 +248,7 @@ def main() -> None:
     parser.add_argument("--results", type=Path, help="kept results: sources, JSON records")
     parser.add_argument("--work", type=Path, help="scratch: generated datasets, checkpoints")
     parser.add_argument("--out", type=Path, help="the markdown table")
-    parser.add_argument(
-        "--tasks", type=comma_separated, help="comma-separated (default: all three)"
-    )
-    parser.add_argument(
-        "--sizes", type=comma_separated_ints, help="demos per policy, comma-separated"
-    )
-    parser.add_argument(
-        "--seeds", type=comma_separated_ints, help="training seeds, comma-separated"
-    )
+    add_cell_arguments(parser)
     parser.add_argument("--episodes", type=int, help="evaluation episodes per trial")
     args = parser.parse_args()
     if args.nice:

@@ -336,6 +336,19 @@ def comma_separated_ints(text: str) -> tuple[int, ...]:
     return comma_separated_ints
 
 
+def add_cell_arguments(parser: argparse.ArgumentParser) -> None:
+    """``--tasks``, ``--sizes`` and ``--seeds``: which of a study's cells to make."""
+    parser.add_argument(
+        "--tasks", type=comma_separated, help="comma-separated (default: all three)"
+    )
+    parser.add_argument(
+        "--sizes", type=comma_separated_ints, help="demos per policy, comma-separated"
+    )
+    parser.add_argument(
+        "--seeds", type=comma_separated_ints, help="training seeds, comma-separated"
+    )
+
+
 def add_run_arguments(parser: argparse.ArgumentParser) -> None:
     """``--study`` and ``--work``, for the benchmarks that share the study's runs."""
     parser.add_argument(
