@@ -28,8 +28,9 @@ from demoforge.envs.robosuite_tasks.coffee import (  # noqa: E402
 from demoforge.errors import SceneError  # noqa: E402
 
 SUITE_TASKS = ["coffee", "coffee-d1", "mug-cleanup", "mug-cleanup-d1", "kitchen", "kitchen-d1"]
-# What d1 moves and turns.
+# What d1 moves and turns; MimicGen's kitchen d1 moves its stove but keeps its yaw.
 FIXTURES = {"coffee": "coffee_machine", "mug-cleanup": "cabinet", "kitchen": "stove"}
+D1_KEEPS_YAW = {"kitchen"}
 
 
 @pytest.fixture(scope="module", params=SUITE_TASKS)
@@ -85,13 +86,17 @@ def test_osc_pose_reaches_an_absolute_goal_with_its_orientation(env: TaskEnv) ->
 
 def test_resets_are_reproducible_and_never_solved(env: TaskEnv) -> None:
     fixture = FIXTURES[env.spec.name.removesuffix("-d1")]
-    yaws = []
+    yaws, places = [], []
     for seed in range(12):
         obs = env.reset(seed)
         assert not env.is_success(), f"seed {seed} starts solved"
         yaws.append(obs.object_poses[fixture].rotation.as_euler("xyz")[2])
+        places.append(obs.object_poses[fixture].position[:2])
     if env.spec.extra["distribution"] == "d0":
         assert np.ptp(yaws) < 1e-9, "d0 keeps the fixtures fixed"
+    elif env.spec.name.removesuffix("-d1") in D1_KEEPS_YAW:
+        assert np.ptp(yaws) < 1e-9, f"d1 keeps the {fixture}'s yaw"
+        assert np.ptp(places, axis=0).min() > 0.05, f"d1 moves the {fixture}"
     else:
         assert np.ptp(yaws) > np.radians(20), f"d1 turns the {fixture}"
     first = env.reset(5).object_poses
@@ -240,18 +245,16 @@ def kitchen() -> Iterator[TaskEnv]:
     env.close()
 
 
-def test_kitchen_story_toggles_with_hysteresis_and_cooks_only_with_the_stove_on() -> None:
+def test_kitchen_story_turns_on_at_zero_and_cooks_only_with_the_stove_on() -> None:
     from demoforge.envs.robosuite_tasks.kitchen import SWITCH_RANGE, KitchenStory
 
     off = KitchenStory()
-    assert off.advance(SWITCH_RANGE, True, True) == KitchenStory(stove_on=True, cooked=True)
-    assert off.advance(-SWITCH_RANGE, True, True) == off, "an off stove cooks nothing"
-    on = off.advance(SWITCH_RANGE, True, False)
-    assert on == KitchenStory(stove_on=True, cooked=False), "no bread in the pot yet"
-    assert on.advance(0.0, False, False) == on, "a switch between the thresholds keeps its state"
-    assert on.advance(SWITCH_RANGE, False, True).cooked is False, "the pot is not on the burner"
-    cooked = on.advance(SWITCH_RANGE, True, True)
-    later = cooked.advance(-SWITCH_RANGE, False, False)
+    assert off.advance(-0.01, True) == off, "an off stove cooks nothing"
+    on = off.advance(0.0, False)
+    assert on == KitchenStory(stove_on=True, cooked=False), "at 0 rad the stove is on"
+    cooked = on.advance(SWITCH_RANGE, True)
+    assert cooked == KitchenStory(stove_on=True, cooked=True)
+    later = cooked.advance(-SWITCH_RANGE, False)
     assert later == KitchenStory(stove_on=False, cooked=True), "cooking is history: it stays"
 
 
@@ -262,15 +265,26 @@ def _hold(env: TaskEnv, steps: int) -> None:
         env.step(np.concatenate([eef.as_pos_quat(), [-1.0]]))
 
 
+def _bread_in(pot: Pose) -> Pose:
+    """The bread lying flat on the floor of ``pot``, in the middle."""
+    from demoforge.envs.robosuite_tasks.kitchen import BREAD_HALF, POT_FLOOR_HALF, POT_FLOOR_Z
+
+    return pot @ Pose.from_position([0, 0, POT_FLOOR_Z + POT_FLOOR_HALF[2] + BREAD_HALF[2]])
+
+
 def test_kitchen_success_needs_the_whole_story(kitchen: TaskEnv) -> None:
-    from demoforge.envs.robosuite_tasks.kitchen import POT_FLOOR, SWITCH_RANGE, burner_top
+    from demoforge.envs.robosuite_tasks.kitchen import (
+        POT_BOTTOM,
+        SERVING_Z,
+        SWITCH_RANGE,
+        burner_top,
+    )
 
     env = kitchen
-    poses = env.reset(0).object_poses
-    stove, serving = poses["stove"], poses["serving_region"]
-    bread_in = Pose.from_position([0.0, 0.0, POT_FLOOR])  # the bread's base, in the pot's frame
-    pot = burner_top(stove)
-    env.reset_to(env.make_scene(stove, serving, pot, pot @ bread_in))  # type: ignore[attr-defined]
+    poses = dict(env.reset(0).object_poses)
+    served = poses["serving_region"] @ Pose.from_position([0, 0, -SERVING_Z - POT_BOTTOM])
+    on_stove = burner_top(poses["stove"]) @ Pose.from_position([0, 0, -POT_BOTTOM])
+    env.reset_to(env.make_scene({**poses, "pot": on_stove, "bread": _bread_in(on_stove)}))  # type: ignore[attr-defined]
     _hold(env, 5)
     assert env.pot_on_burner() and env.bread_in_pot()  # type: ignore[attr-defined]
     assert env.success_report()["cooked"] is False, "the stove is still off"
@@ -282,16 +296,16 @@ def test_kitchen_success_needs_the_whole_story(kitchen: TaskEnv) -> None:
         "bread_in_pot": True,
         "stove_off": False,
     }
-    env.set_free_pose("pot", serving)  # type: ignore[attr-defined]
-    env.set_free_pose("bread", serving @ bread_in @ Pose.from_position([0, 0, 0.012]))  # type: ignore[attr-defined]
+    env.set_free_pose("pot", served)  # type: ignore[attr-defined]
+    env.set_free_pose("bread", _bread_in(served))  # type: ignore[attr-defined]
     _hold(env, 10)
     assert env.success_report()["pot_served"] and not env.is_success(), "the stove is still on"
     env.set_joint_position("switch_hinge", -SWITCH_RANGE)  # type: ignore[attr-defined]
     _hold(env, 3)
     assert env.is_success()
-    # The same end state with a stove that was never on is no success.
-    env.reset_to(env.make_scene(stove, serving, serving, serving @ bread_in))  # type: ignore[attr-defined]
-    _hold(env, 5)
+    # The same end state in a run whose stove was never on is no success.
+    env.reset_to(env.make_scene({**poses, "pot": served, "bread": _bread_in(served)}))  # type: ignore[attr-defined]
+    _hold(env, 10)
     assert env.success_report() == {
         "cooked": False,
         "pot_served": True,
@@ -300,33 +314,55 @@ def test_kitchen_success_needs_the_whole_story(kitchen: TaskEnv) -> None:
     }
 
 
-def test_kitchen_d1_moves_and_turns_everything_and_keeps_them_apart() -> None:
-    from demoforge.envs.robosuite_tasks.kitchen import MIN_BREAD_CLEARANCE, KitchenD1
+def test_kitchen_serves_within_mimicgens_box_and_needs_the_bread_touching(
+    kitchen: TaskEnv,
+) -> None:
+    from demoforge.envs.robosuite_tasks.kitchen import POT_BOTTOM, SERVED, SERVING_Z
+
+    env = kitchen
+    poses = env.reset(0).object_poses
+    centre = poses["serving_region"] @ Pose.from_position([0, 0, -SERVING_Z - POT_BOTTOM])
+    for axis, limit in enumerate(SERVED[:2]):
+        for offset, inside in ((limit - 0.002, True), (limit + 0.002, False)):
+            shift = np.zeros(3)
+            shift[axis] = offset
+            env.set_free_pose("pot", Pose.from_position(centre.position + shift))  # type: ignore[attr-defined]
+            env.sim.forward()  # type: ignore[attr-defined]
+            assert env.pot_served() is inside, (axis, offset)  # type: ignore[attr-defined]
+    assert not env.bread_in_pot(), "the bread on the table, away from the pot"  # type: ignore[attr-defined]
+
+
+def test_kitchen_scenes_are_mimicgens() -> None:
+    from demoforge.envs.robosuite_tasks.kitchen import D0, D1, RADII, TABLE_SHIFT, KitchenD1
 
     env = KitchenD1(render_on_reset=False)
     try:
         rng = np.random.default_rng(0)
-        scenes = [env.sample_scene(rng, None).object_poses for _ in range(200)]
+        d1 = [env.sample_scene(rng, None).object_poses for _ in range(200)]
     finally:
         env.close()
-    spans = {"stove": 50, "serving_region": 80, "pot": 80, "bread": 160}  # [deg], at least
-    for name, span in spans.items():
-        yaws = np.degrees([s[name].rotation.as_euler("xyz")[2] for s in scenes])
-        assert np.ptp(yaws) > span, f"d1 turns the {name}"
-        xy = np.array([s[name].position[:2] for s in scenes])
-        assert np.all(np.ptp(xy, axis=0) > 0.05), f"d1 moves the {name}"
-    for s in scenes:
-        assert (
-            np.linalg.norm(s["pot"].position[:2] - s["bread"].position[:2]) >= MIN_BREAD_CLEARANCE
-        )
-        assert np.linalg.norm(s["stove"].position[:2] - s["serving_region"].position[:2]) > 0.16
+    for name, ((x0, x1), (y0, y1), (a0, a1)) in D1.items():
+        xy = np.array([s[name].position[:2] for s in d1]) - [TABLE_SHIFT, 0]
+        assert np.all((xy >= [x0, y0]) & (xy <= [x1, y1])), name
+        yaws = np.array([s[name].rotation.as_euler("xyz")[2] for s in d1])
+        low, high = np.angle(np.exp(1j * a0)), np.angle(np.exp(1j * a1))
+        if a0 == a1:
+            assert np.allclose(np.abs(yaws), abs(low)), f"d1 keeps the {name}'s yaw"
+        else:
+            assert low <= yaws.min() < low + 0.2 and high - 0.2 < yaws.max() <= high, name
+    for s in d1:
+        for i, a in enumerate(D1):
+            for b in list(D1)[i + 1 :]:
+                gap = np.linalg.norm(s[a].position[:2] - s[b].position[:2])
+                assert gap > RADII[a] + RADII[b], (a, b)
+    assert D0["stove"][0] == (0.23, 0.23) and D0["pot"][2] == (-0.1, 0.1)
 
 
 @pytest.mark.slow
-def test_kitchen_expert_solves_90_percent_of_50_d1_seeds() -> None:
+def test_kitchen_expert_solves_95_percent_of_50_d1_seeds() -> None:
     env = make_env("kitchen-d1", render_on_reset=False)
     try:
         successes = sum(record_expert_demo(env, seed, images=False).success for seed in range(50))
     finally:
         env.close()
-    assert successes >= 45
+    assert successes >= 48

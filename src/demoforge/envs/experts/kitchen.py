@@ -1,17 +1,21 @@
-"""The kitchen expert: switch on, pot onto the burner, bread in, pot served, switch off.
+"""The kitchen expert: switch on, pot onto the stove, bread in, pot served, switch off.
 
-Stove poses are planned in the stove's frame and follow its yaw, so the same script solves
-``d0`` and ``d1``. The switch is pushed as a person would with a fist: the closed fingers
-come down on the raised end of the switch. The pot is carried by its handle and turned on
-the way so that it meets the burner handle-first toward the robot (its handle then stays
-clear of the switch); it keeps that yaw to the serving area. The second pot grasp and the
-bread drop read the pot's live pose, as a person looks where the pot actually landed.
+The switch is a lever pushed sideways with a fist: the closed fingers come down beside its
+pad and push it over to the far end of its travel (on toward world +y, off back), slowly: a
+lever flung at its end stop bounces back. The pot is carried by the handle on its +y side
+and set on the stove turned a quarter turn from it, that handle toward the robot; it keeps
+that yaw to the serving region, where it is set down short of the region's centre on the
+robot's side (within MimicGen's ±5 cm: the centre lies at the arm's reach). The bread is held across
+its narrow side and dropped into the pot; the bread drop and the second pot grasp read the
+pot's live pose, as a person looks where the pot actually landed. Stove and button poses come
+from the scene, so the same script solves ``d0`` and ``d1``.
 """
 
 from __future__ import annotations
 
 import numpy as np
 from numpy.typing import NDArray
+from scipy.spatial.transform import Rotation
 
 from demoforge.core import Observation, Pose, Scene
 from demoforge.core.demo import GRIPPER_CLOSED
@@ -27,39 +31,67 @@ from demoforge.envs.experts.poses import (
     raised,
     yaw_of,
 )
+from demoforge.envs.registry import task_spec
 from demoforge.envs.robosuite_tasks.kitchen import (
     BREAD_HALF,
-    POT_HEIGHT,
+    HINGE_Z,
+    PAD_HALF,
+    PAD_RADIUS,
+    PAD_Z,
+    POT_BOTTOM,
+    POT_RIM,
     SWITCH_RANGE,
     burner_top,
     pot_grip_point,
-    switch_point,
 )
 
-LIFT = 0.2  # [m] carrying height of the grip site above the table
-PUSH_DEPTH = 0.002  # [m] push the switch's end this far past its end stop
+LIFT = 0.25  # [m] carrying height of the grip site above the table
 SET_DOWN = 0.003  # [m] the pot's underside over its support at release
-GRASP_ABOVE_CENTRE = 0.004  # [m] grip site above the bread's centre
-RIM_CLEARANCE = 0.01  # [m] fingertips over the pot's rim when the bread is let go
+GRASP_ABOVE_CENTRE = 0.005  # [m] grip site above the bread's centre
+RIM_CLEARANCE = 0.01  # [m] the bread's underside over the pot's rim when it is let go
+SERVE_SHORT = 0.03  # [m] the pot set down this much short of the serving region's centre
+FIST_HALF = 0.012  # [m] the closed fingers' half-thickness along the push
+FIST_Z = 0.059  # [m] grip site over the hinge while pushing: the hand's underside (3 cm over
+# the site) clears the pad's top
+PUSH_CLEARANCE = 0.02  # [m] beside the pad's farthest point before the push
+PUSH_TO = 0.45  # [rad] the fist's aim past the middle (OSC_POSE lags behind it under load)
+PUSH_SEGMENTS = 8  # a slow push, in steps: a lever flung at its end stop bounces back
 
 
-def _push_switch(stove: Pose, side: float) -> list[Segment]:
-    """Push the raised ``side`` (+1 on, -1 off) of the switch down, with a fist."""
-    start_angle = -side * SWITCH_RANGE  # the pushed end is up before the push
-    facing = grasp_rotation(yaw_of(stove))
-    fingertips = np.array([0.0, 0.0, FINGER_BELOW_SITE])
+def _fist_at(angle: float, side: float) -> NDArray[np.float64]:
+    """Grip site (button frame) with the fist against the pad's ``side`` face, lever at ``angle``.
 
-    def at(angle: float, dz: float) -> Pose:
-        return Pose(stove.transform_points(switch_point(angle, side) + fingertips + dz), facing)
+    ``side`` +1 is the face toward the button's +y, pushed to turn the stove on. The fist
+    keeps one height, its hand just over the pad's top; it touches the face where the face
+    reaches farthest toward it, at the fingertips or at the pad's top edge.
+    """
+    cos, sin = np.cos(angle), np.sin(angle)
+    tip = FIST_Z - FINGER_BELOW_SITE  # fingertips over the hinge
+    along = [(tip - side * PAD_HALF * sin) / cos, PAD_Z - HINGE_Z + PAD_RADIUS]  # on the lever
+    reach = max(PAD_HALF * cos - side * length * sin for length in along)
+    return np.array([0.0, side * (reach + FIST_HALF), HINGE_Z + FIST_Z])
 
-    touch, pushed = at(start_angle, 0.002), at(-start_angle, -PUSH_DEPTH)
+
+def _push_switch(button: Pose, side: float) -> list[Segment]:
+    """Push the lever from its ``side`` (+1: the stove on, −1: off) over to its far end stop."""
+    start = -side * SWITCH_RANGE  # the lever leans toward the pushing side
+    # the fingers close along the push, at the yaw nearer 0 (no turn of the wrist from home)
+    facing = grasp_rotation(_nearest_grasp_yaw(yaw_of(button), 0.0))
+
+    def at(point: NDArray[np.float64]) -> Pose:
+        return Pose(button.transform_points(point), facing)
+
+    # beside the pad's farthest point: its top edge, leaning toward the push side
+    clear = _fist_at(start, side) + [0.0, side * PUSH_CLEARANCE, 0.0]
+    path = [_fist_at(a, side) for a in np.linspace(start, side * PUSH_TO, PUSH_SEGMENTS + 1)]
     return [
-        Segment(pose_target(raised(touch, APPROACH_ABOVE))),
+        Segment(pose_target(raised(at(clear), APPROACH_ABOVE))),
         Segment(None, gripper=GRIPPER_CLOSED, hold_steps=HANDLE_CLOSE_STEPS),
-        closed_to(touch),
-        closed_to(pushed),
+        closed_to(at(clear)),
+        *[closed_to(at(point)) for point in path],
         Segment(None, gripper=GRIPPER_CLOSED),
-        closed_to(raised(touch, APPROACH_ABOVE)),
+        closed_to(at(clear)),
+        closed_to(raised(at(clear), APPROACH_ABOVE)),
     ]
 
 
@@ -81,19 +113,24 @@ def _nearest_grasp_yaw(yaw: float, reference: float) -> float:
 
 def kitchen_plan(scene: Scene) -> list[Segment]:
     """The segments that solve ``scene`` of the kitchen task."""
-    stove, pot = scene.object_poses["stove"], scene.object_poses["pot"]
-    serving, bread = scene.object_poses["serving_region"], scene.object_poses["bread"]
-    table = stove.position[2]
+    poses = scene.object_poses
+    stove, pot, bread = poses["stove"], poses["pot"], poses["bread"]
+    button, serving = poses["button"], poses["serving_region"]
+    table = bread.position[2] - BREAD_HALF[2]
     grip = pot_grip_point()
-    on_burner = burner_top(stove) @ Pose.from_position([0.0, 0.0, SET_DOWN]) @ grip
-    placed = Pose(on_burner.position, grasp_rotation(yaw_of(stove)))
-    served_pot = Pose(serving.position + [0.0, 0.0, SET_DOWN], stove.rotation) @ grip
-    served = Pose(served_pot.position, placed.rotation)
+    down = Pose.from_position([0.0, 0.0, SET_DOWN - POT_BOTTOM])  # support → pot origin
+    # the pot stands turned so that its handle faces the robot: the serving region lies at
+    # the arm's reach, and a handle on the far side would stretch the arm straight
+    facing = Pose(np.zeros(3), Rotation.from_euler("z", yaw_of(stove) + np.pi / 2))
+    on_stove = burner_top(stove) @ facing @ down @ grip
+    placed = Pose(on_stove.position, grasp_rotation(yaw_of(stove) + np.pi / 2))
+    table_spot = Pose(serving.position * [1, 1, 0] + [-SERVE_SHORT, 0.0, table], facing.rotation)
+    served = Pose((table_spot @ down @ grip).position, placed.rotation)
     pot_grasp = Pose((pot @ grip).position, grasp_rotation(yaw_of(pot)))
-    bread_yaw = _nearest_grasp_yaw(yaw_of(bread), yaw_of(stove))
+    # the fingers close across the bread's narrow side (its x)
+    bread_yaw = _nearest_grasp_yaw(yaw_of(bread) - np.pi / 2, yaw_of(stove))
     bread_grasp = Pose(bread.position + [0.0, 0.0, GRASP_ABOVE_CENTRE], grasp_rotation(bread_yaw))
-    drop_dz = POT_HEIGHT + RIM_CLEARANCE + FINGER_BELOW_SITE
-    over_pot = _live_pot_target(Pose.identity(), LIFT)
+    drop_dz = POT_RIM + RIM_CLEARANCE + BREAD_HALF[2] + GRASP_ABOVE_CENTRE
     assert BREAD_HALF[2] > GRASP_ABOVE_CENTRE  # the pads hold the bread's upper half
 
     def at_lift(pose: Pose) -> Pose:
@@ -105,7 +142,7 @@ def kitchen_plan(scene: Scene) -> list[Segment]:
         return lambda obs: np.concatenate([_live_pot_target(Pose.identity(), dz)(obs)[:3], quat])
 
     return [
-        *_push_switch(stove, +1.0),
+        *_push_switch(button, +1.0),
         *grasp_from_above(
             pot_grasp,
             then=[
@@ -126,7 +163,7 @@ def kitchen_plan(scene: Scene) -> list[Segment]:
                 Segment(None, gripper=GRIPPER_CLOSED),
             ],
         ),
-        Segment(over_pot),
+        Segment(_live_pot_target(Pose.identity(), LIFT)),
         *grasp_from_above(
             lambda dz: _live_pot_target(grip, dz),
             then=[
@@ -138,7 +175,7 @@ def kitchen_plan(scene: Scene) -> list[Segment]:
             ],
         ),
         Segment(pose_target(raised(served, APPROACH_ABOVE))),
-        *_push_switch(stove, -1.0),
+        *_push_switch(button, -1.0),
     ]
 
 
@@ -146,4 +183,5 @@ def kitchen_expert(
     scene: Scene, first_obs: Observation, rng: np.random.Generator, style: HumanStyle | None = None
 ) -> ScriptedExpert:
     """A scripted kitchen expert starting from the first observation's EE orientation."""
-    return ScriptedExpert(kitchen_plan(scene), first_obs.eef_pose.as_quat(), rng, style)
+    period = task_spec(scene.task).control_period
+    return ScriptedExpert(kitchen_plan(scene), first_obs.eef_pose.as_quat(), rng, style, period)

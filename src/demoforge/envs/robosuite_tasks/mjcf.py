@@ -103,11 +103,14 @@ def cylinder(
     *,
     collide: bool = True,
     extra: str = "",
+    rotation: Rotation | None = None,
 ) -> str:
-    """A z-aligned cylinder geom centred at ``pos``."""
+    """A cylinder geom centred at ``pos``, its axis z turned by ``rotation``."""
     shape = (
         f'type="cylinder" pos="{_v(pos)}" size="{radius:.6g} {half_height:.6g}" rgba="{_v(rgba)}"'
     )
+    if rotation is not None:
+        shape += f' quat="{_v(rotation.as_quat(scalar_first=True))}"'
     return _geom(name, shape, collide, extra)
 
 
@@ -121,9 +124,23 @@ def object_attrs(density: float) -> str:
     return f'density="{density:.6g}" friction="{OBJECT_FRICTION}" condim="4"'
 
 
-def free_body(name: str, geoms: Sequence[str]) -> str:
-    """A free-floating object (its pose is set at reset); make its geoms with ``object_attrs``."""
-    return f'<body name="{name}"><freejoint name="{name}_joint"/>{"".join(geoms)}</body>'
+def free_body(name: str, geoms: Sequence[str], *, damping: float = 0.0) -> str:
+    """A free-floating object (its pose is set at reset); make its geoms with ``object_attrs``.
+
+    ``damping`` [N·s/m, N·m·s/rad] of its free joint.
+    """
+    joint = f'<freejoint name="{name}_joint"/>'
+    if damping:
+        joint = f'<joint name="{name}_joint" type="free" damping="{damping:.6g}"/>'
+    return f'<body name="{name}">{joint}{"".join(geoms)}</body>'
+
+
+def inertial(pos: Vec, mass: float, diagonal: Vec, rotation: Rotation) -> str:
+    """A body's own inertia: ``mass`` [kg] at ``pos``, ``diagonal`` [kg·m²] on axes ``rotation``."""
+    quat = _v(rotation.as_quat(scalar_first=True))
+    return (
+        f'<inertial pos="{_v(pos)}" quat="{quat}" mass="{mass:.6g}" diaginertia="{_v(diagonal)}"/>'
+    )
 
 
 def hinge(
