@@ -28,12 +28,7 @@ from demoforge.data.sources import (  # noqa: E402
     write_source_dataset,
 )
 from demoforge.envs.robosuite_tasks.coffee import Coffee  # noqa: E402
-from demoforge.envs.robosuite_tasks.kitchen import (  # noqa: E402
-    BREAD_HALF,
-    Kitchen,
-    burner_top,
-    pot_grip_point,
-)
+from demoforge.envs.robosuite_tasks.kitchen import Kitchen  # noqa: E402
 from demoforge.envs.robosuite_tasks.mug_cleanup import (  # noqa: E402
     MUG_HALF_HEIGHT,
     MugCleanup,
@@ -233,8 +228,7 @@ def _turned_stove_scene(env: Kitchen, source: Demo) -> Pose:
     poses = source.scene.object_poses
     stove = poses["stove"]
     turned = Pose(stove.position + [-0.02, 0.02, 0.0], Rotation.from_euler("z", STOVE_TURN))
-    bread = poses["bread"] @ Pose.from_position([0.0, 0.0, -BREAD_HALF[2]])  # its base
-    env.reset_to(env.make_scene(turned, poses["serving_region"], poses["pot"], bread))
+    env.reset_to(env.make_scene({**poses, "stove": turned}))
     return turned
 
 
@@ -243,25 +237,31 @@ def _pot_on_burner_step(source: Demo) -> int:
     return _event_steps(source, FrameReason.GRIPPER_OPENS)[1]
 
 
+def _moved_with_the_stove(source: Demo, turned: Pose, t: int) -> Pose:
+    """The source's hand at step ``t``, moved as the stove was."""
+    change = turned @ source.scene.object_poses["stove"].inv()
+    return change @ Pose.from_pos_quat(source.eef_poses[t])
+
+
 def test_a_turned_stove_gets_the_pot_turned_with_it(kitchen: Kitchen, kitchen_source: Demo) -> None:
     turned = _turned_stove_scene(kitchen, kitchen_source)
     demo = _heuristic_rollout(kitchen, kitchen_source)
     placed = _pot_on_burner_step(kitchen_source)
     assert abs(_yaw_change(demo, kitchen_source, placed, placed) - STOVE_TURN) < np.radians(3)
-    handle = (burner_top(turned) @ pot_grip_point()).position
-    assert np.linalg.norm(demo.eef_poses[placed, :2] - handle[:2]) < 0.01
-    last = len(kitchen_source) - 1  # the switch pushed off: the hand faces the turned stove
-    assert abs(_yaw_change(demo, kitchen_source, last, last) - STOVE_TURN) < np.radians(3)
+    hand = _moved_with_the_stove(kitchen_source, turned, placed).position
+    assert np.linalg.norm(demo.eef_poses[placed, :2] - hand[:2]) < 0.01
+    last = len(kitchen_source) - 1  # the switch pushed off: the button did not turn
+    assert abs(_yaw_change(demo, kitchen_source, last, last)) < np.radians(3)
 
 
-def test_mimicgen_serves_from_a_turned_stove(kitchen: Kitchen, kitchen_source: Demo) -> None:
-    _turned_stove_scene(kitchen, kitchen_source)
+def test_mimicgen_sets_the_pot_on_a_turned_stove(kitchen: Kitchen, kitchen_source: Demo) -> None:
+    turned = _turned_stove_scene(kitchen, kitchen_source)
     actions = _mimicgen_rollout(kitchen, kitchen_source)
-    switch_off = (
-        Rotation.from_quat(actions[-1, 3:7])
-        * Rotation.from_quat(kitchen_source.actions[-1, 3:7]).inv()
-    )
-    assert abs(switch_off.as_rotvec()[2] - STOVE_TURN) < 1e-6
+    hand = _moved_with_the_stove(kitchen_source, turned, _pot_on_burner_step(kitchen_source))
+    nearest = int(np.argmin(np.linalg.norm(actions[:, :3] - hand.position, axis=1)))
+    assert np.linalg.norm(actions[nearest, :3] - hand.position) < 0.01
+    turn = Rotation.from_quat(actions[nearest, 3:7]) * hand.rotation.inv()
+    assert turn.magnitude() < np.radians(1)
 
 
 @pytest.mark.slow
