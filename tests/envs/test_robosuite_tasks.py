@@ -188,54 +188,82 @@ def mug_cleanup() -> Iterator[TaskEnv]:
     env.close()
 
 
-def test_mug_cleanup_d1_turns_the_mug_by_more_than_45_degrees_each_way() -> None:
-    from demoforge.envs.robosuite_tasks.mug_cleanup import MugCleanupD1
+def test_mug_cleanup_scenes_are_mimicgens() -> None:
+    from demoforge.envs.robosuite_tasks.mug_cleanup import MugCleanup, MugCleanupD1
 
-    env = MugCleanupD1(render_on_reset=False)
-    try:
-        rng = np.random.default_rng(0)
-        yaws = [
-            env.sample_scene(rng, None).object_poses["mug"].rotation.as_euler("xyz")[2]
-            for _ in range(200)
-        ]
-    finally:
-        env.close()
-    assert min(yaws) < -np.radians(45) and max(yaws) > np.radians(45)
+    rng = np.random.default_rng(0)
+    for task, cabinet_box, mug_box in (
+        (MugCleanup, ((0.0, 0.0), (0.3, 0.3)), ((-0.15, 0.15), (-0.25, -0.1))),
+        (MugCleanupD1, ((-0.15, 0.05), (0.25, 0.35)), ((-0.25, 0.15), (-0.3, -0.15))),
+    ):
+        env = task(render_on_reset=False)
+        try:
+            scenes = [env.sample_scene(rng, None).object_poses for _ in range(200)]
+        finally:
+            env.close()
+        for name, box in (("cabinet", cabinet_box), ("mug", mug_box)):
+            xy = np.array([s[name].position[:2] for s in scenes])
+            assert np.all(xy >= np.array(box)[:, 0] - 1e-9) and np.all(
+                xy <= np.array(box)[:, 1] + 1e-9
+            )
+        yaws = np.sort([s["mug"].rotation.as_euler("xyz")[2] for s in scenes])
+        assert np.max(np.diff(yaws)) < np.radians(20) and np.ptp(yaws) > np.radians(340), "any yaw"
 
 
-def test_mug_cleanup_success_needs_the_mug_upright_in_the_closed_drawer(
-    mug_cleanup: TaskEnv,
-) -> None:
-    from demoforge.envs.robosuite_tasks.mug_cleanup import INNER, TRAVEL, open_drawer_floor
+def _place_mug(env: TaskEnv, tilt_deg: float, *, drawer: float = 0.0, settle: int = 0) -> None:
+    """Reset ``env`` (seed 0) with the mug's bottom on the middle of the drawer's bottom, tipped
+    by ``tilt_deg`` about its x axis, the drawer out by ``drawer`` [m]; step ``settle`` times.
+    The bottom sinks 0.2 mm into the drawer's, as a resting mug's does."""
+    from demoforge.envs.robosuite_tasks.mug_cleanup import (
+        MUG_BOTTOM,
+        drawer_cavity,
+        drawer_in_cabinet,
+    )
 
-    env = mug_cleanup
     obs = env.reset(0)
-    cabinet, drawer = obs.object_poses["cabinet"], obs.object_poses["drawer"]
-    on_table = env.scene.object_poses["mug"] @ Pose.from_position([0, 0, -0.035])
-    in_drawer = drawer @ Pose.from_position([0.01, -0.01, 0])
-    env.reset_to(env.make_scene(cabinet, in_drawer))  # type: ignore[attr-defined]
-    assert env.is_success()
-    tipped = in_drawer @ Pose(np.zeros(3), Rotation.from_euler("x", 30, degrees=True))
-    env.reset_to(env.make_scene(cabinet, tipped))  # type: ignore[attr-defined]
-    assert env.success_report() == {
-        "mug_in_drawer": True,
-        "mug_upright": False,
-        "drawer_closed": True,
-    }
-    outside = drawer @ Pose.from_position([0.0, INNER[1] + 0.06, 0])
-    for mug in (on_table, outside, in_drawer @ Pose.from_position([0, 0, 0.1])):
-        env.reset_to(env.make_scene(cabinet, mug))  # type: ignore[attr-defined]
-        assert env.success_report()["mug_in_drawer"] is False
-    env.reset_to(env.make_scene(cabinet, on_table))  # type: ignore[attr-defined]
-    env.set_joint_position("drawer_slide", TRAVEL)  # type: ignore[attr-defined]
-    opened = open_drawer_floor(cabinet) @ Pose.from_position([0, 0, 0.035])
-    env.set_free_pose("mug", opened)  # type: ignore[attr-defined]
+    cabinet = obs.object_poses["cabinet"]
+    tipped = Pose(np.zeros(3), Rotation.from_euler("x", tilt_deg, degrees=True))
+    floor = drawer_cavity() @ Pose.from_position([0, 0, -0.0002])
+    bottom = cabinet @ drawer_in_cabinet(drawer) @ floor @ tipped
+    env.set_joint_position("drawer_slide", -drawer)  # type: ignore[attr-defined]
+    env.set_free_pose("mug", bottom @ Pose.from_position([0, 0, -MUG_BOTTOM]))  # type: ignore[attr-defined]
     env.sim.forward()  # type: ignore[attr-defined]
-    assert env.success_report() == {
+    hold = np.concatenate([obs.eef_pose.position, obs.eef_pose.as_quat(), [-1.0]])
+    for _ in range(settle):
+        env.step(hold)
+
+
+def test_an_upright_mug_in_the_closed_drawer_succeeds(mug_cleanup: TaskEnv) -> None:
+    _place_mug(mug_cleanup, 0.0, settle=20)
+    assert mug_cleanup.success_report() == {
         "mug_in_drawer": True,
         "mug_upright": True,
-        "drawer_closed": False,
-    }
+        "drawer_closed": True,
+    }, "a mug set down upright stays upright, touching the drawer's bottom"
+    # MimicGen's upright test, 1 - cos(tilt) < 1e-3, is a tilt under 2.56 degrees
+    for tilt, upright in ((2.4, True), (2.7, False), (5.0, False)):
+        _place_mug(mug_cleanup, tilt)
+        report = mug_cleanup.success_report()
+        assert report == {"mug_in_drawer": True, "mug_upright": upright, "drawer_closed": True}
+
+
+def test_a_mug_in_the_open_drawer_or_off_its_bottom_fails(mug_cleanup: TaskEnv) -> None:
+    from demoforge.envs.robosuite_tasks.mug_cleanup import DRAWER_TRAVEL
+
+    for out, closed in ((DRAWER_TRAVEL, False), (0.015, False), (0.005, True)):
+        _place_mug(mug_cleanup, 0.0, drawer=out)
+        report = mug_cleanup.success_report()
+        assert report == {"mug_in_drawer": True, "mug_upright": True, "drawer_closed": closed}
+    obs = mug_cleanup.reset(0)
+    lifted = obs.object_poses["mug"] @ Pose.from_position([0, 0, 0.002])
+    mug_cleanup.set_free_pose("mug", lifted)  # type: ignore[attr-defined]
+    mug_cleanup.sim.forward()  # type: ignore[attr-defined]
+    assert mug_cleanup.success_report()["mug_in_drawer"] is False, "on the table"
+    _place_mug(mug_cleanup, 0.0)
+    raised = mug_cleanup.object_poses()["mug"] @ Pose.from_position([0, 0, 0.01])  # type: ignore[attr-defined]
+    mug_cleanup.set_free_pose("mug", raised)  # type: ignore[attr-defined]
+    mug_cleanup.sim.forward()  # type: ignore[attr-defined]
+    assert mug_cleanup.success_report()["mug_in_drawer"] is False, "1 cm above the bottom"
 
 
 @pytest.fixture(scope="module")

@@ -27,13 +27,11 @@ from demoforge.data.sources import (  # noqa: E402
     replay_demo,
     write_source_dataset,
 )
+from demoforge.envs.experts.mug_cleanup import MUG_GRIP  # noqa: E402
+from demoforge.envs.experts.poses import HANDLE_CLOSE_STEPS  # noqa: E402
 from demoforge.envs.robosuite_tasks.coffee import Coffee  # noqa: E402
 from demoforge.envs.robosuite_tasks.kitchen import Kitchen  # noqa: E402
-from demoforge.envs.robosuite_tasks.mug_cleanup import (  # noqa: E402
-    MUG_HALF_HEIGHT,
-    MugCleanup,
-    mug_grip_point,
-)
+from demoforge.envs.robosuite_tasks.mug_cleanup import MUG_BOTTOM, MugCleanup  # noqa: E402
 from demoforge.envs.robosuite_tasks.world import SuiteTask  # noqa: E402
 from demoforge.envs.rollout import execute_actions  # noqa: E402
 from demoforge.generate.config import GenerateConfig  # noqa: E402
@@ -170,7 +168,7 @@ def _turned_mug_scene(env: MugCleanup, source: Demo) -> Pose:
     turned = Pose(
         mug.position + [0.02, 0.02, 0.0], Rotation.from_euler("z", MUG_TURN) * mug.rotation
     )
-    base = turned @ Pose.from_position([0.0, 0.0, -MUG_HALF_HEIGHT])
+    base = turned @ Pose.from_position([0.0, 0.0, MUG_BOTTOM])
     env.reset_to(env.make_scene(source.scene.object_poses["cabinet"], base))
     return turned
 
@@ -191,8 +189,11 @@ def test_a_turned_mug_is_grasped_by_its_turned_handle(
     demo = _heuristic_rollout(mug_cleanup, mug_source)
     grasp = _mug_grasp_step(mug_source)
     assert abs(_yaw_change(demo, mug_source, grasp, grasp) - MUG_TURN) < np.radians(3)
-    handle = (turned @ mug_grip_point()).position
-    assert np.linalg.norm(demo.eef_poses[grasp, :3] - handle) < 0.01
+    handle = turned.transform_points(MUG_GRIP)
+    assert np.linalg.norm(demo.actions[grasp, :3] - handle) < 0.01, "it closes there"
+    # the hand arrives while the fingers close (the warped approach is quicker than the source's)
+    shut = grasp + HANDLE_CLOSE_STEPS // 2
+    assert np.linalg.norm(demo.eef_poses[shut, :3] - handle) < 0.01
 
 
 def test_mimicgen_grasps_the_turned_mug_by_its_turned_handle(
@@ -200,7 +201,7 @@ def test_mimicgen_grasps_the_turned_mug_by_its_turned_handle(
 ) -> None:
     turned = _turned_mug_scene(mug_cleanup, mug_source)
     actions = _mimicgen_rollout(mug_cleanup, mug_source)
-    handle = (turned @ mug_grip_point()).position
+    handle = turned.transform_points(MUG_GRIP)
     at_handle = int(np.argmin(np.linalg.norm(actions[:, :3] - handle, axis=1)))
     assert np.linalg.norm(actions[at_handle, :3] - handle) < 0.01
     grasp = _mug_grasp_step(mug_source)

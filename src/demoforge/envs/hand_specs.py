@@ -43,11 +43,12 @@ def _coffee() -> ExpertSpec:
 
 
 def _mug_cleanup() -> ExpertSpec:
-    # MimicGen's MugCleanup: open the drawer (drawer frame), grasp the mug (mug frame), then
-    # place it and close the drawer. Objects are read in the new scene's first observation,
-    # where the drawer is still closed: what happens with it open follows the cabinet.
+    # MimicGen's MugCleanup (its MG_MugCleanup and scripts/generate_core_configs.py): open the
+    # drawer, grasp the mug (mug frame), then place it and close the drawer, the first and the
+    # last relative to MimicGen's "drawer" object, the drawer's fixed root body: our cabinet.
+    # Offsets (10, 20) both, as MimicGen's.
     phases = (
-        Mark(Event.OPEN, "drawer", 1, MIMICGEN_OFFSET),
+        Mark(Event.OPEN, "cabinet", 1, MIMICGEN_OFFSET),
         Mark(Event.CLOSE, "mug", 2, MIMICGEN_OFFSET),
         Mark(Event.END, "cabinet"),
     )

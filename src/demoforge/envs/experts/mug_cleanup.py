@@ -1,13 +1,18 @@
 """The mug-cleanup expert: pull the drawer out, carry the mug in by its handle, push it shut.
 
-Drawer poses are planned in the cabinet's frame and mug poses in the mug's, each with its
-yaw, so the same script solves ``d0`` and ``d1``. The mug is held by its handle, so the
-gripper turns with the mug and the mug keeps that yaw all the way into the drawer.
+Drawer poses are planned in the cabinet's frame, so the same script solves ``d0`` and ``d1``.
+The drawer is pulled and pushed by its handle's bar, the fingers closed across it. The mug is
+held by its handle's outer bar, the fingers closing across the handle, so the hand turns with
+the mug's yaw to pick it up; on the way to the drawer it turns the mug until the fingers close
+along the cabinet's x: the Panda's hand, 20 cm along that axis and 3 cm over the grip site, then
+clears the drawer's sides, where along the drawer it would meet its front or the cabinet's top.
+The mug goes down with its extent (wall to handle) centred in the drawer.
 """
 
 from __future__ import annotations
 
 import numpy as np
+from scipy.spatial.transform import Rotation
 
 from demoforge.core import Observation, Pose, Scene
 from demoforge.core.demo import GRIPPER_CLOSED
@@ -21,58 +26,85 @@ from demoforge.envs.experts.poses import (
     raised,
     yaw_of,
 )
+from demoforge.envs.registry import task_spec
 from demoforge.envs.robosuite_tasks.mug_cleanup import (
-    MUG_HALF_HEIGHT,
-    TRAVEL,
-    drawer_handle_grip,
-    mug_grip_point,
-    open_drawer_floor,
+    DRAWER_TRAVEL,
+    MUG_BOTTOM,
+    MUG_HANDLE_Y,
+    drawer_cavity,
+    drawer_in_cabinet,
+    handle_grip,
+    mug_extent_centre,
 )
 
-LIFT = 0.2  # [m] carrying height of the grip site above the table
-DROP = 0.006  # [m] the mug's base over the drawer floor at release
-PULL_SHORT = 0.004  # [m] stop the pull this short of the drawer's end stop
-PUSH_PAST = 0.008  # [m] push this far past the closed position (the end stop holds it)
+BAR_GRIP_BELOW = 0.004  # [m] grip site under the handle bar's middle: the pads' centres on it
+MUG_GRIP = np.array([0.0, sum(MUG_HANDLE_Y) / 2, 0.012])  # [m] on the handle's outer bar
+CARRY = 0.2  # [m] grip site over the table while the mug is carried
+RELEASE_ABOVE = 0.002  # [m] the mug's bottom over the drawer's when it is let go
+PULL_SHORT = 0.003  # [m] stop the pull this short of the drawer's end stop
+PUSH_PAST = 0.006  # [m] push this far past the closed position (the end stop holds it)
+
+
+HAND_YAWS = np.pi / 2 + 0.3  # [rad] the hand's yaw stays within ± this (the Panda's wrist turns
+# ±2.9 rad about its home, π/4 from the start pose's yaw)
+
+
+def half_turn_yaw(yaw: float) -> float:
+    """``yaw`` [rad] in (−π/2, π/2]: the same finger axis (the hand is symmetric)."""
+    return float(-((np.pi / 2 - yaw) % np.pi) + np.pi / 2)
+
+
+def nearest_yaw(yaw: float, to: float) -> float:
+    """The yaw [rad] of ``yaw``'s finger axis (``yaw`` + kπ) nearest ``to``, within ±HAND_YAWS."""
+    turns = yaw + np.pi * np.arange(-3, 4)
+    turns = turns[np.abs(turns) <= HAND_YAWS]
+    return float(turns[np.argmin(np.abs(turns - to))])
 
 
 def mug_cleanup_plan(scene: Scene) -> list[Segment]:
     """The segments that solve ``scene`` of the mug-cleanup task."""
     cabinet, mug = scene.object_poses["cabinet"], scene.object_poses["mug"]
-    facing = grasp_rotation(yaw_of(cabinet))
-    handle = drawer_handle_grip().position
+    facing = grasp_rotation(yaw_of(cabinet))  # the fingers close along the cabinet's y
+    bar = handle_grip().position - [0.0, 0.0, BAR_GRIP_BELOW]
 
-    def at_handle(out: float) -> Pose:
-        return Pose(cabinet.transform_points(handle + [-out, 0.0, 0.0]), facing)
+    def at_bar(out: float) -> Pose:
+        return Pose(cabinet.transform_points(drawer_in_cabinet(out).transform_points(bar)), facing)
 
-    mug_rotation = grasp_rotation(yaw_of(mug))
-    grip = mug.transform_points(mug_grip_point().position)
-    offset = grip - mug.position  # the grip point from the mug's centre, world frame
-    table = cabinet.position[2]
-    lifted = Pose(np.array([grip[0], grip[1], table + LIFT]), mug_rotation)
-    floor = open_drawer_floor(cabinet).position
-    release = floor + offset + [0.0, 0.0, MUG_HALF_HEIGHT + DROP]
-    over_drawer = Pose(np.array([release[0], release[1], table + LIFT]), mug_rotation)
-    opened = at_handle(TRAVEL - PULL_SHORT)
+    # the fingers close along the mug's x to pick it up, along the cabinet's x to put it down
+    pick_yaw = half_turn_yaw(yaw_of(mug) - np.pi / 2)
+    drop_yaw = nearest_yaw(yaw_of(cabinet) - np.pi / 2, pick_yaw)  # the least turn
+    mug_yaw = yaw_of(mug) + drop_yaw - pick_yaw  # the mug's yaw once turned
+    grip = mug.transform_points(MUG_GRIP)
+    pick = grasp_rotation(pick_yaw)
+    # where the grip goes so that the turned mug's extent is centred in the open drawer
+    cavity = (cabinet @ drawer_in_cabinet(DRAWER_TRAVEL) @ drawer_cavity()).position
+    turn = Rotation.from_euler("z", mug_yaw)
+    release = cavity + turn.apply(MUG_GRIP - mug_extent_centre().position)
+    release[2] = cavity[2] + MUG_GRIP[2] - MUG_BOTTOM + RELEASE_ABOVE
+    drop = grasp_rotation(drop_yaw)
+    over_drawer = Pose(np.array([release[0], release[1], cabinet.position[2] + CARRY]), drop)
+    lifted = Pose(np.array([grip[0], grip[1], cabinet.position[2] + CARRY]), pick)
+    opened = at_bar(DRAWER_TRAVEL - PULL_SHORT)
     return [
         *grasp_from_above(
-            at_handle(0.0), then=[closed_to(opened), Segment(None, gripper=GRIPPER_CLOSED)]
+            at_bar(0.0), then=[closed_to(opened), Segment(None, gripper=GRIPPER_CLOSED)]
         ),
         Segment(pose_target(raised(opened, APPROACH_ABOVE))),
         *grasp_from_above(
-            Pose(grip, mug_rotation),
+            Pose(grip, pick),
             then=[
                 closed_to(lifted),
                 closed_to(over_drawer),
                 Segment(None, gripper=GRIPPER_CLOSED),  # let the mug stop swinging
-                closed_to(Pose(release, mug_rotation)),
+                closed_to(Pose(release, drop)),
                 Segment(None, gripper=GRIPPER_CLOSED),
             ],
         ),
         Segment(pose_target(over_drawer)),
         *grasp_from_above(
-            opened, then=[closed_to(at_handle(-PUSH_PAST)), Segment(None, gripper=GRIPPER_CLOSED)]
+            opened, then=[closed_to(at_bar(-PUSH_PAST)), Segment(None, gripper=GRIPPER_CLOSED)]
         ),
-        Segment(pose_target(raised(at_handle(0.0), APPROACH_ABOVE))),
+        Segment(pose_target(raised(at_bar(0.0), APPROACH_ABOVE))),
     ]
 
 
@@ -80,4 +112,5 @@ def mug_cleanup_expert(
     scene: Scene, first_obs: Observation, rng: np.random.Generator, style: HumanStyle | None = None
 ) -> ScriptedExpert:
     """A scripted mug-cleanup expert starting from the first observation's EE orientation."""
-    return ScriptedExpert(mug_cleanup_plan(scene), first_obs.eef_pose.as_quat(), rng, style)
+    period = task_spec(scene.task).control_period
+    return ScriptedExpert(mug_cleanup_plan(scene), first_obs.eef_pose.as_quat(), rng, style, period)
