@@ -22,7 +22,7 @@ from demoforge.core.demo import GRIPPER_OPEN
 
 Target = Callable[[Observation], NDArray[np.float64]]
 CONTROL_DT = 0.04  # [s] one control step of the block tasks (a task's spec says its own)
-TURN_SPEED = 1.2  # [rad/s] the slowest a segment may turn the gripper
+TURN_SPEED = 1.2  # [rad/s] the fastest a segment turns the gripper on average (its default)
 
 
 @dataclass(frozen=True)
@@ -49,12 +49,14 @@ class Segment:
     """Move toward ``target(obs)`` with the gripper commanded to ``gripper``.
 
     ``target=None`` holds the current goal for a pause of ``hold_steps`` (drawn from the
-    style's pause range when ``None``).
+    style's pause range when ``None``). ``turn_speed`` [rad/s]: the segment turns the gripper
+    no faster than this on average (:data:`TURN_SPEED` when ``None``).
     """
 
     target: Target | None
     gripper: float = GRIPPER_OPEN
     hold_steps: int | None = None
+    turn_speed: float | None = None
 
 
 def min_jerk(s: NDArray[np.float64] | float) -> NDArray[np.float64]:
@@ -125,7 +127,8 @@ class ScriptedExpert:
             turn = 0.0
             if len(target) == 7:
                 turn = (Rotation.from_quat(target[3:7]) * self._start_rotation.inv()).magnitude()
-            duration = max(distance / speed, turn / TURN_SPEED)
+            turn_speed = TURN_SPEED if seg.turn_speed is None else seg.turn_speed
+            duration = max(distance / speed, turn / turn_speed)
             self._steps = max(3, int(np.ceil(duration / self.control_dt)))
         self._warp = self.rng.uniform(-self.style.time_warp, self.style.time_warp)
         self._wobble = self.rng.normal(0.0, self.style.noise, size=3)

@@ -7,15 +7,21 @@ the mug's yaw to pick it up; on the way to the drawer it turns the mug until the
 along the cabinet's x: the Panda's hand, 20 cm along that axis and 3 cm over the grip site, then
 clears the drawer's sides, where along the drawer it would meet its front or the cabinet's top.
 The mug goes down with its extent (wall to handle) centred in the drawer.
+
+The hand turns between these yaws slowly and over the end of the move further from the robot,
+never on the way: OSC_POSE lags a quick turn by tenths of a radian, and near the robot's base
+(where the wrist is close to its singularity) a turn on the move swings joint 5 round until
+joint 6 meets its limit, the hand centimetres off its goal.
 """
 
 from __future__ import annotations
 
 import numpy as np
+from numpy.typing import NDArray
 from scipy.spatial.transform import Rotation
 
 from demoforge.core import Observation, Pose, Scene
-from demoforge.core.demo import GRIPPER_CLOSED
+from demoforge.core.demo import GRIPPER_CLOSED, GRIPPER_OPEN
 from demoforge.envs.experts.motion import HumanStyle, ScriptedExpert, Segment
 from demoforge.envs.experts.poses import (
     APPROACH_ABOVE,
@@ -45,6 +51,10 @@ PULL_SHORT = 0.003  # [m] stop the pull this short of the drawer's end stop
 PUSH_PAST = 0.006  # [m] push this far past the closed position (the end stop holds it)
 
 
+TURN_X = 0.05  # [m] the least world x where the hand turns (see turn_station)
+TURN_SPEED = 0.6  # [rad/s] the hand's turns, on average: faster, OSC_POSE lags them by tenths
+# of a radian and pulls the hand centimetres off its goal, the wrist swinging round
+
 HAND_YAWS = np.pi / 2 + 0.3  # [rad] the hand's yaw stays within ± this (the Panda's wrist turns
 # ±2.9 rad about its home, π/4 from the start pose's yaw)
 
@@ -59,6 +69,30 @@ def nearest_yaw(yaw: float, to: float) -> float:
     turns = yaw + np.pi * np.arange(-3, 4)
     turns = turns[np.abs(turns) <= HAND_YAWS]
     return float(turns[np.argmin(np.abs(turns - to))])
+
+
+def turn_station(a: Pose, b: Pose) -> NDArray[np.float64]:
+    """Where the hand turns from ``a``'s yaw to ``b``'s: over the end further from the robot.
+
+    Near the robot's base the Panda's wrist is close to its singularity (joints 5 and 7 in
+    line: the hand's home already is), and a large turn there swings joint 5 round until
+    joint 6 meets its limit; translations there are fine. So the hand turns over the end of the
+    move further out in x, at least at :data:`TURN_X`, at the higher end's height.
+    """
+    far = a if a.position[0] >= b.position[0] else b
+    return np.array(
+        [max(far.position[0], TURN_X), far.position[1], max(a.position[2], b.position[2])]
+    )
+
+
+def turn_then_move(a: Pose, b: Pose, gripper: float = GRIPPER_OPEN) -> list[Segment]:
+    """From ``a`` to ``b``, the hand turning only at :func:`turn_station`."""
+    station = turn_station(a, b)
+    return [
+        Segment(pose_target(Pose(station, a.rotation)), gripper=gripper),
+        Segment(pose_target(Pose(station, b.rotation)), gripper=gripper, turn_speed=TURN_SPEED),
+        Segment(pose_target(b), gripper=gripper),
+    ]
 
 
 def mug_cleanup_plan(scene: Scene) -> list[Segment]:
@@ -85,22 +119,26 @@ def mug_cleanup_plan(scene: Scene) -> list[Segment]:
     over_drawer = Pose(np.array([release[0], release[1], cabinet.position[2] + CARRY]), drop)
     lifted = Pose(np.array([grip[0], grip[1], cabinet.position[2] + CARRY]), pick)
     opened = at_bar(DRAWER_TRAVEL - PULL_SHORT)
+    above_opened = raised(opened, APPROACH_ABOVE)
+    above_grip = Pose(grip + [0.0, 0.0, APPROACH_ABOVE], pick)
     return [
         *grasp_from_above(
             at_bar(0.0), then=[closed_to(opened), Segment(None, gripper=GRIPPER_CLOSED)]
         ),
-        Segment(pose_target(raised(opened, APPROACH_ABOVE))),
+        Segment(pose_target(above_opened)),
+        *turn_then_move(above_opened, above_grip),
         *grasp_from_above(
             Pose(grip, pick),
             then=[
                 closed_to(lifted),
-                closed_to(over_drawer),
+                *turn_then_move(lifted, over_drawer, GRIPPER_CLOSED),
                 Segment(None, gripper=GRIPPER_CLOSED),  # let the mug stop swinging
                 closed_to(Pose(release, drop)),
                 Segment(None, gripper=GRIPPER_CLOSED),
             ],
         ),
         Segment(pose_target(over_drawer)),
+        *turn_then_move(over_drawer, above_opened),
         *grasp_from_above(
             opened, then=[closed_to(at_bar(-PUSH_PAST)), Segment(None, gripper=GRIPPER_CLOSED)]
         ),
