@@ -3,12 +3,13 @@
 The switch is a lever pushed sideways with a fist: the closed fingers come down beside its
 pad and push it over to the far end of its travel (on toward world +y, off back), slowly: a
 lever flung at its end stop bounces back. The pot is carried by the handle on its +y side
-and set on the stove turned a quarter turn from it, that handle toward the robot; it keeps
-that yaw to the serving region, where it is set down short of the region's centre on the
-robot's side (within MimicGen's ±5 cm: the centre lies at the arm's reach). The bread is held across
-its narrow side and dropped into the pot; the bread drop and the second pot grasp read the
-pot's live pose, as a person looks where the pot actually landed. Stove and button poses come
-from the scene, so the same script solves ``d0`` and ``d1``.
+and set on the stove turned a quarter turn from it, that handle toward the robot (turned
+where it was lifted, then carried); it keeps that yaw to the serving region, where it is set
+down short of the region's centre on the robot's side (within MimicGen's ±5 cm: the centre
+lies at the arm's reach). The bread is held across whichever of its sides the hand turns
+least to from the pot on the stove, and dropped into the pot; the bread drop and the second
+pot grasp read the pot's live pose, as a person looks where the pot actually landed. Stove
+and button poses come from the scene, so the same script solves ``d0`` and ``d1``.
 """
 
 from __future__ import annotations
@@ -117,18 +118,25 @@ def kitchen_plan(scene: Scene) -> list[Segment]:
     stove, pot, bread = poses["stove"], poses["pot"], poses["bread"]
     button, serving = poses["button"], poses["serving_region"]
     table = bread.position[2] - BREAD_HALF[2]
-    grip = pot_grip_point()
     down = Pose.from_position([0.0, 0.0, SET_DOWN - POT_BOTTOM])  # support → pot origin
     # the pot stands turned so that its handle faces the robot: the serving region lies at
     # the arm's reach, and a handle on the far side would stretch the arm straight
-    facing = Pose(np.zeros(3), Rotation.from_euler("z", yaw_of(stove) + np.pi / 2))
+    grip = pot_grip_point()
+    turned = yaw_of(stove) + np.pi / 2  # the pot's yaw on the stove
+    facing = Pose(np.zeros(3), Rotation.from_euler("z", turned))
     on_stove = burner_top(stove) @ facing @ down @ grip
-    placed = Pose(on_stove.position, grasp_rotation(yaw_of(stove) + np.pi / 2))
+    placed = Pose(on_stove.position, grasp_rotation(turned))
     table_spot = Pose(serving.position * [1, 1, 0] + [-SERVE_SHORT, 0.0, table], facing.rotation)
     served = Pose((table_spot @ down @ grip).position, placed.rotation)
     pot_grasp = Pose((pot @ grip).position, grasp_rotation(yaw_of(pot)))
-    # the fingers close across the bread's narrow side (its x)
-    bread_yaw = _nearest_grasp_yaw(yaw_of(bread) - np.pi / 2, yaw_of(stove))
+    # the fingers close across the bread's narrow side (its x) or its wide one (its y),
+    # whichever the hand, where it left the pot, turns less to: a large turn of the wrist
+    # with the hand low near the robot flips the arm's wrist into its joint limits (and a
+    # copy warped to a turned stove turns more)
+    bread_yaw = min(
+        (_nearest_grasp_yaw(yaw_of(bread) + turn, turned) for turn in (0.0, -np.pi / 2)),
+        key=lambda yaw: abs(yaw - turned),
+    )
     bread_grasp = Pose(bread.position + [0.0, 0.0, GRASP_ABOVE_CENTRE], grasp_rotation(bread_yaw))
     drop_dz = POT_RIM + RIM_CLEARANCE + BREAD_HALF[2] + GRASP_ABOVE_CENTRE
     assert BREAD_HALF[2] > GRASP_ABOVE_CENTRE  # the pads hold the bread's upper half
@@ -147,6 +155,9 @@ def kitchen_plan(scene: Scene) -> list[Segment]:
             pot_grasp,
             then=[
                 closed_to(at_lift(pot_grasp)),
+                # turned where it was lifted, then carried: turning on the way, near the
+                # robot, swings the wrist through its singularity (up to 120° in d1)
+                closed_to(Pose(at_lift(pot_grasp).position, placed.rotation)),
                 closed_to(at_lift(placed)),
                 Segment(None, gripper=GRIPPER_CLOSED),  # let the pot stop swinging
                 closed_to(placed),
