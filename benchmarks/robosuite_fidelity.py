@@ -6,8 +6,8 @@ MimicGen's values are facts read by hand from NVlabs/mimicgen (each row names it
 commit is in the table's header) and written here; ours are read from the compiled MuJoCo
 model of the task (sizes, joints, masses) or from the task's constants (ranges, checks), so
 the table follows the code. A row matches when the numbers agree to 0.01 % (the model's XML
-keeps 6 digits); one that does not says why. Needs the ``robosuite`` extra. Coffee and
-mug-cleanup, for now.
+keeps 6 digits); one that does not says why. Needs the ``robosuite`` extra. Coffee,
+mug-cleanup and kitchen.
 """
 
 from __future__ import annotations
@@ -25,7 +25,7 @@ from provenance import commit_and_date, write_table
 
 from demoforge.envs import make_env, task_spec
 from demoforge.envs.experts.poses import yaw_of
-from demoforge.envs.robosuite_tasks import coffee, mug_cleanup, world
+from demoforge.envs.robosuite_tasks import coffee, kitchen, mug_cleanup, world
 
 # NVlabs/mimicgen at the commits read (main, 2024); the lid and drip-plate XMLs only survive
 # under the package's earlier name, mimicgen_envs/.
@@ -33,7 +33,12 @@ MIMICGEN = (
     "NVlabs/mimicgen (coffee.py bcc9261, composite_body/*.py ea09885, mimicgen_envs 0386e2e; "
     "mug_cleanup.py 9d2a459, shapenet_core/mugs bcc9261 and ea09885); drawer.xml from the forks "
     "helenlu66/mimicgen 26c1ea1 (its slide range) and mingxi-jia/mimicgen 1069e7f, alike but "
-    "for the range (−1, 1) and the handle's names (NVlabs' own copy was not in the index read)"
+    "for the range (−1, 1) and the handle's names (NVlabs' own copy was not in the index read); "
+    "kitchen.py ea09885, serving_region.xml ea09885, exps/templates/robosuite/kitchen.json "
+    "14fc947; the kitchen's stove, pot and environment from ARISE-Initiative/robosuite-task-zoo "
+    "(models/kitchen ae49852, environments/manipulation/kitchen.py 74eab7f), its button from "
+    "ARISE-Initiative/robosuite 7b7be22 (the task zoo's own button.xml was not in the index "
+    "read)"
 )
 ENV = "envs/robosuite/coffee.py"
 MACHINE = "models/robosuite/objects/composite_body/coffee_machine.py"
@@ -590,6 +595,306 @@ MUG_CLEANUP: list[Row] = [
 ]
 
 
+KITCHEN_ENV = "envs/robosuite/kitchen.py"
+ZOO = "robosuite-task-zoo: robosuite_task_zoo/"
+ZOO_ENV = f"{ZOO}environments/manipulation/kitchen.py"
+STOVE_XML = f"{ZOO}models/kitchen/stove.xml"
+POT_PY = f"{ZOO}models/kitchen/pot_object.py"
+BUTTON_XML = "robosuite: robosuite/models/assets/objects/button.xml"
+SERVING_XML = "models/robosuite/assets/objects/serving_region.xml"
+KITCHEN_JSON = "exps/templates/robosuite/kitchen.json"
+# the button XML's pad: a cylinder turned by the quaternion (w, x, y, z) 0 0 0.701072 0.713091,
+# a half turn about an axis between y and z: its own axis lands 0.97° off y, toward z
+_PAD_AXIS = np.array([0.0, 0.701072, 0.713091]) / np.hypot(0.701072, 0.713091)
+PAD_TILT = float(np.degrees(np.arcsin(2 * _PAD_AXIS[2] ** 2 - 1)))  # z of the turned axis
+
+
+def _over_table(env: world.SuiteTask, body: str) -> list[float]:
+    return [env.body_pose(body).position[2] - world.TABLE_TOP]
+
+
+def _in_button(env: world.SuiteTask, geom: str) -> list[float]:
+    """``geom``'s centre over the button's origin, with the switch at 0 rad [m]."""
+    model = env.sim.model
+    return [*(model.body_pos[_body(env, "switch")] + model.geom_pos[model.geom_name2id(geom)])]
+
+
+def _pad_tilt(env: world.SuiteTask) -> list[float]:
+    """The pad's axis off the button's y, toward z [deg] (with the switch at 0 rad)."""
+    model = env.sim.model
+    w, x, y, z = model.geom_quat[model.geom_name2id("switch_pad")]
+    axis = np.array([2 * (x * z + w * y), 2 * (y * z - w * x), 1 - 2 * (x * x + y * y)])
+    return [float(np.degrees(np.arcsin(abs(axis[2]))))]
+
+
+def _pot_density(env: world.SuiteTask) -> float:
+    model = env.sim.model
+    pot = _body(env, "pot")
+    geoms = [g for g in range(model.ngeom) if model.geom_bodyid[g] == pot and model.geom_contype[g]]
+    volume = sum(8 * np.prod(model.geom_size[g]) for g in geoms)
+    return float(model.body_mass[pot] / volume)
+
+
+def _hinge(env: world.SuiteTask) -> list[float]:
+    """The switch's hinge: axis, height over the button's origin [m]."""
+    model = env.sim.model
+    joint = model.joint_name2id("switch_hinge")
+    height = model.body_pos[_body(env, "switch")][2] + model.jnt_pos[joint][2]
+    return [*model.jnt_axis[joint], height]
+
+
+def _ranges(placement: kitchen.Placement) -> list[float]:
+    return [v for pair in placement for v in pair]
+
+
+def _ranges_origin(env: world.SuiteTask) -> list[float]:
+    """Where the placement ranges' (0, 0) lies in front of the robot's base [m] (along x)."""
+    base = env.sim.model.body_pos[env.sim.model.body_name2id("robot0_base")]
+    return [kitchen.TABLE_SHIFT - base[0]]
+
+
+def _stove_on_after(env: world.SuiteTask) -> list[float]:
+    """Steps after the switch reaches ``SWITCH_ON`` until the story counts the stove on."""
+    return [0.0 if kitchen.KitchenStory().advance(kitchen.SWITCH_ON, False).stove_on else 1.0]
+
+
+POT_BOXES = {  # ours → the task zoo's (pot_object.py's body_<i>, handle_<side>_1)
+    "pot_floor": ("body_0", (0, 0, 0.0025), (0.06 - 0.01 - 0.007, 0.06 - 0.007, 0.005)),
+    "pot_wall_0": ("body_1", (0, -0.06, 0.035 - 0.0025), (0.06 + 0.007 - 0.01, 0.007, 0.035)),
+    "pot_wall_1": ("body_2", (0, 0.06, 0.035 - 0.0025), (0.06 + 0.007 - 0.01, 0.007, 0.035)),
+    "pot_wall_2": ("body_3", (0.06 - 0.01, 0, 0.035 - 0.0025), (0.007, 0.06 - 0.007, 0.035)),
+    "pot_wall_3": ("body_4", (-0.06 + 0.01, 0, 0.035 - 0.0025), (0.007, 0.06 - 0.007, 0.035)),
+    "pot_handle_left": ("handle_left_1", (0, 0.06, 2 * 0.035 + 0.007), (0.0275, 0.007, 0.01)),
+    "pot_handle_right": ("handle_right_1", (0, -0.06, 2 * 0.035 + 0.007), (0.0275, 0.007, 0.01)),
+}
+SUBTASK_OBJECTS = ("button", "pot", "stove", "bread", "pot", "serving_region", "button")
+KITCHEN_SHIFT_WHY = (
+    "the shared 0.8 m table with its top at 0.8 m: MimicGen's kitchen table is 1 m long, which "
+    "puts the robot's base 0.1 m further back; the ranges move 0.1 m toward the robot and the "
+    "heights follow the top, so everything lies where it did from the arm (row: the ranges' "
+    "origin)"
+)
+KITCHEN: list[Row] = [
+    Row(
+        "stove, button, serving region: origin over the table [m]",
+        [0.895 - 0.9, 0.895 - 0.9, 0.878 - 0.9],
+        f"{KITCHEN_ENV} (_hardcoded_z_offsets on the 0.9 m top)",
+        lambda e: [_over_table(e, b)[0] for b in ("stove", "button", "serving_region")],
+    ),
+    Row(
+        "stove base: centre, half-size [m]",
+        [0, 0, 0, 0.095, 0.095, 0.02],
+        STOVE_XML,
+        partial(_box, name="stove_base"),
+    ),
+    Row(
+        "burner collision plate: centre, half-size [m]",
+        [0, 0, 0.022, 0.095, 0.095, 0.0005],
+        f"{STOVE_XML} (collision_burner)",
+        partial(_box, name="burner_plate"),
+    ),
+    Row(
+        "burner-on mark: radius, half-height [m]",
+        [0.0625, 0.0005],
+        f"{STOVE_XML} (site burner_on)",
+        lambda e: list(_geom(e, "burner_vis")[:2]),
+    ),
+    Row(
+        "button base: radius, half-height [m]",
+        [0.04, 0.02],
+        BUTTON_XML,
+        lambda e: list(_geom(e, "button_base")[:2]),
+    ),
+    Row(
+        "switch hinge: axis, height over the button's origin [m]",
+        [1, 0, 0, 0.03],
+        BUTTON_XML,
+        _hinge,
+    ),
+    Row(
+        "switch hinge: range [rad], damping, frictionloss",
+        [-0.3, 0.3, 0.1, 0.1],
+        BUTTON_XML,
+        lambda e: [
+            *_joint(e, "switch_hinge")[0],
+            _joint(e, "switch_hinge")[1],
+            e.sim.model.dof_frictionloss[
+                e.sim.model.jnt_dofadr[e.sim.model.joint_name2id("switch_hinge")]
+            ],
+        ],
+    ),
+    Row(
+        "switch: mass [kg], principal inertia [kg·m²]",
+        [0.243455, 0.0913751, 0.0521615, 0.043714],
+        f"{BUTTON_XML} (inertial)",
+        lambda e: [
+            e.sim.model.body_mass[_body(e, "switch")],
+            *e.sim.model.body_inertia[_body(e, "switch")],
+        ],
+    ),
+    Row(
+        "switch lever: centre over the button's origin, half-size [m]",
+        [0, 0, 0.05, 0.025, 0.007, 0.025],
+        BUTTON_XML,
+        lambda e: [*_in_button(e, "switch_lever"), *_geom(e, "switch_lever")],
+    ),
+    Row(
+        "switch pad: centre over the button's origin, radius, half-length [m]",
+        [0, 0, 0.08, 0.0325, 0.0125],
+        BUTTON_XML,
+        lambda e: [*_in_button(e, "switch_pad"), *_geom(e, "switch_pad")[:2]],
+    ),
+    Row(
+        "switch pad: axis off the button's y [deg]",
+        [PAD_TILT],
+        f"{BUTTON_XML} (quat 0 0 0.701072 0.713091)",
+        _pad_tilt,
+        "built exactly along y: the XML's 0.97° tilt was not carried over",
+    ),
+    Row(
+        "switch: stove on at or over [rad]",
+        [0.0],
+        f"{ZOO_ENV} (_post_process)",
+        lambda e: [kitchen.SWITCH_ON],
+    ),
+    Row(
+        "switch: start angle, D0 and D1 [rad]",
+        [-0.4, -0.3],
+        f"{ZOO_ENV} (_setup_references); {KITCHEN_ENV} (Kitchen_D1._reset_internal)",
+        lambda e: [e.joint_position("switch_hinge"), -kitchen.SWITCH_RANGE],
+        "D0 starts at the hinge's stop as D1 does: the task zoo sets −0.4 when the model is "
+        "loaded, 0.1 rad past the lower limit, which the limit pushes back to −0.3",
+    ),
+    *[
+        Row(
+            f"pot {ours} ({theirs}): centre, half-size [m]",
+            [*centre, *half],
+            POT_PY,
+            partial(_box, name=ours),
+        )
+        for ours, (theirs, centre, half) in POT_BOXES.items()
+    ],
+    Row("pot: density [kg/m³]", [1000.0], POT_PY, lambda e: [_pot_density(e)]),
+    Row(
+        "pot walls and handles, floor: friction (slide, spin, roll)",
+        [0.005, 0.005, 0.0001, 0.0005, 0.005, 0.0001],
+        POT_PY,
+        lambda e: [
+            *e.sim.model.geom_friction[e.sim.model.geom_name2id("pot_wall_0")],
+            *e.sim.model.geom_friction[e.sim.model.geom_name2id("pot_floor")],
+        ],
+    ),
+    Row(
+        "pot: contact solref; free joint damping",
+        [0.02, 1, 0.0005],
+        POT_PY,
+        lambda e: [
+            *e.sim.model.geom_solref[e.sim.model.geom_name2id("pot_wall_0")],
+            e.sim.model.dof_damping[e.sim.model.body_dofadr[_body(e, "pot")]],
+        ],
+    ),
+    Row(
+        "bread: half-size [m], density [kg/m³]",
+        [0.015, 0.025, 0.02, 500.0],
+        f"{KITCHEN_ENV} (ingredient_size, BoxObject)",
+        lambda e: [
+            *_geom(e, "bread_geom"),
+            e.sim.model.body_mass[_body(e, "bread")] / np.prod(2 * _geom(e, "bread_geom")),
+        ],
+    ),
+    Row(
+        "serving region plate: centre height, half-size [m]",
+        [0.022, 0.07, 0.10, 0.001],
+        SERVING_XML,
+        lambda e: [_box(e, name="serving_plate_vis")[2], *_geom(e, "serving_plate_vis")],
+    ),
+    Row(
+        "sampler radii: bread, pot, stove, button, serving region [m]",
+        [np.hypot(0.015, 0.025), 0.015 * np.sqrt(2), 0.1, 0.04, 0.123],
+        f"{KITCHEN_ENV} (horizontal_radius); {POT_PY}; robosuite BoxObject",
+        lambda e: [kitchen.RADII[n] for n in kitchen.ORDER],
+    ),
+    Row(
+        "start height over the table: D0 pot, D1 pot, bread's centre [m]",
+        [0.9 + 0.02 + 0.12 - 0.9, 0.9 - 0.11 + 0.12 - 0.9, 0.01 + 0.02],
+        f"{ZOO_ENV}, {KITCHEN_ENV} (z_offset less the bottom_offset: the pot's is −0.12)",
+        lambda e: [kitchen.HEIGHTS["pot"], kitchen.HEIGHTS["pot"], kitchen.HEIGHTS["bread"]],
+        "placed resting: MimicGen's sampler lets the pot fall from 14 cm in D0 (its bottom "
+        "offset is twice its tunnel height, not its underside), 1 cm in D1, the bread 1 cm",
+    ),
+    Row(
+        "success: pot off the serving region, at most, per axis [m]",
+        [0.05, 0.10, 0.05],
+        f"{KITCHEN_ENV} (_check_success)",
+        lambda e: list(kitchen.SERVED),
+    ),
+    Row(
+        "success: steps from the switch at 0 rad to the stove counted on",
+        [1],
+        f"{KITCHEN_ENV} (_check_success runs before _post_process sets buttons_on)",
+        _stove_on_after,
+        "the same step: the story is advanced with the step's own switch angle",
+    ),
+    Row(
+        "D0 bread: x range, y range [m], yaw range [rad]",
+        [0.05, 0.08, -0.18, -0.12, -np.pi / 2, -np.pi / 2],
+        ZOO_ENV,
+        lambda e: _ranges(kitchen.D0["bread"]),
+    ),
+    Row(
+        "D0 pot: x range, y range [m], yaw range [rad]",
+        [0.175, 0.18, -0.15, -0.13, -0.1, 0.1],
+        ZOO_ENV,
+        lambda e: _ranges(kitchen.D0["pot"]),
+    ),
+    Row(
+        "D0 stove, button, serving region: x, y [m], yaw [rad] each",
+        [0.23, 0.095, 0.0, 0.06, 0.10, np.pi, 0.345, -0.15, 0.0],
+        f"{ZOO_ENV} (_load_model: on the table's body)",
+        lambda e: [
+            v
+            for name in ("stove", "button", "serving_region")
+            for v in _ranges(kitchen.D0[name])[::2]
+        ],
+    ),
+    *[
+        Row(
+            f"D1 {name.replace('_', ' ')}: x range, y range [m], yaw range [rad]",
+            theirs,
+            f"{KITCHEN_ENV} (Kitchen_D1)",
+            partial(lambda e, name: _ranges(kitchen.D1[name]), name=name),
+        )
+        for name, theirs in {
+            "bread": [-0.2, 0.0, -0.25, -0.05, -np.pi / 2, np.pi / 2],
+            "pot": [0.08, 0.18, -0.2, -0.05, -np.pi / 6, np.pi / 6],
+            "stove": [0.06, 0.23, 0.095, 0.25, 0.0, 0.0],
+            "button": [-0.2, 0.06, 0.05, 0.2, np.pi, np.pi],
+            "serving_region": [0.345, 0.345, -0.2, -0.05, 0.0, 0.0],
+        }.items()
+    ],
+    Row(
+        "the ranges' origin in front of the robot's base [m]",
+        [-0.2 - (-0.16 - 1.0 / 2)],
+        f"{ZOO_ENV} (table_offset); robosuite's base_xpos_offset['table'] for a 1 m table",
+        _ranges_origin,
+    ),
+    Row(
+        "table: size [m], centre x [m], top [m]",
+        [1.0, 0.8, 0.05, -0.2, 0.9],
+        f"{ZOO_ENV} (KitchenEnv.__init__)",
+        lambda e: [*world.TABLE_SIZE, 0.0, world.TABLE_TOP],
+        KITCHEN_SHIFT_WHY,
+    ),
+    Row(
+        "subtasks 1 to 6: end offsets [steps]",
+        [10, 20] * 6,
+        f"{CONFIGS}; {KITCHEN_JSON}",
+        lambda e: [v for i in range(6) for v in _offset("kitchen", i)],
+    ),
+    *_shared(KITCHEN_ENV)[1:],
+]
+
+
 def _fmt(values: Sequence[float]) -> str:
     return ", ".join(f"{float(v):.6g}" for v in values)
 
@@ -620,6 +925,24 @@ def table(task: str, rows: Sequence[Row]) -> list[str]:
     return lines
 
 
+def _subtask_objects() -> list[str]:
+    """The kitchen's subtask frames beside MimicGen's ``object_ref``s, in prose."""
+    spec = task_spec("kitchen").hand_spec
+    assert spec is not None
+    ours = tuple(end.object for end in spec.subtask_ends)
+    differ = [
+        f"subtask {i + 1}: MimicGen's {theirs}, ours the {mine}"
+        for i, (theirs, mine) in enumerate(zip(SUBTASK_OBJECTS, ours, strict=True))
+        if theirs != mine
+    ]
+    return [
+        f"Kitchen subtask frames ({KITCHEN_JSON}, object_ref): {', '.join(SUBTASK_OBJECTS)}. "
+        f"Ours differ in {'; '.join(differ) or 'none'}: the pot is grasped again where it then "
+        "stands on the stove, and the new scene's first observation still shows the pot where "
+        "it started, so its frame there would place the grasp at the pot's start."
+    ]
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
@@ -639,7 +962,9 @@ def main() -> None:
         "",
         *table("mug-cleanup", MUG_CLEANUP),
         "",
-        "kitchen: to come (issue 33).",
+        *table("kitchen", KITCHEN),
+        "",
+        *_subtask_objects(),
         "",
     ]
     write_table(args.out, lines)
