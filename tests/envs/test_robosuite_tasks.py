@@ -266,6 +266,21 @@ def test_a_mug_in_the_open_drawer_or_off_its_bottom_fails(mug_cleanup: TaskEnv) 
     assert mug_cleanup.success_report()["mug_in_drawer"] is False, "1 cm above the bottom"
 
 
+@pytest.mark.slow
+def test_mug_cleanup_expert_solves_95_percent_of_50_d1_seeds_within_the_budget() -> None:
+    env = make_env("mug-cleanup-d1", render_on_reset=False)
+    solved = 0
+    try:
+        for seed in range(50):
+            demo = record_expert_demo(env, seed, images=False)
+            # a demo cut off by the step budget ends where the expert was, not where it was done
+            assert len(demo.actions) < env.spec.step_budget, f"seed {seed} ran out of steps"
+            solved += bool(demo.success and replay_demo(env, demo).success)
+    finally:
+        env.close()
+    assert solved >= 48, f"{solved} of 50 seeds solved and replayed"
+
+
 @pytest.fixture(scope="module")
 def kitchen() -> Iterator[TaskEnv]:
     env = make_env("kitchen", render_on_reset=False)

@@ -55,20 +55,40 @@ TURN_X = 0.05  # [m] the least world x where the hand turns (see turn_station)
 TURN_SPEED = 0.6  # [rad/s] the hand's turns, on average: faster, OSC_POSE lags them by tenths
 # of a radian and pulls the hand centimetres off its goal, the wrist swinging round
 
-HAND_YAWS = np.pi / 2 + 0.3  # [rad] the hand's yaw stays within ± this (the Panda's wrist turns
-# ±2.9 rad about its home, π/4 from the start pose's yaw)
+ARM_BASE = np.array([-0.56, 0.0])  # [m] the Panda's base, world x, y
+WRIST_LIMIT = 2.8973  # [rad] joint 7 turns within ± this; the hand's yaw is 0 at π/4
+YAW_MARGIN = 0.35  # [rad] kept from joint 7's limits (joints 3 and 5 turn the hand a little)
 
 
-def half_turn_yaw(yaw: float) -> float:
-    """``yaw`` [rad] in (−π/2, π/2]: the same finger axis (the hand is symmetric)."""
-    return float(-((np.pi / 2 - yaw) % np.pi) + np.pi / 2)
+def hand_yaws(*at: NDArray[np.float64]) -> tuple[float, float]:
+    """The hand's yaws [rad] (lowest, highest) that joint 7 reaches at each of the points ``at``.
+
+    Pointing down, the hand's yaw is about joint 1's angle (toward the point) plus π/4 less
+    joint 7's.
+    """
+    toward = [float(np.arctan2(*(p[:2] - ARM_BASE)[::-1])) for p in at]
+    reach = WRIST_LIMIT - YAW_MARGIN
+    return max(toward) + np.pi / 4 - reach, min(toward) + np.pi / 4 + reach
 
 
-def nearest_yaw(yaw: float, to: float) -> float:
-    """The yaw [rad] of ``yaw``'s finger axis (``yaw`` + kπ) nearest ``to``, within ±HAND_YAWS."""
-    turns = yaw + np.pi * np.arange(-3, 4)
-    turns = turns[np.abs(turns) <= HAND_YAWS]
-    return float(turns[np.argmin(np.abs(turns - to))])
+def pick_and_drop_yaws(
+    facing: float, mug: float, picks: tuple[float, float], drops: tuple[float, float]
+) -> tuple[float, float]:
+    """The hand's yaws [rad] picking the mug up and putting it down, the least turning overall.
+
+    The hand turns from ``facing`` (the drawer's bar) to the pick yaw, which closes the fingers
+    along the mug's x (``mug`` − π/2 + kπ, within ``picks``), to the drop yaw, which closes
+    them along the cabinet's x (``facing`` + π/2 + kπ, within ``drops``), and back to
+    ``facing``.
+    """
+    turns = np.pi * np.arange(-3, 4)
+    pick = [y for y in mug - np.pi / 2 + turns if picks[0] <= y <= picks[1]]
+    drop = [y for y in facing + np.pi / 2 + turns if drops[0] <= y <= drops[1]]
+    p, d = min(
+        ((p, d) for p in pick for d in drop),
+        key=lambda pd: abs(pd[0] - facing) + abs(pd[1] - pd[0]) + abs(facing - pd[1]),
+    )
+    return float(p), float(d)
 
 
 def turn_station(a: Pose, b: Pose) -> NDArray[np.float64]:
@@ -104,21 +124,30 @@ def mug_cleanup_plan(scene: Scene) -> list[Segment]:
     def at_bar(out: float) -> Pose:
         return Pose(cabinet.transform_points(drawer_in_cabinet(out).transform_points(bar)), facing)
 
-    # the fingers close along the mug's x to pick it up, along the cabinet's x to put it down
-    pick_yaw = half_turn_yaw(yaw_of(mug) - np.pi / 2)
-    drop_yaw = nearest_yaw(yaw_of(cabinet) - np.pi / 2, pick_yaw)  # the least turn
-    mug_yaw = yaw_of(mug) + drop_yaw - pick_yaw  # the mug's yaw once turned
     grip = mug.transform_points(MUG_GRIP)
+    cavity = (cabinet @ drawer_in_cabinet(DRAWER_TRAVEL) @ drawer_cavity()).position
+    opened = at_bar(DRAWER_TRAVEL - PULL_SHORT)
+    # the fingers close along the mug's x to pick it up, along the cabinet's x to put it down;
+    # the hand turns where turn_station says (the release is about over the cavity)
+    bar_at, mug_at, cavity_at = (Pose.from_position(p) for p in (opened.position, grip, cavity))
+    picked_turn = turn_station(bar_at, mug_at)
+    carried_turn = turn_station(mug_at, cavity_at)
+    pushed_turn = turn_station(cavity_at, bar_at)
+    pick_yaw, drop_yaw = pick_and_drop_yaws(
+        yaw_of(cabinet),
+        yaw_of(mug),
+        hand_yaws(grip, picked_turn, carried_turn),
+        hand_yaws(carried_turn, cavity, pushed_turn),
+    )
+    mug_yaw = yaw_of(mug) + drop_yaw - pick_yaw  # the mug's yaw once turned
     pick = grasp_rotation(pick_yaw)
     # where the grip goes so that the turned mug's extent is centred in the open drawer
-    cavity = (cabinet @ drawer_in_cabinet(DRAWER_TRAVEL) @ drawer_cavity()).position
     turn = Rotation.from_euler("z", mug_yaw)
     release = cavity + turn.apply(MUG_GRIP - mug_extent_centre().position)
     release[2] = cavity[2] + MUG_GRIP[2] - MUG_BOTTOM + RELEASE_ABOVE
     drop = grasp_rotation(drop_yaw)
     over_drawer = Pose(np.array([release[0], release[1], cabinet.position[2] + CARRY]), drop)
     lifted = Pose(np.array([grip[0], grip[1], cabinet.position[2] + CARRY]), pick)
-    opened = at_bar(DRAWER_TRAVEL - PULL_SHORT)
     above_opened = raised(opened, APPROACH_ABOVE)
     above_grip = Pose(grip + [0.0, 0.0, APPROACH_ABOVE], pick)
     return [
