@@ -218,18 +218,19 @@ def main() -> None:
         "# Env speed: control steps per second beside the simulator's floor",
         "",
         f"Command: `{shlex.join(['python', 'benchmarks/env_speed.py', *sys.argv[1:]])}`  ",
-        f"Machine: 2 shared CPU cores; {commit_and_date()}; one run of "
+        f"Machine: 2 CPU cores (other work paused for the run); {commit_and_date()}; one run of "
         f"{time.perf_counter() - started:.0f} s, {repeats} interleaved repeats a task, each "
-        "column its median. Steps/s: control steps (40 ms) of one scripted-expert episode "
+        "column its median. Steps/s: control steps (50 ms on the robosuite tasks, 40 ms on the "
+        "block tasks) of one scripted-expert episode "
         "(scene seed 0) replayed from its scene through `env.step`, observations included, "
         "resets not.",
         "",
         "## robosuite tasks",
         "",
-        "robosuite's loop: its Python controller at each of the 20 physics substeps of a "
+        "robosuite's loop: its Python controller at each of the 25 physics substeps of a "
         "control step. Compiled: the same substeps and equations in one numba-compiled call "
         "(`envs/robosuite_tasks/compiled_osc.py`), the same trajectories bit for bit "
-        "(`tests/envs/test_compiled_osc.py`). Floor: `mj_step` alone, 20 a control step, from "
+        "(`tests/envs/test_compiled_osc.py`). Floor: `mj_step` alone, 25 a control step, from "
         "each state of the same episode, on the same model. Its substeps alone: the compiled "
         "call's "
         "own time within the compiled replay (MuJoCo and the controller's equations; the rest "
@@ -240,6 +241,12 @@ def main() -> None:
         "floor / substeps alone |",
         "| --- | --- | --- | --- | --- | --- | --- | --- | --- |",
         *suite_rows,
+        "",
+        "The compiled substeps stay above the floor by robosuite's own OSC linear algebra at "
+        "every substep (`opspace_matrices`: a matrix inverse and three SVD pseudo-inverses), "
+        "which bit-identical trajectories keep; the rest of a compiled step is Python: the "
+        "goals, the observation and the task's own bookkeeping (kitchen checks its story's "
+        "contacts every step).",
         "",
         "## Block tasks",
         "",
