@@ -70,11 +70,16 @@ PAPER = {
 MIMICGEN = {"coffee": (78.2, 63.5), "mug-cleanup": (29.5, 17.0), "kitchen": (100.0, 42.7)}
 
 
-def _kept(records: Path, name: str, make: Callable[[], str]) -> str:
-    """The table row ``name`` from ``records``, made (and kept there) when missing."""
+def _kept(records: Path, name: str, make: Callable[[], str] | None) -> str:
+    """The table row ``name`` from ``records``, made (and kept there) when missing.
+
+    ``make=None`` (``--table-only``): a missing row is shown as not made yet.
+    """
     path = records / f"{name}.json"
     if path.exists():
         row = str(json.loads(path.read_text())["row"])
+    elif make is None:
+        return f"| {name}: not made yet |"
     else:
         row = make()
         records.mkdir(parents=True, exist_ok=True)
@@ -174,6 +179,11 @@ def main() -> None:
         "benchmarks/results/robosuite-tasks/, or a temp folder with --quick)",
     )
     parser.add_argument("--nice", action="store_true", help="run at the lowest CPU priority")
+    parser.add_argument(
+        "--table-only",
+        action="store_true",
+        help="write the table from the records there, making nothing (missing rows are named)",
+    )
     args = parser.parse_args()
     if args.nice:
         os.nice(19)
@@ -182,7 +192,7 @@ def main() -> None:
         args.seeds, args.sources, args.num_demos = 3, [2, 1], 3
         records = args.records or Path(tempfile.mkdtemp(prefix="robosuite-tasks-quick-"))
     command = "python benchmarks/robosuite_tasks.py " + shlex.join(
-        a for a in sys.argv[1:] if a != "--nice"
+        a for a in sys.argv[1:] if a not in ("--nice", "--table-only")
     )
     lines = [
         "# The robosuite tasks: experts, env speed, generation",
@@ -204,7 +214,11 @@ def main() -> None:
         "| env steps/s | wall s |",
         "| --- | --- | --- | --- | --- | --- | --- | --- |",
         *(
-            _kept(records, f"expert-{task}-{args.seeds}", partial(expert_row, task, args.seeds))
+            _kept(
+                records,
+                f"expert-{task}-{args.seeds}",
+                None if args.table_only else partial(expert_row, task, args.seeds),
+            )
             for base in args.tasks
             for task in (base, f"{base}-d1")
         ),
@@ -235,7 +249,7 @@ def main() -> None:
                             generation_row, task, n, annotator, recorded, Path(work),
                             args.num_demos,
                         )  # fmt: skip
-                        lines.append(_kept(records, name, make))
+                        lines.append(_kept(records, name, None if args.table_only else make))
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
