@@ -87,6 +87,10 @@ def _run_substeps(  # noqa: PLR0913 - one flat call, so that nothing of it runs 
     base_jacp = np.zeros((3, nv))
     base_jacr = np.zeros((3, nv))
     full_mass = np.zeros((nv, nv))
+    j_pos = np.empty((3, dof))  # overwritten whole at every substep
+    j_ori = np.empty((3, dof))
+    # Fortran order, as robosuite's ``M[idx, :][:, idx]`` comes out: BLAS then sums in its order
+    mass = np.empty((dof, dof)).T
     joint_kv = math.sqrt(NULLSPACE_KP) * 2
     for _ in range(substeps):
         _mj_step1(model, data)
@@ -96,8 +100,6 @@ def _run_substeps(  # noqa: PLR0913 - one flat call, so that nothing of it runs 
         ref_ori = site_xmat[ref_site].copy().reshape((3, 3))
         ref_pos_vel = np.dot(jacp, qvel)
         ref_ori_vel = np.dot(jacr, qvel)
-        j_pos = np.empty((3, dof))
-        j_ori = np.empty((3, dof))
         for column in range(dof):
             for row in range(3):
                 j_pos[row, column] = jacp[row, qvel_index[column]]
@@ -106,8 +108,6 @@ def _run_substeps(  # noqa: PLR0913 - one flat call, so that nothing of it runs 
         joint_pos = qpos[qpos_index]
         joint_vel = qvel[qvel_index]
         _mj_full_m(model, full_mass.ctypes.data, qm.ctypes.data)
-        # Fortran order, as robosuite's ``M[idx, :][:, idx]`` comes out: BLAS then sums in its order
-        mass = np.empty((dof, dof)).T
         for row in range(dof):
             for column in range(dof):
                 mass[row, column] = full_mass[qvel_index[row], qvel_index[column]]
@@ -164,6 +164,9 @@ class CompiledOSC:
         self._arm_low = np.ascontiguousarray(ranges[self._arm_actuators, 0])
         self._arm_high = np.ascontiguousarray(ranges[self._arm_actuators, 1])
         self._gripper_range = ranges[self._gripper_actuators]
+        arm = robot.part_controllers["right"]  # its sites are the robot model's, every reset
+        self._ref_site = model.site_name2id(arm.ref_name)
+        self._base_site = model.site_name2id(f"{arm.naming_prefix}{arm.part_name}_center")
 
     def step(self, action: NDArray[np.float64]) -> None:
         """One control step of ``action`` (robosuite's: goal position, rotation vector, gripper)."""
@@ -198,8 +201,8 @@ class CompiledOSC:
             raw.qM,
             raw.qfrc_bias,
             raw.ctrl,
-            env.sim.model.site_name2id(arm.ref_name),
-            env.sim.model.site_name2id(f"{arm.naming_prefix}{arm.part_name}_center"),
+            self._ref_site,
+            self._base_site,
             self._qpos_index,
             self._qvel_index,
             self._arm_actuators,
