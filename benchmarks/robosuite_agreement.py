@@ -13,8 +13,10 @@ For each robosuite task (d0 and d1):
    first successful expert demo, heuristic annotator, run seed 0, then each replayed on both
    loops.
 
-Each row: how many replay to success on each loop, and the largest deviation between the
-two loops' per-step end-effector and object positions. Every row is kept in ``--results``
+Each row: how many replay to success on each loop, the largest deviation between the
+two loops' per-step end-effector and object positions, and how many compiled replays repeat
+the recording to the bit (a generated demo as read back from its file: a demo file replays
+the run that wrote it). Every row is kept in ``--results``
 as it is made; a rerun skips those, so a stopped study goes on where it stopped. Generated
 runs go to ``--work`` (default ``~/.cache/demoforge-studies/robosuite-agreement``).
 
@@ -57,16 +59,29 @@ def _positions(demo: Demo) -> np.ndarray:
 
 
 def _compare(envs: dict[str, TaskEnv], demos: list[Demo]) -> dict[str, Any]:
-    """Replay ``demos`` on both loops: successes on each, the largest position deviation."""
+    """Replay ``demos`` on both loops: successes on each, the largest position deviation, and
+    how many compiled replays repeat the recording to the bit (every pose of every step)."""
     successes = dict.fromkeys(LOOPS, 0)
     deviation = 0.0
+    exact = 0
     for demo in demos:
         replays = {loop: replay_demo(env, demo) for loop, env in envs.items()}
         for loop, replayed in replays.items():
             successes[loop] += bool(replayed.success)
         gap = np.abs(_positions(replays["robosuite"]) - _positions(replays["compiled"]))
         deviation = max(deviation, float(gap.max()))
-    return {"demos": len(demos), "successes": successes, "max_deviation_m": deviation}
+        exact += _same_bits(replays["compiled"], demo)
+    return {
+        "demos": len(demos), "successes": successes, "max_deviation_m": deviation,
+        "bit_exact": exact,
+    }  # fmt: skip
+
+
+def _same_bits(replayed: Demo, recorded: Demo) -> bool:
+    return np.array_equal(replayed.eef_poses, recorded.eef_poses) and all(
+        np.array_equal(replayed.object_poses[n], recorded.object_poses[n])
+        for n in recorded.object_names
+    )
 
 
 def expert_record(task: str, seeds: int) -> dict[str, Any]:
@@ -122,7 +137,7 @@ def _row(task: str, what: str, record: dict[str, Any]) -> str:
     return (
         f"| {task} | {what} | {n} | {record['recorded']}/{n} | {ok['robosuite']}/{n} "
         f"| {ok['compiled']}/{n} "
-        f"| {record['max_deviation_m']:.1e} |"
+        f"| {record['max_deviation_m']:.1e} | {record['bit_exact']}/{n} |"
     )
 
 
@@ -181,11 +196,13 @@ def main() -> None:
             "Generated: made by `generate` on the "
             "compiled loop (heuristic annotator, one source demo, run seed 0), then replayed "
             "on both. Deviation: the largest difference between the two loops' end-effector "
-            "and object positions at any step of any of the row's demos.",
+            "and object positions at any step of any of the row's demos. Replays equal to the "
+            "recording: the compiled replay's end-effector and object poses are the recorded "
+            "ones to the bit at every step (the generated demos read back from their file).",
             "",
             "| task | demos | n | successes as recorded | replayed on robosuite's loop "
-            "| replayed compiled | largest deviation [m] |",
-            "| --- | --- | --- | --- | --- | --- | --- |",
+            "| replayed compiled | largest deviation [m] | replays equal to the recording |",
+            "| --- | --- | --- | --- | --- | --- | --- | --- |",
             *rows,
             "",
         ],

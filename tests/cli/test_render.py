@@ -71,7 +71,9 @@ def test_a_demo_that_does_not_replay_is_refused(runs: dict[str, Path], tmp_path:
     changed = tmp_path / "changed.hdf5"
     changed.write_bytes(_bytes(runs["plain"]))
     with h5py.File(changed, "r+") as f:
-        f["data/demo_1/datagen_info/target_pose"][40:, 0, 3] += 0.05  # states no longer follow
+        # both records of the goals, so that the states no longer follow them
+        f["data/demo_1/actions"][40:, 0] += 0.05
+        f["data/demo_1/datagen_info/target_pose"][40:, 0, 3] += 0.05
     before = _bytes(changed)
     out = tmp_path / "out.hdf5"
     assert_one_error_line(run_cli("render", changed, "--out", out), "demo 1: its replay leaves")

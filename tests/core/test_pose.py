@@ -75,6 +75,16 @@ def test_scene_json_round_trip() -> None:
     assert back.object_poses["a"].isclose(scene.object_poses["a"])
 
 
+@given(poses)
+def test_a_scene_reads_back_from_its_json_to_the_bit(pose: Pose) -> None:
+    scene = Scene("stack", {"a": pose})
+    stored = scene.object_poses["a"]
+    assert stored.isclose(pose, atol_m=0.0, atol_rad=1e-15)  # moved by an ulp or two at most
+    back = Scene.from_json(scene.to_json()).object_poses["a"]
+    np.testing.assert_array_equal(back.as_pos_quat(), stored.as_pos_quat())
+    np.testing.assert_array_equal(stored.storable().as_pos_quat(), stored.as_pos_quat())
+
+
 def test_demo_pickles_for_worker_processes() -> None:
     import pickle
 

@@ -244,3 +244,21 @@ def test_deeply_nested_attributes_are_dataset_errors(dataset: Path) -> None:
         f["data"].attrs["env_args"] = json.dumps({"env_name": "stack"})
     with pytest.raises(DatasetError, match="nested too deeply"):
         dataset_summary(dataset)
+
+
+@pytest.mark.parametrize(
+    ("key", "named"),
+    [
+        ("actions", "actions and datagen_info/target_pose"),
+        ("obs/object", "obs/object and datagen_info/object_poses/cube"),
+        ("obs/robot0_eef_pos", "robot0_eef_pos and _quat and datagen_info/eef_pose"),
+    ],
+)
+def test_a_demo_whose_two_records_of_a_pose_disagree_is_refused(
+    dataset: Path, key: str, named: str
+) -> None:
+    """Ours reads the exact datasets; an edit to one of the two copies is not silently lost."""
+    with h5py.File(dataset, "a") as f:
+        f[f"data/demo_0/{key}"][5:, 0] += 0.01
+    with pytest.raises(DatasetError, match=f"{named} disagree from step 5 on"):
+        read_demo(dataset, 0)

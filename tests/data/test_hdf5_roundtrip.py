@@ -18,20 +18,15 @@ ENV_KWARGS = {"robots": "Panda", "control_freq": 20, "camera_names": ["agentview
 
 
 def assert_same_demo(read: Demo, original: Demo) -> None:
+    """Our own demos read back to the bit: a replay of a read demo repeats the run that wrote it."""
     assert read.task == original.task
     assert len(read) == len(original)
-    np.testing.assert_allclose(read.eef_poses[:, :3], original.eef_poses[:, :3], atol=1e-12)
-    assert same_rotations(read.eef_poses[:, 3:], original.eef_poses[:, 3:])
-    np.testing.assert_allclose(read.gripper_widths, original.gripper_widths, atol=1e-15)
-    np.testing.assert_allclose(read.actions[:, :3], original.actions[:, :3], atol=1e-12)
-    assert same_rotations(read.actions[:, 3:7], original.actions[:, 3:7])
-    np.testing.assert_array_equal(read.actions[:, 7], original.actions[:, 7])
+    np.testing.assert_array_equal(read.eef_poses, original.eef_poses)
+    np.testing.assert_array_equal(read.gripper_widths, original.gripper_widths)
+    np.testing.assert_array_equal(read.actions, original.actions)
     assert read.object_names == original.object_names
     for name in original.object_names:
-        np.testing.assert_allclose(
-            read.object_poses[name][:, :3], original.object_poses[name][:, :3], atol=1e-12
-        )
-        assert same_rotations(read.object_poses[name][:, 3:], original.object_poses[name][:, 3:])
+        np.testing.assert_array_equal(read.object_poses[name], original.object_poses[name])
     assert set(read.images) == set(original.images)
     for cam, frames in original.images.items():
         np.testing.assert_array_equal(read.images[cam], frames)

@@ -52,3 +52,26 @@ def test_mimicgens_table_and_control_rate() -> None:
         assert env.sim.data.time == pytest.approx(env.spec.control_period)  # type: ignore[attr-defined]
     finally:
         env.close()
+
+
+def test_a_demo_read_back_from_its_file_replays_to_the_bit(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    """The file holds the run: the scene's rotated machine and the actions come back exactly.
+
+    Seed 2358466747 draws a machine yaw whose quaternion changed in its last bit when read back
+    before scenes were kept storable, and the replay then missed the holder.
+    """
+    from demoforge.data import read_demo, write_demos
+    from demoforge.data.sources import record_expert_demo, replay_demo
+
+    env = make_env("coffee-d1", render_on_reset=False)
+    try:
+        recorded = record_expert_demo(env, 2358466747, images=False)
+        path = tmp_path / "demo.hdf5"
+        write_demos(path, [recorded], {}, np.random.default_rng(0))
+        replayed = replay_demo(env, read_demo(path, 0))
+    finally:
+        env.close()
+    assert replayed.success == recorded.success
+    np.testing.assert_array_equal(replayed.eef_poses, recorded.eef_poses)
+    for name in recorded.object_names:
+        np.testing.assert_array_equal(replayed.object_poses[name], recorded.object_poses[name])

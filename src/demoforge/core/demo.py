@@ -60,6 +60,8 @@ class Scene(_Picklable):
 
     ``object_poses`` holds the initial pose of every named object (movable objects and the
     goal markers the task shows); ``params`` holds task-specific choices (e.g. ``flipped``).
+    Each pose is kept :meth:`~demoforge.core.pose.Pose.storable`, so that
+    ``Scene.from_json(scene.to_json())`` holds the same numbers to the bit.
     """
 
     task: str
@@ -68,7 +70,9 @@ class Scene(_Picklable):
     seed: int | None = None
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "object_poses", MappingProxyType(dict(self.object_poses)))
+        # storable poses: a scene read back from its JSON resets a simulator to the same bits
+        poses = {name: pose.storable() for name, pose in self.object_poses.items()}
+        object.__setattr__(self, "object_poses", MappingProxyType(poses))
         object.__setattr__(self, "params", MappingProxyType(dict(self.params)))
 
     def to_json(self) -> str:

@@ -13,6 +13,8 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.spatial.transform import Rotation
 
+STORABLE_ATTEMPTS = 64  # normalisations tried by Pose.storable (a fixed point takes 1 to 12)
+
 
 @dataclass(frozen=True, eq=False)
 class Pose:
@@ -74,6 +76,26 @@ class Pose:
     def as_pos_quat(self, *, scalar_first: bool = False) -> NDArray[np.float64]:
         """The 7-vector ``(x, y, z, qx, qy, qz, qw)``."""
         return np.concatenate([self.position, self.as_quat(scalar_first=scalar_first)])
+
+    def storable(self) -> Pose:
+        """The same pose, its quaternion moved by at most a few ulp to one that reads back as is.
+
+        ``from_pos_quat`` normalises, and a unit quaternion normalised again can change in its
+        last bit (a third of random rotations do). A simulator set from a stored pose then starts
+        an ulp away from the run that stored it, and contact can grow that into a different
+        outcome. The quaternion returned is a fixed point of ``from_pos_quat(...).as_quat()``,
+        so ``Pose.from_pos_quat(p.as_pos_quat())`` is ``p`` to the bit.
+        """
+        quat = self.as_quat()
+        for attempt in range(STORABLE_ATTEMPTS):
+            again = Rotation.from_quat(quat).as_quat(canonical=True)
+            if np.array_equal(again, quat):
+                return Pose(self.position, Rotation.from_quat(quat))
+            quat = again
+            if attempt % 4 == 3:  # caught in a cycle: step the largest component by an ulp
+                i = int(np.argmax(np.abs(quat)))
+                quat[i] = np.nextafter(quat[i], 0.0)
+        raise ArithmeticError(f"no storable quaternion found near {self.as_quat()}")
 
     def as_matrix(self) -> NDArray[np.float64]:
         """4x4 homogeneous transform (frame to world)."""

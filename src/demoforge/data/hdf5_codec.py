@@ -18,8 +18,10 @@ The group layout (``T`` steps, ``n`` objects)::
     ├── rewards                   (T,) float64  1.0 on the last step iff success
     └── dones                     (T,) int64    1 on the last step
 
-Reading uses ``datagen_info`` (not ``actions``), so MimicGen source files, whose
-``actions`` are 7-dim OSC deltas, read into the same absolute 8-dim actions. A demo must hold
+A demo of ours (one with a ``scene``) reads back from ``actions`` and ``obs``, to the bit, so
+that a replay repeats the run that wrote it; a MimicGen source file (no ``scene``), whose
+``actions`` are 7-dim OSC deltas, reads from ``datagen_info`` into the same absolute 8-dim
+actions. A demo must hold
 every dataset above but the images (:func:`check_demo_datasets`); a MimicGen source (no
 ``scene`` attr) its ``actions`` and ``datagen_info``.
 """
@@ -34,7 +36,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.spatial.transform import Rotation
 
-from demoforge.core.demo import Demo, Scene
+from demoforge.core.demo import ACTION_DIM, POSE_DIM, Demo, Scene
 from demoforge.core.pose import Pose
 from demoforge.errors import DatasetError
 
@@ -44,6 +46,9 @@ IMAGE_SUFFIX = "_image"
 IMAGE_GZIP_LEVEL = 1
 OPEN_WIDTH = 0.08  # [m] Panda finger opening assumed when only gripper commands are stored
 MIMICGEN_SOURCE = "mimicgen"
+# How far the datagen_info matrices may read from the exact datasets of a demo of ours: rounding
+AGREE_M = 1e-9  # [m]
+AGREE_DOT = 1e-12  # 1 - |q1 . q2|: a turn of (8e-12) ** 0.5 = 3e-6 rad
 # The most one array of a demo may take when read (a 1000-step demo with two 256x256 cameras
 # stores 393 MB of images): a file that declares more is refused before anything is allocated.
 MAX_DATASET_BYTES = 2 * 2**30
@@ -201,6 +206,44 @@ def _pose_matrices(group: h5py.Group, key: str, where: str) -> NDArray[np.float6
     return matrices_to_pos_quat(matrices)
 
 
+def _exact_arrays(
+    group: h5py.Group, names: list[str], where: str
+) -> tuple[NDArray[np.float64], NDArray[np.float64], dict[str, NDArray[np.float64]]]:
+    """EE poses (T, 7), actions (T, 8) and object poses, as :func:`write_demo_group` wrote them."""
+    arrays = {
+        key: _dataset(group, key, where).astype(np.float64)
+        for key in ("actions", "obs/robot0_eef_pos", "obs/robot0_eef_quat", "obs/object")
+    }
+    steps = len(arrays["actions"])
+    wanted = {
+        "actions": (steps, ACTION_DIM), "obs/robot0_eef_pos": (steps, 3),
+        "obs/robot0_eef_quat": (steps, 4), "obs/object": (steps, POSE_DIM * len(names)),
+    }  # fmt: skip
+    for key, shape in wanted.items():
+        if arrays[key].shape != shape:
+            got = arrays[key].shape
+            raise DatasetError(f"{where}: {group.name}/{key} must be {shape}, got {got}")
+        if not np.all(np.isfinite(arrays[key])):
+            raise DatasetError(f"{where}: {group.name}/{key} contains NaN or infinite values")
+    eef = np.concatenate([arrays["obs/robot0_eef_pos"], arrays["obs/robot0_eef_quat"]], axis=1)
+    flat = arrays["obs/object"]
+    objects = {n: flat[:, POSE_DIM * i : POSE_DIM * (i + 1)] for i, n in enumerate(names)}
+    return eef, arrays["actions"], objects
+
+
+def _check_agree(
+    exact: NDArray[np.float64], matrices: NDArray[np.float64], where: str, ours: str, theirs: str
+) -> None:
+    """Raise unless two readings of the same poses (``(T, >=7)``) agree to rounding."""
+    if len(exact) != len(matrices):
+        raise DatasetError(f"{where}: {ours} has {len(exact)} steps but {theirs} {len(matrices)}")
+    moved = np.abs(exact[:, :3] - matrices[:, :3]).max(axis=1) > AGREE_M
+    turned = np.abs(np.sum(exact[:, 3:7] * matrices[:, 3:7], axis=1)) < 1.0 - AGREE_DOT
+    bad = np.flatnonzero(moved | turned)
+    if len(bad):
+        raise DatasetError(f"{where}: {ours} and {theirs} disagree from step {bad[0]} on")
+
+
 def read_object_names(group: h5py.Group) -> list[str]:
     """Return a demo group's object names: its ``object_names`` attr, else its pose keys."""
     text = attr_text(group, "object_names")
@@ -246,11 +289,27 @@ def read_demo_group(group: h5py.Group, env_name: str, where: str) -> Demo:
     eef = _pose_matrices(info, "eef_pose", where)
     target = _pose_matrices(info, "target_pose", where)
     commands = _dataset(info, "gripper_action", where).astype(np.float64).reshape(len(target), -1)
+    actions = np.concatenate([target, commands[:, :1]], axis=1)
     names = read_object_names(group)
     objects = {name: _pose_matrices(info, f"object_poses/{name}", where) for name in names}
     scene_json = attr_text(group, "scene")
     if scene_json is not None:
+        # one of ours: its actions and observations as written, to the bit (the matrices of
+        # datagen_info, checked above for MimicGen's readers, come back an ulp off, which a
+        # contact-rich replay can grow into a different outcome)
         scene = Scene.from_json(scene_json)
+        exact = _exact_arrays(group, names, where)
+        _check_agree(exact[0], eef, where, "obs/robot0_eef_pos and _quat", "datagen_info/eef_pose")
+        _check_agree(exact[1], actions, where, "actions", "datagen_info/target_pose")
+        for name in names:
+            _check_agree(
+                exact[2][name],
+                objects[name],
+                where,
+                "obs/object",
+                f"datagen_info/object_poses/{name}",
+            )
+        eef, actions, objects = exact
     else:
         first = {name: Pose.from_pos_quat(poses[0]) for name, poses in objects.items()}
         scene = Scene(task=env_name, object_poses=first)
@@ -259,7 +318,7 @@ def read_demo_group(group: h5py.Group, env_name: str, where: str) -> Demo:
         scene=scene,
         eef_poses=eef,
         gripper_widths=_gripper_widths(group, commands[:, 0], where),
-        actions=np.concatenate([target, commands[:, :1]], axis=1),
+        actions=actions,
         object_poses=objects,
         images=_images(group, where),
         success=read_success(group),
