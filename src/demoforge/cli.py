@@ -1240,12 +1240,20 @@ def evaluate(
         str,
         typer.Option("--temporal", help="IL temporal ensembling: adaptive, exponential or none."),
     ] = "adaptive",
-    handover_tau: Annotated[
+    grasp_distance: Annotated[
         float | None,
         typer.Option(
-            "--handover-tau",
-            help="Ensemble: IL takes over when its agreement with the plan stays below this "
-            "(default: EnsembleConfig's, chosen in benchmarks/results/ensemble-tuning.md).",
+            "--grasp-distance",
+            help="Ensemble: the policy's next grasp agrees with one of the plan's this close "
+            "(m) (default: EnsembleConfig's, chosen in benchmarks/results/ensemble-tuning.md).",
+        ),
+    ] = None,
+    heading_distance: Annotated[
+        float | None,
+        typer.Option(
+            "--heading-distance",
+            help="Ensemble: the end of the policy's chunk agrees with one of the plan's next "
+            "goals this close (m), while the plan's fingers are open.",
         ),
     ] = None,
     window: Annotated[
@@ -1255,12 +1263,17 @@ def evaluate(
     lookahead: Annotated[
         int | None,
         typer.Option(
-            "--lookahead", min=0, help="Ensemble: plan goals ahead the policy is compared with."
+            "--lookahead",
+            min=0,
+            help="Ensemble: plan goals ahead the policy's heading is compared with.",
         ),
     ] = None,
-    rejoin_tau: Annotated[
+    rejoin_distance: Annotated[
         float | None,
-        typer.Option("--rejoin-tau", help="Ensemble: agreement a plan point needs to rejoin it."),
+        typer.Option(
+            "--rejoin-distance",
+            help="Ensemble: a plan goal this close to the policy's goal (m) may be rejoined.",
+        ),
     ] = None,
     disturb: Annotated[
         float | None,
@@ -1308,8 +1321,9 @@ def evaluate(
     from demoforge.policy.temporal import TemporalConfig
 
     temporal_config = _config(TemporalConfig, kind=temporal)
-    given = {"handover_tau": handover_tau, "window": window, "lookahead": lookahead,
-             "rejoin_tau": rejoin_tau}  # fmt: skip
+    given = {"grasp_distance": grasp_distance, "heading_distance": heading_distance,
+             "window": window, "lookahead": lookahead,
+             "rejoin_distance": rejoin_distance}  # fmt: skip
     ensemble_config = _config(EnsembleConfig, **{k: v for k, v in given.items() if v is not None})
     steps = {} if disturb_steps is None else {"steps": _parse_step_range(disturb_steps)}
     disturb_config = None if disturb is None else _config(DisturbConfig, disturb, **steps)

@@ -1,4 +1,8 @@
-"""The ensemble agent's switching logic, with a scripted IL agent and scripted plans."""
+"""The ensemble agent's switching, on scripted plans and scripted policy chunks.
+
+Plans run along x at y = 0, z = 0.2 m; a scripted policy predicts a chunk of goals from the
+end effector's position at each step (``K`` = 10 goals, 1 cm apart unless said otherwise).
+"""
 
 from __future__ import annotations
 
@@ -14,61 +18,85 @@ from demoforge.envs.registry import task_spec
 from demoforge.policy.agent import Agent
 from demoforge.policy.ensemble import EnsembleAgent, EnsembleConfig, Mode, Reason
 from demoforge.policy.feedforward import FeedForwardAgent, FeedForwardPlan
-from demoforge.policy.normalize import DeltaScale
-from demoforge.policy.similarity import similarity
 from demoforge.retarget.base import RetargetError
 
 from .conftest import synthetic_demo
 
 DOWN = np.array([1.0, 0.0, 0.0, 0.0])
-SCALE = DeltaScale(np.array([0.01, 0.01, 0.01, 0.05, 0.05, 0.05, 1.0]))
 CM = 0.01
+K = 10
+OPEN, CLOSED = -1.0, 1.0
 
 
-def _goal(
-    position: Sequence[float] | NDArray[np.float64], gripper: float = -1.0
-) -> NDArray[np.float64]:
-    return np.concatenate([position, DOWN, [gripper]])
+def _goal(x_cm: float, gripper: float = OPEN, y_cm: float = 0.0) -> NDArray[np.float64]:
+    return np.concatenate([[x_cm * CM, y_cm * CM, 0.2], DOWN, [gripper]])
 
 
-def _obs(step: int, position: Sequence[float] | NDArray[np.float64]) -> Observation:
+def _obs(step: int, x_cm: float, y_cm: float = 0.0) -> Observation:
+    position = [x_cm * CM, y_cm * CM, 0.2]
     return Observation(step, Pose.from_pos_quat(np.concatenate([position, DOWN])), 0.08, {})
 
 
-def _at(x_cm: float) -> list[float]:
-    return [x_cm * CM, 0.0, 0.2]
+Chunker = Callable[[int, Observation], NDArray[np.float64]]
 
 
 class ScriptedIL(Agent):
-    """Answers with ``policy(step, obs)``."""
+    """Predicts the chunk ``chunker(step, obs)`` ``(K, 8)``; acts on its first goal."""
 
     name = "scripted"
 
-    def __init__(self, policy: Callable[[int, Observation], NDArray[np.float64]]) -> None:
-        self.policy, self.t = policy, 0
+    def __init__(self, chunker: Chunker, answers: bool = False) -> None:
+        self.chunker, self.t, self.answers = chunker, 0, answers
+        self.chunk: NDArray[np.float64] | None = None
+        self.took_control: list[int] = []
+        self.asked: list[Observation] = []
 
     def reset(self, first: Observation) -> None:
-        self.t = 0
+        self.t, self.chunk = 0, None
 
     def act(self, obs: Observation) -> NDArray[np.float64]:
+        self.chunk = self.chunker(self.t, obs)
         self.t += 1
-        return self.policy(self.t - 1, obs)
+        return self.chunk[0].copy()
+
+    def fresh_chunk(self) -> NDArray[np.float64] | None:
+        return self.chunk
+
+    def query_chunk(self, obs: Observation) -> NDArray[np.float64] | None:
+        self.asked.append(obs)
+        return self.chunker(-1, obs) if self.answers else None
+
+    def take_control(self) -> None:
+        self.took_control.append(self.t - 1)
 
 
-def moving_on(step_cm: float) -> ScriptedIL:
-    """A policy that asks for ``step_cm`` further along x than the EE is, every step."""
-    return ScriptedIL(lambda t, obs: _goal(obs.eef_pose.position + [step_cm * CM, 0.0, 0.0]))
+def _x_cm(obs: Observation) -> float:
+    return float(obs.eef_pose.position[0] / CM)
+
+
+def moving_on(step_cm: float = 1.0, stop_cm: float = np.inf) -> ScriptedIL:
+    """A policy heading along +x from the EE, ``step_cm`` a goal, as far as ``stop_cm``."""
+    return ScriptedIL(
+        lambda t, obs: np.stack(
+            [_goal(min(_x_cm(obs) + step_cm * (k + 1), stop_cm)) for k in range(K)]
+        )
+    )
 
 
 class ScriptedPlan(FeedForwardAgent):
-    """A plan along x: goal ``t`` at ``xs_cm[t + 1]``, its expected EE at ``xs_cm[t]``."""
+    """A plan along x: goal ``t`` at ``xs_cm[t + 1]`` (fingers ``grippers[t + 1]``)."""
 
-    def __init__(self, xs_cm: Sequence[float], fail: bool = False) -> None:
+    def __init__(
+        self,
+        xs_cm: Sequence[float],
+        grippers: Sequence[float] | None = None,
+        fail: bool = False,
+    ) -> None:
         super().__init__(None, synthetic_demo(0), task_spec("stack").workspace)  # type: ignore[arg-type]
-        self.line = FeedForwardPlan(
-            np.stack([_goal(_at(x)) for x in xs_cm[1:]]),
-            np.stack([np.concatenate([_at(x), DOWN]) for x in xs_cm[:-1]]),
-        )
+        fingers = list(grippers) if grippers is not None else [OPEN] * len(xs_cm)
+        goals = np.stack([_goal(x, f) for x, f in zip(xs_cm[1:], fingers[1:], strict=True)])
+        eef = np.stack([np.concatenate([[x * CM, 0.0, 0.2], DOWN]) for x in xs_cm[:-1]])
+        self.line = FeedForwardPlan(goals, eef)
         self.fail = fail
 
     def reset(self, first: Observation) -> None:
@@ -82,15 +110,15 @@ def straight(n: int = 50) -> ScriptedPlan:
     return ScriptedPlan(list(range(n + 1)))
 
 
-def run(agent: EnsembleAgent, positions_cm: Sequence[float]) -> list[NDArray[np.float64]]:
-    """Step the agent with the EE at ``positions_cm`` along x, one per step."""
-    agent.reset(_obs(0, _at(positions_cm[0])))
-    return [agent.act(_obs(t, _at(x))) for t, x in enumerate(positions_cm)]
+def run(agent: EnsembleAgent, xs_cm: Sequence[float]) -> list[NDArray[np.float64]]:
+    """Step the agent with the EE at ``xs_cm`` along x, one per step."""
+    agent.reset(_obs(0, xs_cm[0]))
+    return [agent.act(_obs(t, x)) for t, x in enumerate(xs_cm)]
 
 
 def test_agreeing_policies_follow_the_plan() -> None:
     ff = straight()
-    agent = EnsembleAgent(moving_on(1.0), ff, SCALE, EnsembleConfig(window=3))
+    agent = EnsembleAgent(moving_on(stop_cm=50.0), ff)  # where the plan ends
     executed = run(agent, list(range(50)))
     assert agent.switches == [] and agent.mode is Mode.FF
     assert np.allclose(executed, ff.line.goals)
@@ -98,161 +126,252 @@ def test_agreeing_policies_follow_the_plan() -> None:
 
 
 def test_a_policy_ahead_of_the_plan_in_time_agrees() -> None:
-    # The plan stands 4 steps at 10 cm (a grasp) while the policy already moves on at its
-    # usual 1 cm a step: within the lookahead that is timing, not an error.
-    xs = list(range(11)) + [10] * 4 + list(range(11, 40))
-    config = EnsembleConfig(handover_tau=0.6, window=2)
-    agent = EnsembleAgent(moving_on(1.0), ScriptedPlan(xs), SCALE, config)
+    # The plan stands 15 steps at 10 cm (a grasp) while the policy already moves on at 2 cm
+    # a goal, 20 cm ahead at its chunk's end: on the plan's own later route, so timing.
+    xs = list(range(11)) + [10] * 15 + list(range(11, 60))
+    agent = EnsembleAgent(moving_on(2.0, 59.0), ScriptedPlan(xs))
     run(agent, xs[:-1])
     assert agent.switches == []
-    # compared with the current goal alone (no lookahead), the same stream switches in the pause
-    agent = EnsembleAgent(moving_on(1.0), ScriptedPlan(xs), SCALE, replace(config, lookahead=0))
-    run(agent, xs[:-1])
-    first = agent.switches[0]
-    assert first.reason is Reason.DISAGREEMENT and 10 <= first.step <= 14
-
-
-def test_the_defaults_hand_over_once_the_plan_has_run_out_not_in_a_long_stall() -> None:
-    # handover_tau -0.3 (benchmarks/results/ensemble-tuning.md): a plan standing still
-    # against a policy moving on (similarity about 0.47) is agreement, a plan run out is not
-    stalled = list(range(11)) + [10] * 40
-    agent = EnsembleAgent(moving_on(1.0), ScriptedPlan(stalled), SCALE)
-    run(agent, stalled[:-1])
-    assert agent.switches == []
-    ended = EnsembleAgent(moving_on(1.0), straight(20), SCALE)
-    run(ended, list(range(20)) + [20] * 15)
-    assert [(s.step, s.reason, s.plan_index) for s in ended.switches] == [
-        (29, Reason.PLAN_ENDED, 20)
-    ]
+    # compared with the plan's next goals only a little way ahead, the same stream switches
+    short = EnsembleAgent(moving_on(2.0, 59.0), ScriptedPlan(xs), EnsembleConfig(lookahead=5))
+    run(short, xs[:-1])
+    # (the policy's 20 cm lead is past the plan's next 5 goals from the start: window 5)
+    assert [(s.step, s.reason) for s in short.switches[:1]] == [(4, Reason.DISAGREEMENT)]
 
 
 def test_a_plan_standing_still_while_the_policy_moves_on_switches() -> None:
-    xs = list(range(11)) + [10] * 40  # the plan stops at 10 cm for good
-    # the shared gripper command keeps "stay" and "move 1 cm" at sim 0.47
-    config = EnsembleConfig(handover_tau=0.6, window=4, lookahead=3, cooldown=1)
-    agent = EnsembleAgent(moving_on(1.0), ScriptedPlan(xs), SCALE, config)
+    xs = list(range(21)) + [20] * 40  # the plan stops at 20 cm for good
+    il = moving_on(0.5)  # its chunk ends 5 cm on
+    agent = EnsembleAgent(il, ScriptedPlan(xs), EnsembleConfig(window=4))
     executed = run(agent, xs[:-1])
     first = agent.switches[0]
     assert first.to is Mode.IL and first.reason is Reason.DISAGREEMENT
-    # from step 10 the EE stands at the plan's last goal: the fourth disagreeing step hands over
-    assert first.step == 13 and first.plan_index == 13
-    assert np.allclose(executed[13], _goal(np.array(_at(xs[13])) + [CM, 0.0, 0.0]))
+    # from step 20 the EE stands at the plan's last goal and the policy's heading is 5 cm
+    # past it: the fourth such step hands over, and the policy's own first goal is executed
+    assert (first.step, first.plan_index) == (23, 23)
+    assert first.distance == pytest.approx(0.05)
+    assert np.allclose(executed[23], _goal(20.5))
+    assert il.took_control == [23]
+    assert agent.plan is not None
+    assert np.allclose(executed[:23], agent.plan.goals[:23])
+
+
+def test_short_disagreement_does_not_switch() -> None:
+    def chunker(t: int, obs: Observation) -> NDArray[np.float64]:
+        y = 10.0 if t % 4 == 0 else 0.0  # every fourth chunk heads 10 cm off to the side
+        return np.stack([_goal(_x_cm(obs) + k + 1, OPEN, y * (k + 1) / K) for k in range(K)])
+
+    agent = EnsembleAgent(ScriptedIL(chunker), straight(), EnsembleConfig(window=2))
+    run(agent, list(range(40)))
+    assert agent.switches == []
 
 
 def test_a_plan_run_out_unsolved_switches_to_the_policy() -> None:
     ff = straight(20)
-    agent = EnsembleAgent(moving_on(0.0), ff, SCALE, EnsembleConfig(window=4))
+    standing = ScriptedIL(lambda t, obs: np.stack([_goal(_x_cm(obs))] * K))  # "stay"
+    agent = EnsembleAgent(standing, ff, EnsembleConfig(window=4))
     executed = run(agent, list(range(20)) + [20] * 10)
-    # the policy's "stay" agrees with nothing once the plan has run out (step 20): four
-    # steps of that, and it takes over
+    # the policy's "stay" agrees with the plan's last goals, but from step 20 there is no plan
+    # left: four steps of that, and it takes over
     assert [(s.step, s.to, s.reason) for s in agent.switches] == [(23, Mode.IL, Reason.PLAN_ENDED)]
+    assert agent.switches[0].distance is None
     assert np.allclose(executed[20:23], ff.line.goals[-1])  # the last goal held till then
     assert agent.episode_log()["il_steps"] == 30 - 23
 
 
-def test_short_disagreement_does_not_switch() -> None:
-    il = ScriptedIL(
-        lambda t, obs: _goal(obs.eef_pose.position + ([0.0, CM, 0] if t % 3 == 0 else [CM, 0, 0]))
-    )
-    agent = EnsembleAgent(il, straight(), SCALE, EnsembleConfig(handover_tau=0.6, window=2))
-    run(agent, list(range(30)))
+def _grasp_plan() -> ScriptedPlan:
+    """Along x to 20 cm, close there for 10 steps, then carry on along x to 60 cm."""
+    xs = list(range(21)) + [20] * 10 + list(range(21, 61))
+    grippers = [OPEN] * 21 + [CLOSED] * (len(xs) - 21)
+    return ScriptedPlan(xs, grippers)
+
+
+def grasping_at(x_cm: float, y_cm: float, answers: bool = False) -> ScriptedIL:
+    """Heads for (x, y) and closes there; once the EE is past it, carries on along x closed."""
+
+    def chunker(t: int, obs: Observation) -> NDArray[np.float64]:
+        here = _x_cm(obs)
+        if here >= x_cm:
+            return np.stack([_goal(here + 2 * (k + 1), CLOSED) for k in range(K)])
+        steps = np.linspace(0.0, 1.0, K)
+        return np.stack(
+            [_goal(here + (x_cm - here) * s, OPEN if s < 0.9 else CLOSED, y_cm * s) for s in steps]
+        )
+
+    return ScriptedIL(chunker, answers)
+
+
+def test_a_policy_grasping_where_the_plan_does_agrees_also_while_the_plan_pauses() -> None:
+    # 1 cm off the plan's grasp, and far ahead of it (2 cm a goal) while the plan closes
+    plan = _grasp_plan()
+    agent = EnsembleAgent(grasping_at(20.0, 1.0), plan)
+    xs = [float(x) for x in plan.line.eef[:, 0] / CM]
+    run(agent, xs)
     assert agent.switches == []
 
 
-def test_sustained_disagreement_switches_then_rejoins_after_the_cooldown() -> None:
-    def il_policy(t: int, obs: Observation) -> NDArray[np.float64]:
-        step = [0.0, CM, 0.0] if 3 <= t <= 7 else [CM, 0.0, 0.0]
-        return _goal(obs.eef_pose.position + step)
-
-    config = EnsembleConfig(handover_tau=0.6, window=4, lookahead=0, cooldown=5)
-    ff = straight()
-    agent = EnsembleAgent(ScriptedIL(il_policy), ff, SCALE, config)
-    agent.reset(_obs(0, _at(0)))
-    positions = [_at(t) for t in range(7)] + [[0.07, 0.02, 0.2]] * 3 + [_at(7)] * 3
-    actions = [agent.act(_obs(t, p)) for t, p in enumerate(positions)]
-    # disagreement on steps 3, 4, 5, 6: the fourth makes IL take over, at plan index 6
-    assert agent.switches[0].step == 6 and agent.switches[0].to is Mode.IL
-    assert agent.switches[0].plan_index == 6
-    assert np.allclose(actions[6], _goal(np.array(_at(6)) + [0.0, CM, 0.0]))
-    # steps 8..10: IL agrees again, but the cooldown (5 steps) holds it until step 11
-    assert all(s.step != t for s in agent.switches for t in (8, 9, 10))
-    # step 11: back on the line at x = 7 cm; IL's +1 cm matches plan point 7 (goal x = 8 cm)
-    back = agent.switches[1]
-    assert (back.step, back.to, back.reason, back.plan_index) == (11, Mode.FF, Reason.REJOIN, 7)
-    assert back.similarity == pytest.approx(1.0)
-    assert np.allclose(actions[11], ff.line.goals[7])
-    assert np.allclose(actions[12], ff.line.goals[8])
-    log = agent.episode_log()
-    assert [s["to"] for s in log["switches"]] == ["il", "ff"]
-    assert log["il_steps"] == 11 - 6 and log["ff_steps"] == 13 - 5
+def test_a_policy_grasping_elsewhere_than_the_plan_switches() -> None:
+    # a block moved 4 cm: the policy means to grasp it there, the plan where it was
+    plan = _grasp_plan()
+    agent = EnsembleAgent(grasping_at(20.0, 4.0), plan, EnsembleConfig(window=3))
+    run(agent, [float(x) for x in plan.line.eef[:30, 0] / CM])
+    first = agent.switches[0]
+    assert first.reason is Reason.DISAGREEMENT and first.distance == pytest.approx(0.04)
+    assert first.step < 20  # before the plan would have closed on nothing
 
 
-def _hand_over_at_6_then(il_after: Callable[[Observation], NDArray[np.float64]]) -> ScriptedIL:
-    """Disagrees (goes +y) on steps 0-5: IL takes over at step 5 (window 6); then ``il_after``."""
+def test_a_policy_trusted_at_the_start_hands_over_when_it_means_to_grasp_elsewhere() -> None:
+    # asked where it would grasp with the hand 10 steps before the plan's grasp, in the scene
+    # as first seen, it answers 0.5 cm from the plan's grasp: trusted
+    plan = _grasp_plan()
+    il = grasping_at(20.0, 0.5, answers=True)
+    agent = EnsembleAgent(il, plan, EnsembleConfig(window=3))
+    run(agent, [float(x) for x in plan.line.eef[:60, 0] / CM])
+    (asked,) = il.asked
+    assert asked.step == 10 and asked.eef_pose.position[0] == pytest.approx(0.10)
+    assert agent.episode_log()["trust"] == {"distance": pytest.approx(0.005), "trusted": True}
+    assert agent.switches == []
+    # the same policy meeting a block moved 4 cm (it grasps where the block is now)
+    moved = ScriptedIL(
+        lambda t, obs: grasping_at(20.0, 0.5 if t < 0 else 4.0).chunker(t, obs), answers=True
+    )
+    agent = EnsembleAgent(moved, _grasp_plan(), EnsembleConfig(window=3))
+    run(agent, [float(x) for x in plan.line.eef[:30, 0] / CM])
+    assert [(s.step, s.reason) for s in agent.switches[:1]] == [(2, Reason.DISAGREEMENT)]
 
-    def policy(t: int, obs: Observation) -> NDArray[np.float64]:
-        if t < 6:
-            return _goal(obs.eef_pose.position + [0.0, CM, 0.0])
-        return il_after(obs)
 
-    return ScriptedIL(policy)
+def test_a_policy_that_misplaces_the_plans_first_grasp_is_not_trusted() -> None:
+    # it answers 4 cm off the plan's grasp in the plan's own world: its heading does not
+    # count, and only a plan run out hands over
+    plan = _grasp_plan()
+    agent = EnsembleAgent(grasping_at(20.0, 4.0, answers=True), plan, EnsembleConfig(window=3))
+    run(agent, [float(x) for x in plan.line.eef[:, 0] / CM] + [60.0] * 5)
+    assert agent.episode_log()["trust"] == {"distance": pytest.approx(0.04), "trusted": False}
+    assert [(s.step, s.reason) for s in agent.switches] == [(72, Reason.PLAN_ENDED)]
+    # with the check off, the same policy hands over at once
+    blind = EnsembleAgent(
+        grasping_at(20.0, 4.0, answers=True), _grasp_plan(),
+        EnsembleConfig(window=3, trust_distance=None),
+    )  # fmt: skip
+    run(blind, [float(x) for x in plan.line.eef[:30, 0] / CM])
+    assert [(s.step, s.reason) for s in blind.switches[:1]] == [(2, Reason.DISAGREEMENT)]
+
+
+def _leave_at_5_then(after: Chunker) -> ScriptedIL:
+    """Heads 10 cm off to the side on steps 0-4 (window 5: IL takes over at step 4); then."""
+
+    def chunker(t: int, obs: Observation) -> NDArray[np.float64]:
+        if t < 5:
+            return np.stack([_goal(_x_cm(obs), OPEN, 10.0 * (k + 1) / K) for k in range(K)])
+        return after(t, obs)
+
+    return ScriptedIL(chunker)
+
+
+def _along_x(t: int, obs: Observation) -> NDArray[np.float64]:
+    return np.stack([_goal(_x_cm(obs) + k + 1) for k in range(K)])
 
 
 def test_rejoin_takes_the_first_qualifying_point_near_the_plans_index() -> None:
-    # Back on the line at 10 cm, the policy asks for 2 cm on: the plan point 1 cm ahead is
-    # the first to agree beyond rejoin_tau 0.5, the one 2 cm ahead agrees best (1.0).
-    il = _hand_over_at_6_then(lambda obs: _goal(obs.eef_pose.position + [2 * CM, 0.0, 0.0]))
-    config = EnsembleConfig(handover_tau=0.6, window=6, lookahead=0, cooldown=5)
-    agent = EnsembleAgent(il, straight(), SCALE, config)
-    run(agent, list(range(6)) + [10] * 6)
-    back = agent.switches[1]
-    assert back.to is Mode.FF and back.step == 10  # as the cooldown ends
-    assert back.plan_index == 10  # goal 10 is at 11 cm: 1 cm ahead, not the best (11)
-    one_cm_on, il_delta = np.array([1, 0, 0, 0, 0, 0, -1]), np.array([2, 0, 0, 0, 0, 0, -1])
-    assert back.similarity == pytest.approx(similarity(one_cm_on, il_delta))
+    # The plan goes out along x to 30 cm on whole centimetres, back, and out again on half
+    # ones. IL took over at step 4 (plan index 4); when the cooldown ends the EE is at
+    # 11.5 cm heading along +x (its goal at 12.5 cm). Index 10 (goal at 11 cm, 1.5 cm off)
+    # is the first that qualifies; later ones fit better (index 11, 0.5 cm; on the way back
+    # and out again, goals at 12.5 cm exactly), and are not taken.
+    xs = list(range(31)) + [29.5 - i for i in range(30)] + [0.5 + i for i in range(30)]
+    config = EnsembleConfig(window=5, rejoin_horizon=100)
+    agent = EnsembleAgent(_leave_at_5_then(_along_x), ScriptedPlan(xs), config)
+    run(agent, list(range(5)) + [11.5] * 10)
+    to_il, back = agent.switches[:2]
+    assert (to_il.step, to_il.to, to_il.plan_index) == (4, Mode.IL, 4)
+    assert (back.step, back.to, back.reason) == (9, Mode.FF, Reason.REJOIN)  # the cooldown
+    assert back.plan_index == 10
+    assert back.distance == pytest.approx(0.015)
 
 
 def test_rejoin_never_jumps_past_the_horizon() -> None:
-    # The policy is 20 cm ahead of where control left the plan (at 5 cm): the point it agrees
-    # with (goal 26, at 27 cm) lies past the plan's clock plus the horizon until step 22.
-    il = _hand_over_at_6_then(lambda obs: _goal(obs.eef_pose.position + [CM, 0.0, 0.0]))
-    config = EnsembleConfig(handover_tau=0.6, window=6, lookahead=0, cooldown=5, rejoin_horizon=4)
-    agent = EnsembleAgent(il, straight(), SCALE, config)
-    run(agent, list(range(6)) + [26] * 20)
+    # The policy is 20 cm on from where control left the plan (4 cm): the points it fits
+    # (goals near 25.5 cm) lie past the plan's clock plus the horizon until step 19.
+    config = EnsembleConfig(window=5, rejoin_horizon=4)
+    agent = EnsembleAgent(_leave_at_5_then(_along_x), straight(), config)
+    run(agent, list(range(5)) + [24.5] * 20)
     back = agent.switches[1]
-    # the plan's clock at step s is 5 + (s - 5): the candidate 26 needs s + 4 >= 26
-    assert (back.step, back.plan_index) == (22, 26)
-    far = EnsembleAgent(il, straight(), SCALE, replace(config, rejoin_horizon=20))
-    run(far, list(range(6)) + [26] * 20)
-    assert far.switches[1].step == 10  # a wider horizon (20) reaches it as the cooldown ends
+    # the plan's clock at step s is 4 + (s - 4); the first fitting goal is 23 (at 24 cm, 1.5 cm
+    # behind the policy's goal at 25.5 cm): needs s + 4 >= 23
+    assert (back.step, back.plan_index) == (19, 23)
+    far = EnsembleAgent(_leave_at_5_then(_along_x), straight(), replace(config, rejoin_horizon=20))
+    run(far, list(range(5)) + [24.5] * 20)
+    assert far.switches[1].step == 9  # a wider horizon reaches it as the cooldown ends
 
 
-def test_no_valid_reattach_point_stays_on_il() -> None:
-    il = ScriptedIL(lambda t, obs: _goal(obs.eef_pose.position + [0.0, 0.0, CM]))  # straight up
-    config = EnsembleConfig(handover_tau=0.6, window=2, cooldown=1)
-    agent = EnsembleAgent(il, straight(), SCALE, config)
+def test_no_point_the_policy_heads_for_stays_on_il() -> None:
+    up = ScriptedIL(lambda t, obs: np.stack([_goal(_x_cm(obs), OPEN, 3.0 * (k + 1))
+                                             for k in range(K)]))  # fmt: skip
+    agent = EnsembleAgent(up, straight(), EnsembleConfig(window=2, cooldown=1))
     run(agent, [0] * 20)
     assert [s.to for s in agent.switches] == [Mode.IL]
     assert agent.mode is Mode.IL
 
 
+def test_a_rejoin_needs_the_policys_gripper_state() -> None:
+    # back on the line heading along +x, but with the fingers closed: the open plan is not it
+    closed = _leave_at_5_then(
+        lambda t, obs: np.stack([_goal(_x_cm(obs) + k + 1, CLOSED) for k in range(K)])
+    )
+    agent = EnsembleAgent(closed, straight(), EnsembleConfig(window=5))
+    run(agent, list(range(5)) + [12.0] * 10)
+    assert [s.to for s in agent.switches] == [Mode.IL]
+
+
+def test_a_policy_without_a_chunk_is_judged_by_its_action() -> None:
+    class OneGoal(Agent):
+        name = "one-goal"
+
+        def reset(self, first: Observation) -> None:
+            pass
+
+        def act(self, obs: Observation) -> NDArray[np.float64]:
+            return _goal(_x_cm(obs), OPEN, 10.0)  # 10 cm off to the side
+
+    agent = EnsembleAgent(OneGoal(), straight(), EnsembleConfig(window=3))
+    run(agent, list(range(10)))
+    assert [(s.step, s.reason) for s in agent.switches] == [(2, Reason.DISAGREEMENT)]
+
+
 def test_a_scene_without_a_plan_runs_on_il() -> None:
-    il = ScriptedIL(lambda t, obs: _goal([0.3, 0.0, 0.1]))
-    agent = EnsembleAgent(il, ScriptedPlan([0, 1], fail=True), SCALE)
-    agent.reset(_obs(0, _at(0)))
-    assert np.allclose(agent.act(_obs(0, _at(0))), _goal([0.3, 0.0, 0.1]))
+    il = ScriptedIL(lambda t, obs: np.stack([_goal(30.0)] * K))
+    agent = EnsembleAgent(il, ScriptedPlan([0, 1], fail=True))
+    agent.reset(_obs(0, 0))
+    assert np.allclose(agent.act(_obs(0, 0)), _goal(30.0))
     log = agent.episode_log()
     assert "outside the workspace" in log["plan_error"] and log["il_steps"] == 1
 
 
+def test_the_episode_log_is_json_ready() -> None:
+    import json
+
+    agent = EnsembleAgent(moving_on(stop_cm=20.0), straight(20), EnsembleConfig(window=2))
+    run(agent, list(range(20)) + [20] * 5)
+    log = json.loads(json.dumps(agent.episode_log(), allow_nan=False))
+    assert log["switches"] == [
+        {"step": 21, "to": "il", "plan_index": 20, "distance": None, "reason": "plan ended"}
+    ]
+    assert (log["il_steps"], log["ff_steps"]) == (4, 21)
+
+
 def test_ensemble_config_validation() -> None:
-    with pytest.raises(ValueError, match=r"handover_tau must be in \(-1, 1\), got 1.5"):
-        EnsembleConfig(handover_tau=1.5)
-    with pytest.raises(ValueError, match=r"handover_tau must be in \(-1, 1\), got -1"):
-        EnsembleConfig(handover_tau=-1)  # a plan run out would never disagree
-    with pytest.raises(ValueError, match=r"rejoin_tau must be in \(-1, 1\), got nan"):
-        EnsembleConfig(rejoin_tau=float("nan"))
+    with pytest.raises(ValueError, match=r"grasp_distance must be positive \[m\], got 0"):
+        EnsembleConfig(grasp_distance=0)
+    with pytest.raises(ValueError, match=r"heading_distance must be positive \[m\], got nan"):
+        EnsembleConfig(heading_distance=float("nan"))
+    with pytest.raises(ValueError, match=r"rejoin_distance must be positive \[m\], got -0.01"):
+        EnsembleConfig(rejoin_distance=-0.01)
     with pytest.raises(ValueError, match="window must be a positive integer, got 0"):
         EnsembleConfig(window=0)
     with pytest.raises(ValueError, match="lookahead must be a non-negative integer, got -1"):
         EnsembleConfig(lookahead=-1)
+    with pytest.raises(ValueError, match="cooldown must be a positive integer, got True"):
+        EnsembleConfig(cooldown=True)
+    with pytest.raises(ValueError, match=r"trust_distance must be positive \[m\], got 0"):
+        EnsembleConfig(trust_distance=0)
+    assert EnsembleConfig(trust_distance=None).trust_distance is None

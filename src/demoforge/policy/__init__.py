@@ -7,7 +7,7 @@ torch (the ``il`` extra) are imported only when used: each family's ``model`` (i
 network), :mod:`~demoforge.policy.training` (``train_policy``),
 :mod:`~demoforge.policy.checkpoint` (``save_checkpoint``, ``load_checkpoint``),
 :mod:`~demoforge.policy.il_agent` (``ILAgent``). Everything else (configs, features,
-normalisation, temporal ensembling, similarity, the feed-forward and ensemble agents,
+normalisation, temporal ensembling, the heading test, the feed-forward and ensemble agents,
 evaluation) is numpy only.
 """
 
@@ -16,14 +16,16 @@ from demoforge.policy.agent import Agent
 from demoforge.policy.config import ActionFrame, PolicyConfig, RotationRepr
 from demoforge.policy.errors import CheckpointError, PolicyError
 from demoforge.policy.families import FAMILIES, PolicyFamily, policy_family
-from demoforge.policy.mlp.config import MLPConfig
-from demoforge.policy.similarity import (
-    Reattachment,
-    choose_reattach,
-    lookahead_similarity,
-    similarities,
-    similarity,
+from demoforge.policy.heading import (
+    Heading,
+    HeadingConfig,
+    Verdict,
+    chunk_heading,
+    first_rejoin,
+    judge,
+    plan_grasps,
 )
+from demoforge.policy.mlp.config import MLPConfig
 from demoforge.policy.temporal import (
     AdaptiveEnsembler,
     ExponentialEnsembler,
@@ -47,15 +49,17 @@ __all__ = [
     "CheckpointError",
     "ExponentialEnsembler",
     "NewestChunk",
+    "Heading",
+    "HeadingConfig",
     "PolicyError",
-    "Reattachment",
     "RotationRepr",
     "TemporalConfig",
     "TemporalKind",
     "VisionConfig",
-    "choose_reattach",
-    "lookahead_similarity",
+    "Verdict",
+    "chunk_heading",
+    "first_rejoin",
+    "judge",
     "make_ensembler",
-    "similarities",
-    "similarity",
+    "plan_grasps",
 ]

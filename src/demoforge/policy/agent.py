@@ -22,7 +22,8 @@ class Agent(ABC):
 
     :meth:`episode_log` may report what happened in the episode (JSON-ready), e.g. the
     ensemble's switches. An agent that runs beside another one, as the ensemble's IL agent
-    does, may also override :meth:`fresh_goal` and :meth:`take_control`.
+    does, may also override :meth:`fresh_chunk`, :meth:`query_chunk` and
+    :meth:`take_control`.
     """
 
     name: ClassVar[str]
@@ -41,13 +42,24 @@ class Agent(ABC):
     def act(self, obs: Observation) -> NDArray[np.float64]:
         """The absolute EE goal ``(8,)`` for ``obs``."""
 
-    def fresh_goal(self) -> NDArray[np.float64] | None:
-        """What the agent wants next from the last observation alone, or ``None``.
+    def fresh_chunk(self) -> NDArray[np.float64] | None:
+        """The goals ``(K, 8)`` the agent predicts from the last observation alone, or ``None``.
 
-        For an agent that blends what it predicted at earlier steps into its action (temporal
-        ensembling), the earlier predictions assume their own actions were executed: while
-        another agent is in control they are stale, and this is the agent's view without them.
-        ``None``: the last :meth:`act` is that view already.
+        Row 0 is its goal for the step just asked (:meth:`act`), row ``k`` the one ``k``
+        steps on. For an agent that blends what it predicted at earlier steps into its action
+        (temporal ensembling), the earlier predictions assume their own actions were
+        executed: while another agent is in control they are stale, and this is the agent's
+        view without them; the rows past 0 tell where it is heading. ``None``: the agent
+        predicts no further than its last :meth:`act`, which is that view already.
+        """
+        return None
+
+    def query_chunk(self, obs: Observation) -> NDArray[np.float64] | None:
+        """The goals ``(K, 8)`` the agent would predict for ``obs``, changing nothing.
+
+        A question about an observation that is not the episode's (the ensemble asks what
+        the policy would do where the plan expects the robot to be): no buffer is fed, no
+        step counted. ``None``: the agent cannot answer it.
         """
         return None
 

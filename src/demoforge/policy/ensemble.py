@@ -1,19 +1,31 @@
 """The ensemble agent (paper §III-E): the feed-forward plan, corrected by the IL policy.
 
-The agent starts on the feed-forward (FF) plan. Every step it also asks the IL agent for
-its action, and compares the two as normalised delta actions (goal minus the current EE
-pose, and the gripper; see :mod:`demoforge.policy.features`) with the magnitude-aware
-cosine similarity, taking the best agreement over the plan's next ``lookahead`` goals
-(:func:`~demoforge.policy.similarity.lookahead_similarity`): the policy, trained without
-idle steps, leads the plan in time, and a step-by-step comparison reads that lead as
-disagreement. A plan that has run out while the task is unsolved disagrees by definition
-(similarity -1). When the agreement stays below ``handover_tau`` for ``window`` steps in a
-row, the plan has gone wrong: the IL agent takes over. While on IL, each step looks for the
-first plan point from where control left the plan, up to ``rejoin_horizon`` steps past where
-the plan's own clock would be now, whose attach and recorded actions both agree with the
-policy's beyond ``rejoin_tau`` (:func:`~demoforge.policy.similarity.choose_reattach`); the
-plan resumes there. At least ``cooldown`` steps separate two switches. A scene the plan
-cannot be made for is run on IL alone.
+The agent starts on the feed-forward (FF) plan. Every step it also asks the IL agent for the
+chunk of goals it predicts from this observation alone (:meth:`Agent.fresh_chunk`) and
+judges where that chunk is heading against where the plan goes
+(:mod:`demoforge.policy.heading`): the policy's next grasp against the plan's grasps, or,
+with none in the chunk and the plan's fingers open, the chunk's end against the plan's next
+goals. A plan that has run out while the task is unsolved disagrees by definition. When
+``window`` judged steps in a row disagree (a step that tells nothing neither counts nor
+breaks the run), the plan has gone wrong: the IL agent takes over. While on IL, each step
+looks for the first plan index, from where control left the plan up to ``rejoin_horizon``
+steps past where the plan's own clock would be now, whose goal is within
+``rejoin_distance`` of the policy's goal (same gripper state) and from where the plan goes
+where the policy heads (:func:`~demoforge.policy.heading.first_rejoin`); the plan resumes
+there. At least ``cooldown`` steps separate two switches. A scene the plan cannot be made
+for is run on IL alone.
+
+Whether to trust the policy's heading at all is asked once an episode, at its start: where
+would the policy make the plan's first grasp if the hand were where the plan puts it
+``trust_lead`` steps before it, in the scene as first observed (the plan's own world, right
+by construction; :meth:`Agent.query_chunk`)? A policy that answers farther than
+``trust_distance`` from the plan's grasp, or not with a grasp at all, cannot place a grasp
+well enough to overrule the plan: the agent then hands over only once the plan has run out.
+(A policy reading images is shown the first image, the robot in it at its start.)
+
+This replaces the paper's step-by-step similarity of the two actions (which the tuning
+measured to read the policy's lead in time as disagreement, and a plan standing still as
+agreement; benchmarks/results/ensemble-tuning.md).
 """
 
 from __future__ import annotations
@@ -26,64 +38,76 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from demoforge.core import Observation
+from demoforge.core import Observation, Pose
 from demoforge.policy.agent import Agent
-from demoforge.policy.features import delta_action, delta_actions
 from demoforge.policy.feedforward import PLAN_FAILURES, FeedForwardAgent, FeedForwardPlan
-from demoforge.policy.normalize import DeltaScale
-from demoforge.policy.similarity import choose_reattach, lookahead_similarity, similarities
-
-PLAN_ENDED = -1.0
-"""The agreement of a plan that has run out with the task unsolved: none at all."""
+from demoforge.policy.heading import (
+    HeadingConfig,
+    Verdict,
+    chunk_heading,
+    first_rejoin,
+    judge,
+    plan_grasps,
+)
 
 
 @dataclass(frozen=True)
 class EnsembleConfig:
     """Settings of the ensemble, validated at construction.
 
-    The paper gives neither threshold nor window; the defaults fell least short of the better
-    of the plan alone and the policy alone, of 21 points on stack, stack-walking and disturbed
-    stack with 25- and 200-demo policies, on scenes apart from every evaluation's
-    (benchmarks/results/ensemble-tuning.md; the same point without a lookahead did as well,
-    -14.4 against -15.0 points a cell, within the noise of 30 episodes). At -0.3 a plan that
-    stands still against a moving policy (similarity about 0.5) is agreement: in effect the
-    agent hands over once the plan has run out, or when the two point well apart. Handing
-    over readily cost more than it gained: a policy that takes over from a state the plan left
-    (low beside a moved block, a block held off centre) fails there far more often than from
-    its own states.
+    The paper gives no values. The defaults were chosen on scenes apart from every
+    evaluation's, on stack, stack-walking and disturbed stack with the IL study's 25- and
+    200-demo stack policies (benchmarks/results/ensemble-tuning.md, which says why).
 
     Attributes:
-        handover_tau: the plan hands over to IL when its agreement with the policy stays
-            below this, in (-1, 1).
-        window: steps of agreement below ``handover_tau`` in a row that make the agent switch.
-        lookahead: plan goals past the current one that the policy's action is compared with
-            (the best agreement counts); 0 compares with the current goal alone.
-        rejoin_tau: a re-attach point needs both its attach and its recorded action to agree
-            with the policy beyond this, in (-1, 1).
+        grasp_distance: the policy's next grasp agrees with a plan grasp this close [m].
+        heading_distance: the end of the policy's chunk agrees with a plan goal this close
+            [m] (while the plan's fingers are open).
+        window: disagreeing steps in a row that make the agent hand over to IL.
+        lookahead: plan goals past the current index the policy's heading is compared with.
+        lookback: plan grasps before the current index a policy grasp may match (it may lag).
+        rejoin_distance: a rejoin point's goal lies this close to the policy's goal [m].
         rejoin_horizon: how far past the plan's clock (the index where control left the plan
-            plus the steps since) a re-attach point may lie [steps].
+            plus the steps since) a rejoin point may lie [steps].
         cooldown: steps that must pass after a switch before the next one (paper: 5).
+        trust_distance: the policy's heading counts in an episode only if it places the
+            plan's first grasp this close [m] (see the module doc); ``None``: always.
+        trust_lead: plan steps before its first grasp the hand is put for that question.
     """
 
-    handover_tau: float = -0.3
-    window: int = 10
-    lookahead: int = 10
-    rejoin_tau: float = 0.5
+    grasp_distance: float = 0.025
+    heading_distance: float = 0.04
+    window: int = 5
+    lookahead: int = 60
+    lookback: int = 20
+    rejoin_distance: float = 0.02
     rejoin_horizon: int = 20
     cooldown: int = 5
+    trust_distance: float | None = 0.01
+    trust_lead: int = 10
 
     def __post_init__(self) -> None:
-        for name in ("handover_tau", "rejoin_tau"):
+        for name in ("grasp_distance", "heading_distance", "rejoin_distance", "trust_distance"):
             value = getattr(self, name)
-            # above -1: a plan run out (similarity -1) must count as disagreement
-            if not (isinstance(value, int | float) and math.isfinite(value) and -1 < value < 1):
-                raise ValueError(f"EnsembleConfig.{name} must be in (-1, 1), got {value!r}")
-        for name, least in (("window", 1), ("cooldown", 1), ("lookahead", 0),
-                            ("rejoin_horizon", 0)):  # fmt: skip
+            if value is None and name == "trust_distance":
+                continue
+            if isinstance(value, bool) or not (
+                isinstance(value, int | float) and math.isfinite(value) and value > 0
+            ):
+                raise ValueError(f"EnsembleConfig.{name} must be positive [m], got {value!r}")
+        for name, least in (("window", 1), ("cooldown", 1), ("lookahead", 0), ("lookback", 0),
+                            ("rejoin_horizon", 0), ("trust_lead", 0)):  # fmt: skip
             value = getattr(self, name)
             if isinstance(value, bool) or not (isinstance(value, int) and value >= least):
                 kind = "a positive integer" if least else "a non-negative integer"
                 raise ValueError(f"EnsembleConfig.{name} must be {kind}, got {value!r}")
+
+    @property
+    def heading(self) -> HeadingConfig:
+        """The heading test's part of these settings."""
+        return HeadingConfig(
+            self.grasp_distance, self.heading_distance, self.lookahead, self.lookback
+        )
 
 
 class Mode(StrEnum):
@@ -105,31 +129,40 @@ class Reason(StrEnum):
 class Switch:
     """One change of control at ``step``: to ``to``, at plan index ``plan_index``, and why.
 
-    ``similarity`` is the one that decided it (the last disagreeing step's agreement, or the
-    chosen re-attach point's ``sim(a_att, a_IL)``).
+    ``distance`` [m] decided it: the last disagreeing step's (``None``: nothing in the plan
+    to match, or the plan had run out), or the rejoin goal's from the policy's goal.
     """
 
     step: int
     to: Mode
     plan_index: int
-    similarity: float
+    distance: float | None
     reason: Reason
 
 
+@dataclass(frozen=True)
+class Trust:
+    """The episode's trust check, and whether the policy passed it.
+
+    ``distance`` [m]: the policy's answer's from the plan's first grasp (``None``: no grasp
+    in its answer, or no question asked).
+    """
+
+    distance: float | None
+    trusted: bool
+
+
 class EnsembleAgent(Agent):
-    """FF plan first, IL when they disagree for long, back to the plan when it fits again."""
+    """FF plan first, IL when it heads elsewhere for long, back to the plan when it fits."""
 
     name = "ensemble"
 
     def __init__(
-        self,
-        il: Agent,
-        ff: FeedForwardAgent,
-        scale: DeltaScale,
-        config: EnsembleConfig | None = None,
+        self, il: Agent, ff: FeedForwardAgent, config: EnsembleConfig | None = None
     ) -> None:
-        self.il, self.ff, self.scale = il, ff, scale
+        self.il, self.ff = il, ff
         self.config = config or EnsembleConfig()
+        self._heading = self.config.heading
         self._start_episode()
 
     def _start_episode(self) -> None:
@@ -143,7 +176,8 @@ class EnsembleAgent(Agent):
         self.switches: list[Switch] = []
         self.il_steps = 0
         self.plan_error: str | None = None
-        self._recorded: NDArray[np.float64] | None = None
+        self._grasps: NDArray[np.intp] | None = None
+        self.trust = Trust(None, True)
 
     def reset(self, first: Observation) -> None:
         """Reset both agents and plan the scene (IL alone if no plan can be made)."""
@@ -157,18 +191,32 @@ class EnsembleAgent(Agent):
             return
         self.plan = self.ff.plan
         assert self.plan is not None
-        self._recorded = self._recorded_actions(self.plan)
+        self._grasps = plan_grasps(self.plan.goals)
+        self.trust = self._check_trust(self.plan, self._grasps, first)
 
-    def _recorded_actions(self, plan: FeedForwardPlan) -> NDArray[np.float64]:
-        """``a_rec`` of every plan point over the lookahead: ``(T, lookahead + 1, 7)``."""
-        ahead = np.arange(self.config.lookahead + 1)
-        later = np.minimum(np.arange(len(plan))[:, None] + ahead, len(plan) - 1)
-        eef = np.repeat(plan.eef, len(ahead), axis=0)
-        deltas = delta_actions(plan.goals[later.reshape(-1)], eef)
-        return self.scale.apply(deltas).reshape(len(plan), len(ahead), -1)
+    def _check_trust(
+        self, plan: FeedForwardPlan, grasps: NDArray[np.intp], first: Observation
+    ) -> Trust:
+        """Ask the policy where it would make the plan's first grasp (see the module doc)."""
+        limit = self.config.trust_distance
+        if limit is None or len(grasps) == 0:
+            return Trust(None, True)
+        at = max(0, int(grasps[0]) - self.config.trust_lead)
+        width = first.gripper_width if plan.widths is None else float(plan.widths[at])
+        there = Observation(
+            at, Pose.from_pos_quat(plan.eef[at]), width, first.object_poses, first.images
+        )
+        chunk = self.il.query_chunk(there)
+        if chunk is None:
+            return Trust(None, True)  # a policy that cannot be asked is taken at its word
+        heading = chunk_heading(chunk)
+        if not heading.grasp:
+            return Trust(None, False)
+        distance = judge(heading, plan.goals, at, self._heading, grasps).distance
+        return Trust(distance if math.isfinite(distance) else None, distance <= limit)
 
     def act(self, obs: Observation) -> NDArray[np.float64]:
-        """One step: compare, maybe switch, return the controlling agent's goal."""
+        """One step: judge, maybe switch, return the controlling agent's goal."""
         a_il = self.il.act(obs)  # every step, so the IL agent's temporal ensemble stays fed
         if self.plan is None:
             self.step_count += 1
@@ -176,72 +224,72 @@ class EnsembleAgent(Agent):
             return a_il
         # the policy's view from this observation alone: its blend of earlier predictions
         # assumed they were executed, and while the plan runs they were not
-        fresh = self.il.fresh_goal()
-        il_delta = self.scale.apply(delta_action(a_il if fresh is None else fresh, obs.eef_pose))
+        chunk = self.il.fresh_chunk()
+        chunk = a_il[None] if chunk is None else chunk
         if self.mode is Mode.FF:
-            action = self._follow_plan(obs, il_delta, a_il)
+            action = self._follow_plan(chunk)
         else:
-            action = self._recover(obs, il_delta, a_il)
+            action = self._recover(chunk, a_il)
         self.step_count += 1
         return action
-
-    def plan_agreement(self, obs: Observation, il_delta: NDArray[np.float64]) -> float:
-        """The plan's agreement with the policy at its current index (see the module doc)."""
-        assert self.plan is not None
-        if self.index >= len(self.plan):
-            return PLAN_ENDED
-        goals = self.plan.goals[self.index : self.index + self.config.lookahead + 1]
-        plan_deltas = self.scale.apply(delta_actions(goals, obs.eef_pose.as_pos_quat()))
-        return float(lookahead_similarity(plan_deltas, il_delta))
 
     def _can_switch(self) -> bool:
         return self.step_count - self.last_switch >= self.config.cooldown
 
-    def _switch(self, to: Mode, sim: float, reason: Reason) -> None:
-        self.switches.append(Switch(self.step_count, to, self.index, sim, reason))
+    def _switch(self, to: Mode, distance: float, reason: Reason) -> None:
+        shown = distance if math.isfinite(distance) else None
+        self.switches.append(Switch(self.step_count, to, self.index, shown, reason))
         self.mode, self.last_switch, self.disagreement = to, self.step_count, 0
 
-    def _follow_plan(
-        self, obs: Observation, il_delta: NDArray[np.float64], a_il: NDArray[np.float64]
-    ) -> NDArray[np.float64]:
+    def _follow_plan(self, chunk: NDArray[np.float64]) -> NDArray[np.float64]:
         assert self.plan is not None
-        sim = self.plan_agreement(obs, il_delta)
-        self.disagreement = self.disagreement + 1 if sim < self.config.handover_tau else 0
+        ended = self.index >= len(self.plan)
+        if ended:
+            verdict, distance = Verdict.DISAGREE, math.inf
+        elif not self.trust.trusted:
+            verdict, distance = Verdict.UNKNOWN, math.nan
+        else:
+            judged = judge(
+                chunk_heading(chunk), self.plan.goals, self.index, self._heading, self._grasps
+            )
+            verdict, distance = judged.verdict, judged.distance
+        if verdict is Verdict.DISAGREE:
+            self.disagreement += 1
+        elif verdict is Verdict.AGREE:
+            self.disagreement = 0
         if self.disagreement >= self.config.window and self._can_switch():
-            ended = self.index >= len(self.plan)
-            reason = Reason.PLAN_ENDED if ended else Reason.DISAGREEMENT
             self.left_at = self.step_count
-            self._switch(Mode.IL, sim, reason)
+            self._switch(Mode.IL, distance, Reason.PLAN_ENDED if ended else Reason.DISAGREEMENT)
             self.il.take_control()  # its stale blend goes; from now on it blends its own
             self.il_steps += 1
-            fresh = self.il.fresh_goal()
-            return a_il if fresh is None else fresh
+            return chunk[0].copy()
         goal = self.plan.goals[min(self.index, len(self.plan) - 1)]
         self.index = min(self.index + 1, len(self.plan))  # its last goal held once run out
         return goal.copy()
 
     def _recover(
-        self, obs: Observation, il_delta: NDArray[np.float64], a_il: NDArray[np.float64]
+        self, chunk: NDArray[np.float64], a_il: NDArray[np.float64]
     ) -> NDArray[np.float64]:
-        assert self.plan is not None and self._recorded is not None
+        assert self.plan is not None
         start = self.index
         clock = start + self.step_count - self.left_at
         stop = min(len(self.plan), clock + self.config.rejoin_horizon + 1)
-        choice = None
+        rejoin = None
         if self._can_switch() and stop > start:
-            goals = self.plan.goals[start:stop]
-            attach = self.scale.apply(delta_actions(goals, obs.eef_pose.as_pos_quat()))
-            choice = choose_reattach(
-                similarities(attach, il_delta),
-                lookahead_similarity(self._recorded[start:stop], il_delta),
-                self.config.rejoin_tau,
+            rejoin = first_rejoin(
+                self.plan.goals,
+                range(start, stop),
+                a_il,
+                chunk_heading(chunk),
+                self._heading,
+                self.config.rejoin_distance,
             )
-        if choice is None:
+        if rejoin is None:
             self.il_steps += 1
             return a_il
-        self.index = start + choice.index
-        self._switch(Mode.FF, choice.attach_similarity, Reason.REJOIN)
-        goal = self.plan.goals[self.index]
+        self.index = rejoin
+        goal = self.plan.goals[rejoin]
+        self._switch(Mode.FF, float(np.linalg.norm(goal[:3] - a_il[:3])), Reason.REJOIN)
         self.index += 1
         return goal.copy()
 
@@ -254,5 +302,6 @@ class EnsembleAgent(Agent):
             "il_steps": self.il_steps,
             "ff_steps": self.step_count - self.il_steps,
             "plan_error": self.plan_error,
+            "trust": asdict(self.trust),
             **self.il.episode_log(),
         }

@@ -210,7 +210,6 @@ def build_agent(config: EvaluateConfig) -> BuiltAgent:
     used: set[int] = set()
     il: Agent | None = None
     images = False
-    scale = None
     sees, size = "", None
     if config.agent.needs_policy:
         assert config.policy is not None
@@ -221,7 +220,6 @@ def build_agent(config: EvaluateConfig) -> BuiltAgent:
         policy = load_checkpoint(config.policy, config.task)
         used.update(policy.stats.scene_seeds)
         il, images = ILAgent(policy, config.temporal), policy.config.use_images
-        scale = policy.stats.delta_scale
         sees, shape = f"the policy: {policy.layout.sees()}", policy.layout.image_shape
         size = None if shape is None else (shape[1], shape[0])
     if config.agent is AgentKind.IL:
@@ -251,8 +249,8 @@ def build_agent(config: EvaluateConfig) -> BuiltAgent:
         return BuiltAgent(ff, frozenset(used), False, looks, plan_sees, None, client)
     from demoforge.policy.ensemble import EnsembleAgent
 
-    assert il is not None and scale is not None
-    agent = EnsembleAgent(il, ff, scale, config.ensemble)
+    assert il is not None
+    agent = EnsembleAgent(il, ff, config.ensemble)
     both = f"{plan_sees}; {sees}"
     return BuiltAgent(agent, frozenset(used), images, images or looks, both, size, client)
 

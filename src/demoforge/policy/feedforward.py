@@ -10,8 +10,9 @@ scene), checked, and the source demo is warped through the new key poses
 step, and its last goal is held once it runs out.
 
 The plan also warps the source demo's *end-effector* trajectory through the same key
-poses: where the plan expects the EE to be at each step, so that the ensemble can tell
-what the trajectory's own action is at a future point (``a_rec``).
+poses: where the plan expects the EE to be at each step; with the source demo's gripper
+widths, what the plan expects the robot's own state to be (the ensemble asks the policy
+what it would do there).
 """
 
 from __future__ import annotations
@@ -40,10 +41,15 @@ Not an unreachable LLM server or a refused key: those end an evaluation."""
 
 @dataclass(frozen=True, eq=False)
 class FeedForwardPlan:
-    """Goals ``(T, 8)`` to execute and the EE poses ``(T, 7)`` the plan expects at each step."""
+    """Goals ``(T, 8)`` to execute and the EE poses ``(T, 7)`` the plan expects at each step.
+
+    ``widths`` ``(T,)`` [m]: the finger opening the plan expects at each step (the source
+    demo's; ``None`` where unknown).
+    """
 
     goals: NDArray[np.float64]
     eef: NDArray[np.float64]
+    widths: NDArray[np.float64] | None = None
 
     def __len__(self) -> int:
         return len(self.goals)
@@ -63,7 +69,8 @@ def plan_feedforward(
     """
     planned = plan_scene(annotation, demo, first, retargeter or GeometricRetargeter(), workspace)
     eef = warp_trajectory_segments(demo.eef_poses, planned.timesteps, planned.key_poses).poses
-    return FeedForwardPlan(np.array(planned.actions), np.asarray(eef))
+    widths = np.array(demo.gripper_widths) if len(demo.gripper_widths) == len(eef) else None
+    return FeedForwardPlan(np.array(planned.actions), np.asarray(eef), widths)
 
 
 class FeedForwardAgent(Agent):

@@ -22,7 +22,7 @@ class ILAgent(Agent):
         self.policy = policy
         self.temporal = temporal or TemporalConfig()
         self.ensembler = make_ensembler(self.temporal, policy.config.chunk_size)
-        self._newest: NDArray[np.float64] | None = None  # the last chunk's first action
+        self._newest: NDArray[np.float64] | None = None  # the last chunk, normalised (K, A)
 
     def reset(self, first: Observation) -> None:
         """Forget the previous episode's chunks."""
@@ -32,19 +32,26 @@ class ILAgent(Agent):
     def act(self, obs: Observation) -> NDArray[np.float64]:
         """The ensembled absolute goal for ``obs``."""
         chunk = self.policy.predict(obs)
-        self._newest = chunk[0]
+        self._newest = chunk
         return self.policy.decode(self.ensembler.step(chunk))
 
-    def fresh_goal(self) -> NDArray[np.float64] | None:
-        """The first goal of the chunk predicted from the last observation."""
+    def fresh_chunk(self) -> NDArray[np.float64] | None:
+        """The chunk predicted from the last observation, as absolute goals ``(K, 8)``.
+
+        ``None`` before the first :meth:`act` of an episode.
+        """
         return None if self._newest is None else self.policy.decode(self._newest)
+
+    def query_chunk(self, obs: Observation) -> NDArray[np.float64] | None:
+        """The chunk the policy predicts for ``obs`` ``(K, 8)``, absolute goals; nothing fed."""
+        return self.policy.decode(self.policy.predict(obs))
 
     def take_control(self) -> None:
         """Drop the chunks predicted while another agent was in control.
 
-        On the step it takes over, the agent's goal is its :meth:`fresh_goal`; from the next
-        step it blends the chunks it predicts in control. The step count and the
-        ensembler's log of resets go on.
+        On the step it takes over, the agent's goal is the first of its :meth:`fresh_chunk`;
+        from the next step it blends the chunks it predicts in control. The step count and
+        the ensembler's log of resets go on.
         """
         self.ensembler.forget_chunks()
 
