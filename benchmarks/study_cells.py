@@ -215,8 +215,8 @@ def eval_path(name: str, study: Study) -> Path:
 def ensure_eval(name: str, config: EvaluateConfig, study: Study) -> dict[str, Any]:
     """Evaluate (or reuse) one agent; the cached record holds the rates and wall time.
 
-    Per episode: outcome, steps, the switches and the steps under each agent (ensemble),
-    whether the plan alone succeeds on the same scene (ensemble), the disturbance (if any),
+    Per episode: outcome, steps, the switches, the steps under each agent and the trust check
+    (ensemble), whether the plan alone succeeds on the same scene (ensemble), the disturbance,
     why the episode could not start.
     """
     path = eval_path(name, study)
@@ -241,7 +241,7 @@ def ensure_eval(name: str, config: EvaluateConfig, study: Study) -> dict[str, An
         if config.agent is AgentKind.ENSEMBLE
         else {}
     )
-    kept = ("switches", "il_steps", "ff_steps", "disturbance", "failure", "plan_error")
+    kept = ("switches", "il_steps", "ff_steps", "trust", "disturbance", "failure", "plan_error")
     return save_record(
         path,
         {

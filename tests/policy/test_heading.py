@@ -105,6 +105,19 @@ def test_first_rejoin_is_the_first_index_meeting_both_conditions() -> None:
     assert first_rejoin(plan, range(0, 30), closed, heading, config, 0.02) is None
 
 
+def test_a_rejoin_before_a_plan_grasp_can_need_the_policy_to_confirm_it() -> None:
+    plan = goals(list(range(40)), [-1] * 25 + [1] * 15)  # the plan grasps at 25 cm
+    own = goals([12.5], [-1])[0]
+    config = HeadingConfig(lookahead=20)
+    route = Heading(np.array([0.2, 0.0, 0.2]), False)  # on the plan's route, no grasp in view
+    assert first_rejoin(plan, range(30), own, route, config, 0.02) == 11
+    assert first_rejoin(plan, range(30), own, route, config, 0.02, confirm_grasp=True) is None
+    grasp = Heading(np.array([0.255, 0.0, 0.2]), True)  # grasps where the plan does
+    assert first_rejoin(plan, range(30), own, grasp, config, 0.02, confirm_grasp=True) == 11
+    elsewhere = Heading(np.array([0.25, 0.04, 0.2]), True)
+    assert first_rejoin(plan, range(30), own, elsewhere, config, 0.02) is None
+
+
 def test_heading_config_validation() -> None:
     with pytest.raises(ValueError, match=r"HeadingConfig.grasp_distance must be positive \[m\]"):
         HeadingConfig(grasp_distance=0.0)

@@ -69,6 +69,8 @@ class EnsembleConfig:
         rejoin_distance: a rejoin point's goal lies this close to the policy's goal [m].
         rejoin_horizon: how far past the plan's clock (the index where control left the plan
             plus the steps since) a rejoin point may lie [steps].
+        rejoin_confirms_grasp: a rejoin point with a plan grasp in its lookahead needs the
+            policy's heading to be a grasp that agrees with it.
         cooldown: steps that must pass after a switch before the next one (paper: 5).
         trust_distance: the policy's heading counts in an episode only if it places the
             plan's first grasp this close [m] (see the module doc); ``None``: always.
@@ -82,6 +84,7 @@ class EnsembleConfig:
     lookback: int = 20
     rejoin_distance: float = 0.02
     rejoin_horizon: int = 20
+    rejoin_confirms_grasp: bool = False
     cooldown: int = 5
     trust_distance: float | None = 0.01
     trust_lead: int = 10
@@ -95,6 +98,11 @@ class EnsembleConfig:
                 isinstance(value, int | float) and math.isfinite(value) and value > 0
             ):
                 raise ValueError(f"EnsembleConfig.{name} must be positive [m], got {value!r}")
+        if not isinstance(self.rejoin_confirms_grasp, bool):
+            raise ValueError(
+                "EnsembleConfig.rejoin_confirms_grasp must be True or False, "
+                f"got {self.rejoin_confirms_grasp!r}"
+            )
         for name, least in (("window", 1), ("cooldown", 1), ("lookahead", 0), ("lookback", 0),
                             ("rejoin_horizon", 0), ("trust_lead", 0)):  # fmt: skip
             value = getattr(self, name)
@@ -283,6 +291,7 @@ class EnsembleAgent(Agent):
                 chunk_heading(chunk),
                 self._heading,
                 self.config.rejoin_distance,
+                self.config.rejoin_confirms_grasp,
             )
         if rejoin is None:
             self.il_steps += 1

@@ -157,6 +157,7 @@ def first_rejoin(
     heading: Heading,
     config: HeadingConfig,
     attach_distance: float,
+    confirm_grasp: bool = False,
 ) -> int | None:
     """The first plan index of ``candidates`` the agent may rejoin the plan at, or ``None``.
 
@@ -167,7 +168,9 @@ def first_rejoin(
     end within ``attach_distance`` of a goal ``t .. t + lookahead``, whatever the fingers do
     (the paper's ``sim(a_rec_t, a_IL) > τ``). The paper's "first point that satisfies" them.
     Rejoining is held to the tighter distance: a plan rejoined where it still goes a little
-    astray (a block that walked 3 cm) fails again.
+    astray (a block that walked 3 cm) fails again. With ``confirm_grasp``, a plan grasp at
+    ``t .. t + lookahead`` must be confirmed by the policy's own: a heading that is no grasp
+    cannot vouch for where the plan will close the fingers.
     """
     g = np.asarray(goals, dtype=np.float64)
     own = np.asarray(il_goal, dtype=np.float64).reshape(-1)
@@ -181,6 +184,8 @@ def first_rejoin(
             continue
         if heading.grasp:
             ok = judge(heading, g, t, config, grasps).verdict is Verdict.AGREE
+        elif confirm_grasp and np.any((grasps >= t) & (grasps <= t + config.lookahead)):
+            ok = False
         else:
             later = g[t : t + config.lookahead + 1, :3]
             ok = _nearest(later, heading.position) <= attach_distance
