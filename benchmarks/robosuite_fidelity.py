@@ -935,12 +935,10 @@ def _subtask_objects() -> list[str]:
         for i, (theirs, mine) in enumerate(zip(SUBTASK_OBJECTS, ours, strict=True))
         if theirs != mine
     ]
-    return [
-        f"Kitchen subtask frames ({KITCHEN_JSON}, object_ref): {', '.join(SUBTASK_OBJECTS)}. "
-        f"Ours differ in {'; '.join(differ) or 'none'}: the pot is grasped again where it then "
-        "stands on the stove, and the new scene's first observation still shows the pot where "
-        "it started, so its frame there would place the grasp at the pot's start."
-    ]
+    head = f"Kitchen subtask frames ({KITCHEN_JSON}, object_ref): {', '.join(SUBTASK_OBJECTS)}."
+    if not differ:  # each subtask is planned from the scene when it starts, as MimicGen's
+        return [f"{head} Ours are the same (hand spec, envs/hand_specs.py)."]
+    return [f"{head} Ours differ in {'; '.join(differ)}."]
 
 
 def main() -> None:

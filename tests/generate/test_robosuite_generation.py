@@ -33,11 +33,11 @@ from demoforge.envs.robosuite_tasks.coffee import Coffee  # noqa: E402
 from demoforge.envs.robosuite_tasks.kitchen import Kitchen  # noqa: E402
 from demoforge.envs.robosuite_tasks.mug_cleanup import MUG_BOTTOM, MugCleanup  # noqa: E402
 from demoforge.envs.robosuite_tasks.world import SuiteTask  # noqa: E402
-from demoforge.envs.rollout import execute_actions  # noqa: E402
+from demoforge.envs.rollout import execute_actions, execute_stages  # noqa: E402
 from demoforge.generate.config import GenerateConfig  # noqa: E402
 from demoforge.generate.loop import generate  # noqa: E402
 from demoforge.retarget import GeometricRetargeter  # noqa: E402
-from demoforge.retarget.mimicgen import plan_mimicgen  # noqa: E402
+from demoforge.retarget.mimicgen import MimicGenConfig, MimicGenPlan  # noqa: E402
 from demoforge.retarget.plan import plan_actions  # noqa: E402
 
 TURN = np.radians(35.0)
@@ -95,19 +95,20 @@ def _heuristic_rollout(env: SuiteTask, source: Demo) -> Demo:
     return demo
 
 
-def _mimicgen_plan(env: SuiteTask, source: Demo) -> NDArray[np.float64]:
-    """The MimicGen plan's actions for ``env``'s scene."""
+def _mimicgen_plan(source: Demo) -> MimicGenPlan:
+    """MimicGen's plan of ``source``, without its action noise: these tests check where its
+    segments go, which the noise only blurs."""
     annotation = mimicgen_annotation(source, SourceRef("memory", 0))
-    return plan_mimicgen(source, annotation, env.observe(render=False), np.random.default_rng(0))
+    quiet = MimicGenConfig(action_noise=0.0)
+    return MimicGenPlan(source, annotation, np.random.default_rng(0), quiet)
 
 
 def _mimicgen_rollout(env: SuiteTask, source: Demo) -> NDArray[np.float64]:
-    """The MimicGen plan for ``env``'s scene, checked to succeed there; its actions."""
+    """MimicGen's plan run a subtask at a time in ``env``'s scene, checked to succeed."""
     first = env.observe(render=False)
-    actions = _mimicgen_plan(env, source)
-    demo = execute_actions(env, env.scene, actions, first=first)
+    demo = execute_stages(env, env.scene, _mimicgen_plan(source), first=first)
     assert demo.success, env.success_report()
-    return actions
+    return demo.actions
 
 
 def _assert_generated_demos_replay(env: SuiteTask, source: Demo, tmp_path: Path) -> None:
@@ -135,8 +136,8 @@ def test_mimicgen_moves_whole_segments_with_the_turned_machine(
     turned = _turned_scene(coffee, source)
     # planned only: MimicGen replays the insertion open loop, and with the pod's 0.7 mm of
     # clearance that misses in some scenes (MimicGen's own coffee generates at 78 %)
-    actions = _mimicgen_plan(coffee, source)
     first = coffee.observe(render=False)
+    actions = _mimicgen_plan(source).preview(first)
     lid_goal = (
         Rotation.from_quat(actions[-1, 3:7]) * Rotation.from_quat(source.actions[-1, 3:7]).inv()
     )

@@ -66,16 +66,16 @@ def _mug_cleanup() -> ExpertSpec:
 def _kitchen() -> ExpertSpec:
     # MimicGen's Kitchen, its seven subtasks: switch on (button frame), grasp the pot (pot
     # frame), put it on the stove (stove frame), grasp the bread (bread frame), drop it into
-    # the pot and grasp the pot again (MimicGen: pot frame; ours the stove's, where the pot
-    # then stands: the new scene's first observation still shows the pot where it started),
-    # serve it (serving region frame), switch off (button frame). The switch is pushed with a
-    # closed hand: the first open ends the push.
+    # the pot and grasp the pot again (pot frame: where the pot stands on the stove when the
+    # subtask starts, as MimicGen plans each subtask), serve it (serving region frame),
+    # switch off (button frame). The switch is pushed with a closed hand: the first open
+    # ends the push.
     phases = (
         Mark(Event.OPEN, "button", 1, MIMICGEN_OFFSET),
         Mark(Event.CLOSE, "pot", 2, MIMICGEN_OFFSET),
         Mark(Event.OPEN, "stove", 2, MIMICGEN_OFFSET),
         Mark(Event.CLOSE, "bread", 3, MIMICGEN_OFFSET),
-        Mark(Event.CLOSE, "stove", 4, MIMICGEN_OFFSET),
+        Mark(Event.CLOSE, "pot", 4, MIMICGEN_OFFSET),
         Mark(Event.OPEN, "serving_region", 4, MIMICGEN_OFFSET),
         Mark(Event.END, "button"),
     )

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Callable, Iterable
-from typing import cast
+from typing import Protocol, cast
 
 import numpy as np
 from numpy.typing import NDArray
@@ -14,6 +14,32 @@ from demoforge.envs.base import Redrawable, TaskEnv
 
 Policy = Callable[[Observation], NDArray[np.float64]]
 CAMERA = "overview"  # the camera a recorded episode keeps
+
+
+class StagedPlan(Protocol):
+    """Actions made a stage at a time, each from the observation at the stage's start.
+
+    MimicGen's subtasks are such stages: each is moved with its object where the object is
+    when the subtask starts. An implementation provides:
+
+    - ``stages``: how many stages there are;
+    - :meth:`stage`: stage ``index``'s actions ``(T_i, 8)`` from ``obs``, asked in order;
+    - :meth:`preview`: all the actions as if every stage were made from the first
+      observation, without using up the plan (what is checked before anything moves).
+    """
+
+    @property
+    def stages(self) -> int:
+        """How many stages the plan has."""
+        ...
+
+    def stage(self, index: int, obs: Observation) -> NDArray[np.float64]:
+        """Stage ``index``'s actions, made from the observation at its start."""
+        ...
+
+    def preview(self, first: Observation) -> NDArray[np.float64]:
+        """Every stage's actions made from ``first``."""
+        ...
 
 
 class EpisodeRecorder:
@@ -154,4 +180,33 @@ def execute_actions(
         recorder.step(action)
         if until_success and env.is_success():
             break
+    return recorder.finish(source)
+
+
+def execute_stages(
+    env: TaskEnv,
+    scene: Scene,
+    plan: StagedPlan,
+    *,
+    first: Observation,
+    images: bool = False,
+    source: str = "generated",
+    until_success: bool = False,
+    images_of_failures: bool = True,
+) -> Demo:
+    """Execute ``plan`` from ``scene``, each stage made from the observation at its start.
+
+    ``first`` is the observation that ``env.reset_to(scene)`` (or ``env.reset``) just
+    returned; the other arguments are :func:`execute_actions`'. An error making a stage
+    propagates, the episode so far unrecorded.
+    """
+    if first.step != 0 or env.scene is not scene:
+        raise ValueError("first must be the observation of a reset to scene, at step 0")
+    recorder = EpisodeRecorder(env, first, images=images, images_of_failures=images_of_failures)
+    obs = first
+    for index in range(plan.stages):
+        for action in plan.stage(index, obs):
+            obs = recorder.step(action)
+            if until_success and env.is_success():
+                return recorder.finish(source)
     return recorder.finish(source)

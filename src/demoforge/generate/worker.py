@@ -31,14 +31,14 @@ from demoforge.core.annotation import Annotation
 from demoforge.data.hdf5_layout import iter_demos
 from demoforge.envs import make_env
 from demoforge.envs.base import PlanShaped, TaskEnv
-from demoforge.envs.rollout import execute_actions
+from demoforge.envs.rollout import execute_actions, execute_stages
 from demoforge.errors import DemoforgeError
 from demoforge.generate.causes import moved_before_touched
 from demoforge.generate.store import ANNOTATION_FAILURE, INVALID_PLAN
 from demoforge.geometry.boxes import PlanGeometry
 from demoforge.retarget.base import Retargeter, RetargetMode
 from demoforge.retarget.geometric import GeometricRetargeter
-from demoforge.retarget.plan import PlanContext, planner
+from demoforge.retarget.plan import Plan, PlanContext, planner, preview
 from demoforge.retarget.validate import ValidateMode, Violation, check_plan
 from demoforge.robot.errors import UnsafeCommandError
 
@@ -177,10 +177,8 @@ class AttemptRunner:
         )  # fmt: skip
         return self.entry.make(context, rng)
 
-    def plan(
-        self, job: AttemptJob, annotation: Annotation, first: Observation
-    ) -> NDArray[np.float64]:
-        """The trajectory for the new scene whose first observation is ``first``."""
+    def plan(self, job: AttemptJob, annotation: Annotation, first: Observation) -> Plan:
+        """The plan for the new scene whose first observation is ``first``."""
         context = PlanContext(
             self.retargeter, self.env.spec.workspace, np.random.default_rng(job.noise_seed)
         )
@@ -230,6 +228,7 @@ class AttemptRunner:
         reset_s = time.perf_counter() - start
         try:
             actions = self.plan(job, annotation, first)
+            planned_actions = preview(actions, first)  # a staged plan: as seen from first
         except DemoforgeError as exc:
             plan_s = time.perf_counter() - start - reset_s
             return self._failed(
@@ -244,7 +243,7 @@ class AttemptRunner:
         if self.settings.validate_mode is not ValidateMode.OFF:
             geometry = self._plan_geometry()
             if geometry is not None:
-                violations = tuple(map(str, self._check(actions, geometry)))
+                violations = tuple(map(str, self._check(planned_actions, geometry)))
                 if self.settings.validate_mode is ValidateMode.WARN:  # the validation study's
                     solids = tuple(box.name for box in geometry.boxes)
             plan_s += time.perf_counter() - planned  # the validator's time is planning's
@@ -279,7 +278,7 @@ class AttemptRunner:
         self,
         job: AttemptJob,
         annotation: Annotation,
-        actions: NDArray[np.float64],
+        actions: Plan,
         first: Observation,
         times: tuple[float, float, float],
         usage_before: dict[str, float],
@@ -298,6 +297,16 @@ class AttemptRunner:
             return self._failed(
                 job,
                 f"unsafe: {exc}",
+                reset_s + time.perf_counter() - start,
+                plan_s,
+                llm_s,
+                annotation,
+                usage_before,
+            )
+        except DemoforgeError as exc:  # a stage of a staged plan could not be made
+            return self._failed(
+                job,
+                f"planning: {exc}",
                 reset_s + time.perf_counter() - start,
                 plan_s,
                 llm_s,
@@ -324,26 +333,28 @@ class AttemptRunner:
             self._usage_since(usage_before),
         )
 
-    def _execute(
-        self, actions: NDArray[np.float64], first: Observation, annotation: Annotation
-    ) -> Demo:
-        """Roll ``actions`` out from ``first``; on a robot the whole plan is checked first."""
+    def _execute(self, plan: Plan, first: Observation, annotation: Annotation) -> Demo:
+        """Roll ``plan`` out from ``first``; on a robot the whole plan is checked first.
+
+        A staged plan is checked as made from ``first`` (:func:`preview`); each command it
+        then sends is checked again as it goes.
+        """
         if self.hardware is not None:
             try:
-                self.hardware.check_plan(actions)
+                self.hardware.check_plan(preview(plan, first))
             except UnsafeCommandError as exc:
                 raise UnsafeCommandError(f"plan refused before moving: {exc}") from None
-        return execute_actions(
-            self.env,
-            self.env.scene,
-            actions,
-            first=first,
-            images=self.settings.images,
-            source=f"generated:{annotation.annotation_id}",
+        options: dict[str, Any] = {
+            "first": first,
+            "images": self.settings.images,
+            "source": f"generated:{annotation.annotation_id}",
             # on a robot, success is the operator's verdict at the end, not a per-step read
-            until_success=self.hardware is None,
-            images_of_failures=False,
-        )
+            "until_success": self.hardware is None,
+            "images_of_failures": False,
+        }
+        if isinstance(plan, np.ndarray):
+            return execute_actions(self.env, self.env.scene, plan, **options)
+        return execute_stages(self.env, self.env.scene, plan, **options)
 
     def _failed(
         self,

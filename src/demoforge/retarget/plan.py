@@ -2,7 +2,8 @@
 
 :func:`plan_scene` is the one place this is done, for generation and for the feed-forward
 agent alike; :func:`planner` names how an annotation kind is planned (``warp``: this;
-``segments``: MimicGen's, :mod:`demoforge.retarget.mimicgen`). Pure: no simulator.
+``segments``: MimicGen's, :mod:`demoforge.retarget.mimicgen`, a plan made a subtask at a time
+as the rollout reaches each). Pure: no simulator.
 
 The demo's actions are absolute EE goals, ``actions[:, :7]`` (position
 [m] + quaternion ``xyzw``) and ``actions[:, 7]`` the gripper command. At key timestep
@@ -26,6 +27,7 @@ from demoforge.core.annotation import Annotation, validate_against
 from demoforge.core.demo import Demo, Observation
 from demoforge.core.pose import Pose
 from demoforge.envs.base import Workspace
+from demoforge.envs.rollout import StagedPlan
 from demoforge.geometry.poses import apply_object_frame_change
 from demoforge.geometry.segment_warp import SegmentWarp, WarpKind
 from demoforge.geometry.warp import warp_trajectory_segments
@@ -133,8 +135,16 @@ class PlanContext:
     rng: np.random.Generator
 
 
-Planner = Callable[[Annotation, Demo, Observation, PlanContext], NDArray[np.float64]]
-"""Actions ``(T, 8)`` for a new scene; raises ``RetargetError`` or ``AnnotationError``."""
+Plan = NDArray[np.float64] | StagedPlan
+"""Actions ``(T, 8)`` made from the first observation, or a plan made stage by stage."""
+
+Planner = Callable[[Annotation, Demo, Observation, PlanContext], Plan]
+"""A new scene's plan; raises ``RetargetError`` or ``AnnotationError``."""
+
+
+def preview(plan: Plan, first: Observation) -> NDArray[np.float64]:
+    """The actions of ``plan`` as made from ``first`` (a staged plan's every stage from it)."""
+    return plan if isinstance(plan, np.ndarray) else plan.preview(first)
 
 
 def _warp(
@@ -145,10 +155,10 @@ def _warp(
 
 def _segments(
     annotation: Annotation, demo: Demo, first: Observation, context: PlanContext
-) -> NDArray[np.float64]:
-    from demoforge.retarget.mimicgen import plan_mimicgen
+) -> StagedPlan:
+    from demoforge.retarget.mimicgen import MimicGenPlan
 
-    return plan_mimicgen(demo, annotation, first, context.rng)
+    return MimicGenPlan(demo, annotation, context.rng)
 
 
 PLANNERS: dict[str, Planner] = {"warp": _warp, "segments": _segments}
