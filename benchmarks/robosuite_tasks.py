@@ -234,7 +234,8 @@ def main() -> None:
         "I total / best annotation (GPT-4o) for the heuristic rows, its MimicGen baseline for "
         "the mimicgen rows; its MimicGen column is MimicGen's published coffee D0, "
         "mug-cleanup D0 and kitchen D1 rates, so its figures are of those three rows (they "
-        "stand beside the other distribution's for reference). Not like for like: MimicGen's rates are of its 1000-demo datasets "
+        "stand beside the other distribution's for reference). Not like for like: "
+        "MimicGen's rates are of its 1000-demo datasets "
         "from 10 human demos, ours of 50 demos from scripted-expert sources (cleaner); the "
         "paper's annotations are GPT-4o's, ours the heuristic annotator's; MimicGen's kitchen "
         "stands on a table of its own, ours on the shared one (robosuite-fidelity.md).",
