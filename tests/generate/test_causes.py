@@ -39,3 +39,33 @@ def test_a_block_knocked_by_the_tool_or_by_the_block_it_carries_was_touched() ->
     knocked = path([0.0, 0.0, 0.02], [-0.05, 0.0, 0.02], 15)  # the carried block arrives
     assert np.linalg.norm(tool[15, :3] - knocked[15, :3]) > 0.05  # the tool itself is not near
     assert moved_before_touched(demo(tool, blue=carried, green=knocked), ["blue", "green"]) == ()
+
+
+def test_each_failed_rollout_names_the_criteria_it_left_unmet(source_file, tmp_path) -> None:  # type: ignore[no-untyped-def]
+    """The journal and stats.json say where a task's rollouts go wrong (real pybullet runs)."""
+    import json
+
+    from demoforge.envs import make_env
+    from demoforge.generate.config import GenerateConfig
+    from demoforge.generate.loop import generate
+
+    out = tmp_path / "run"
+    config = GenerateConfig(
+        task="stack-walking", source=source_file("stack-walking"), out=out, num_demos=3,
+        annotator="heuristic", images=False,
+    )  # fmt: skip
+    generate(config)
+    records = [json.loads(line) for line in (out / "journal.jsonl").read_text().splitlines()]
+    env = make_env("stack-walking")
+    env.reset(0)
+    criteria = set(env.success_report())
+    env.close()
+    failed = [r for r in records if r["failure"] == "rollout did not succeed"]
+    assert failed, "seed 0's run has failed rollouts to name"
+    counts: dict[str, int] = {}
+    for r in records:
+        unmet = r["extra"].get("unmet", [])
+        assert bool(unmet) == (r in failed) and set(unmet) <= criteria
+        for name in unmet:
+            counts[name] = counts.get(name, 0) + 1
+    assert json.loads((out / "stats.json").read_text())["unmet_criteria"] == counts

@@ -247,6 +247,7 @@ class Generator:
                 ),  # fmt: skip
                 **({"validation": list(outcome.violations)} if outcome.violations else {}),
                 **({"scene_moved": list(outcome.scene_moved)} if outcome.scene_moved else {}),
+                **({"unmet": list(outcome.unmet)} if outcome.unmet else {}),
             },
         )
         self.store.append(record)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections import Counter
 from collections.abc import Sequence
 from typing import Any
 
@@ -115,6 +116,14 @@ def failure_counts(records: Sequence[AttemptRecord]) -> dict[str, int]:
     return counts
 
 
+def unmet_counts(records: Sequence[AttemptRecord]) -> dict[str, int]:
+    """Failed rollouts by each success criterion they left unmet (one may leave several)."""
+    counts: Counter[str] = Counter()
+    for r in records:
+        counts.update(r.extra.get("unmet", ()))
+    return dict(counts.most_common())
+
+
 def run_stats(
     records: Sequence[AttemptRecord],
     arms: Sequence[str],
@@ -130,7 +139,8 @@ def run_stats(
     ran none, so it is counted in ``annotation_failures`` (and ``failures``) alone; a plan
     the validator refused (``invalid_plans``) is a failed try that moved nothing.
     ``first_try`` is the paper's "No RL" column (first tries of new annotations);
-    ``best_annotation`` is the arm with the highest posterior mean. Times are seconds:
+    ``best_annotation`` is the arm with the highest posterior mean; ``unmet_criteria``
+    counts the failed rollouts by each success criterion left unmet. Times are seconds:
     ``simulation``, ``planning`` and ``llm`` summed over workers; ``coordinator`` is the
     loop's own work outside waiting for workers (deciding, saving). The engine's overhead
     is the share of the workers' time (``workers * wall``) spent on anything but env
@@ -177,5 +187,6 @@ def run_stats(
         "engine_overhead_fraction": 1.0 - (sim + llm) / (workers * wall_s) if wall_s else None,
         "successes_per_minute": successes / wall_s * 60.0 if wall_s else None,
         "failures": failure_counts(records),
+        "unmet_criteria": unmet_counts(records),
         "llm": llm_totals(records),
     }

@@ -104,6 +104,8 @@ class AttemptOutcome:
     ``violations``: what the plan validator found (``--validate warn`` rolls such a plan
     out anyway; ``reject`` refuses it, and ``failure`` says why). ``scene_moved``: with
     ``warn``, the objects of a failed rollout that moved before the arm came near them.
+    ``unmet``: the success criteria a failed simulated rollout left unmet at its end
+    (the env's ``success_report``), which says where a task's rollouts go wrong.
     """
 
     job: AttemptJob
@@ -118,6 +120,7 @@ class AttemptOutcome:
     annotation_usage: dict[str, float] = field(default_factory=dict)
     violations: tuple[str, ...] = ()
     scene_moved: tuple[str, ...] = ()
+    unmet: tuple[str, ...] = ()
 
     @property
     def annotation_id(self) -> str:
@@ -318,6 +321,9 @@ class AttemptRunner:
             failed = self._failed(
                 job, "rollout did not succeed", sim_s, plan_s, llm_s, annotation, usage_before
             )
+            if self.hardware is None:  # on a robot the verdict is the operator's, not a report
+                report = self.env.success_report()
+                failed = replace(failed, unmet=tuple(k for k, met in report.items() if not met))
             if solids:
                 return replace(failed, scene_moved=moved_before_touched(demo, solids))
             return failed
