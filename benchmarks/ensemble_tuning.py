@@ -1,28 +1,38 @@
 """Choose the ensemble's switching rule (paper §III-E) on scenes no evaluation reports.
 
-    python benchmarks/ensemble_tuning.py        # -> benchmarks/results/ensemble-tuning.md
+    python benchmarks/ensemble_tuning.py --nice   # -> benchmarks/results/ensemble-tuning.md
 
-The ensemble runs the feed-forward plan and hands control to the IL policy when their
-agreement (the best similarity over the plan's next ``lookahead`` goals) stays below
-``handover_tau`` for ``window`` steps, or when the plan has run out unsolved; it rejoins the
-plan at the first point near the plan's index whose attach and recorded actions agree with
-the policy beyond ``rejoin_tau``. The paper gives no values. This grid runs the ensemble of
-the IL study's stack policies (``benchmarks/il_benchmark.py``: the default recipe at 25 and
-200 demos, training seed 0; trained when missing) with the stack run's best annotation in
-three conditions: ``stack``, ``stack-walking`` and ``stack`` with a 5 cm disturbance
-(``evaluate --disturb 0.05``), ``--episodes`` episodes each, all on evaluation seed 300:
-apart from the IL study's (0-2), the IL ablation's (100-102) and the earlier tuning's
-(200-201). IL alone and the plan alone (FF) run on the same scenes for reference. Of the grid
-and the earlier rule's settings (one τ = -0.3 for both decisions, window 10, no lookahead;
-with today's plan-ended handover, fresh-goal comparison and first-point rejoin), the point
-that falls least short of the better of FF and IL alone, cell by cell (then: the best mean),
-becomes :class:`~demoforge.policy.ensemble.EnsembleConfig`'s default; if it has a
-lookahead, the same point without one stands beside it.
+The ensemble runs the feed-forward plan and hands control to the IL policy when the policy
+heads where the plan will not go (``demoforge.policy.heading``): its next grasp farther than
+``grasp_distance`` from the plan's grasps, or its chunk's end, on the way to a grasp,
+farther than ``heading_distance`` from the plan's next goals, for ``window`` steps; or when
+the plan has run out unsolved; and only in an episode where the policy placed the plan's
+first grasp within ``trust_distance`` when asked at the start. It rejoins at the first plan
+point whose goal is within ``rejoin_distance`` of the policy's and from where the plan goes
+where the policy heads. The paper gives no values.
 
-Plan (measured: an episode takes about 0.7 s of one core): 22 points x 3 conditions x 2
-policies x 30 episodes and the two baselines, about 100 core-minutes; start it once per free
-core to share it (each record is claimed while it is made). Each record is kept in
-``--results`` and skipped when it is there.
+The grid's first round changes one setting at a time around the point a probe on other
+scenes (evaluation seed 301) suggested (:data:`PROBE`); its second combines changes around
+the first round's best (:data:`SECOND`). Each point runs the ensemble of the IL
+study's stack policies (``benchmarks/il_benchmark.py``: the default recipe at 25 and 200
+demos, training seed 0; trained when missing) with the stack run's best annotation in three
+conditions: ``stack``, ``stack-walking`` and ``stack`` with a 5 cm disturbance
+(``evaluate --disturb 0.05``), ``--episodes`` episodes each, on evaluation seed 300: apart
+from the IL study's (0-2), the IL ablation's (100-102) and the probe's (301). IL alone and
+the plan alone (FF) on the same scenes are the records the earlier tuning made (same
+policies, scenes and code paths: remade, they match episode for episode). The point that
+falls least short of the better of FF and IL alone, cell by cell (then: the best mean),
+becomes :class:`~demoforge.policy.ensemble.EnsembleConfig`'s default. The earlier rule's
+records (the similarity rule this one replaced) stand in the table as they were made.
+
+Per episode each record keeps the switches (step, to whom, plan index, why), the steps under
+each agent, the trust check, and the table joins the plan alone's outcome on the same scene.
+
+Plan (measured on this machine: an ensemble episode takes 0.5 s of one core): 18 points x 3
+conditions x 2 policies x 30 episodes = 3,240 episodes, about 27 core-minutes (the first
+round's 12 points took 21); start it once per free core to share it (each record is claimed
+while it is made). Each record is kept in ``--results`` as it is made and skipped when it
+is there.
 """
 
 from __future__ import annotations
@@ -31,16 +41,13 @@ import argparse
 import itertools
 import os
 import shlex
-import sys
 import time
-from dataclasses import asdict
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
 import numpy as np
-from il_benchmark import (
-    DISTURBANCE,
-)
+from il_benchmark import DISTURBANCE
 from study_cells import (
     STUDY_DEMOS,
     Study,
@@ -50,6 +57,7 @@ from study_cells import (
     ensure_policy,
     log,
     save_record,
+    study_arguments,
     study_run,
 )
 
@@ -60,26 +68,60 @@ SIZES = (25, 200)
 TRAIN_SEED = 0
 EVAL_SEED = 300
 CONDITIONS = ("stack", "stack-walking", "stack, disturbed")
-GRID = [
-    EnsembleConfig(handover_tau=tau, window=window, rejoin_tau=rejoin, lookahead=10)
-    for window, tau, rejoin in [
-        *itertools.product((10, 20, 5, 3), (0.2, 0.3), (0.5, 0.95)),
-        # the first 16 ranked the most reluctant to hand over best: below them, too
-        *itertools.product((10, 20), (-0.3, 0.0), (0.5,)),
-    ]
+PROBE = EnsembleConfig(
+    grasp_distance=0.025, heading_distance=0.04, window=5, rejoin_distance=0.02,
+    trust_distance=0.01,
+)  # fmt: skip
+FIRST = [
+    PROBE,
+    *(replace(PROBE, grasp_distance=v) for v in (0.02, 0.03)),
+    *(replace(PROBE, heading_distance=v) for v in (0.03, 0.06)),
+    *(replace(PROBE, window=v) for v in (3, 8)),
+    *(replace(PROBE, rejoin_distance=v) for v in (0.01, 0.03)),
+    *(replace(PROBE, trust_distance=v) for v in (0.005, 0.02, None)),
 ]
-EARLIER = EnsembleConfig(handover_tau=-0.3, window=10, lookahead=0, rejoin_tau=-0.3)
+"""The first round: one setting at a time around the probe's point."""
+BEST_FIRST = replace(PROBE, trust_distance=0.005)
+SECOND = [
+    replace(BEST_FIRST, **changes)
+    for changes in (
+        {"grasp_distance": 0.02},
+        {"grasp_distance": 0.015},
+        {"rejoin_distance": 0.01},
+        {"rejoin_confirms_grasp": True},
+        {"grasp_distance": 0.02, "rejoin_distance": 0.01},
+        {"grasp_distance": 0.02, "rejoin_confirms_grasp": True},
+    )
+]
+"""The second round, from the first's best (trust 0.5 cm): a tighter grasp test and rejoin,
+which the first round's stack-walking and disturbed cells at 200 demos favoured, alone and
+together, and a rejoin that must see the policy confirm a plan grasp ahead."""
+GRID = FIRST + SECOND
+EARLIER = "h-0.3_w10_l10_r0.5_z20"
+"""The records of the rule this one replaced (similarity below -0.3 for 10 steps, rejoin
+above 0.5), as the earlier tuning made them: shown, never made again."""
 
 
 Key = tuple[str, str, int]
-"""A record's agent (``ff``, ``il`` or a grid point's name), condition and policy size."""
+"""A record's agent (``ff``, ``il`` or a point's name), condition and policy size."""
 
 
 def point_name(config: EnsembleConfig) -> str:
-    """A grid point's name: h handover_tau, w window, l lookahead, r rejoin_tau, z horizon."""
+    """A point's name: g grasp, h heading, r rejoin distance [cm], w window, t trust [cm];
+    c: the rejoin confirms a plan grasp ahead."""
     c = config
-    return (f"h{c.handover_tau:g}_w{c.window}_l{c.lookahead}_r{c.rejoin_tau:g}"
-            f"_z{c.rejoin_horizon}")  # fmt: skip
+    trust = "off" if c.trust_distance is None else f"{100 * c.trust_distance:g}"
+    return (f"g{100 * c.grasp_distance:g}_h{100 * c.heading_distance:g}_w{c.window}"
+            f"_r{100 * c.rejoin_distance:g}_t{trust}"
+            + ("_c" if c.rejoin_confirms_grasp else ""))  # fmt: skip
+
+
+POINTS = {point_name(p): p for p in GRID}
+
+
+def record_name(agent: str, condition: str, size: int) -> str:
+    parts = [agent, condition.replace(", ", "-")] + ([] if agent == "ff" else [str(size)])
+    return "-".join(parts)
 
 
 class Grid:
@@ -109,38 +151,36 @@ class Grid:
 
     def _make(self, key: Key) -> dict[str, Any] | None:
         agent, condition, size = key
-        name = "-".join([agent, condition.replace(", ", "-")] + ([] if agent == "ff" else
-                                                                 [str(size)]))  # fmt: skip
+        name = record_name(agent, condition, size)
         path = self.results / f"{name}.json"
         if (cached := cached_record(path)) is not None:
             return cached
+        if agent == EARLIER or agent not in (*POINTS, "ff", "il"):
+            raise SystemExit(f"{path} is missing; {agent!r} records are not made any more")
         kind = AgentKind(agent) if agent in ("ff", "il") else AgentKind.ENSEMBLE
-        run, policy = self._inputs(size)
-        config = EvaluateConfig(
-            task=condition.split(",")[0], agent=kind, episodes=self.episodes,
-            seeds=(EVAL_SEED,), policy=policy if kind.needs_policy else None,
-            annotations=run if kind.needs_annotations else None,
-            disturb=DISTURBANCE if "disturbed" in condition else None,
-            ensemble=POINTS.get(agent, EnsembleConfig()),
-        )  # fmt: skip
         with claim(f"tuning-{name}", self.study, self.skipped) as held:
             if not held:
                 return None
             if (cached := cached_record(path)) is not None:  # made while this process waited
                 return cached
+            run, policy = self._inputs(size)
+            config = EvaluateConfig(
+                task=condition.split(",")[0], agent=kind, episodes=self.episodes,
+                seeds=(EVAL_SEED,), policy=policy if kind.needs_policy else None,
+                annotations=run if kind.needs_annotations else None,
+                disturb=DISTURBANCE if "disturbed" in condition else None,
+                ensemble=POINTS.get(agent, EnsembleConfig()),
+            )  # fmt: skip
             log(f"evaluating {name}")
             start = time.perf_counter()
             report = evaluate(config)
-            switches = [e.log.get("switches", []) for e in report.episodes]
             return save_record(path, {
                 "success_rate": report.mean,
                 "seconds": time.perf_counter() - start,
-                "switches_per_episode": float(np.mean([len(s) for s in switches])),
-                "episodes": [{"scene_seed": e.scene_seed, "success": e.success, "steps": e.steps,
-                              "switches": [[s["step"], s["to"], s["reason"]] for s in sw]}
-                             | ({"disturbance": e.log["disturbance"]}
-                                if "disturbance" in e.log else {})
-                             for e, sw in zip(report.episodes, switches, strict=True)],
+                "switches_per_episode": float(np.mean(
+                    [len(e.log.get("switches", [])) for e in report.episodes])),
+                "episodes": [_episode(e.scene_seed, e.success, e.steps, e.log)
+                             for e in report.episodes],
             })  # fmt: skip
 
     def success(self, agent: str) -> float:
@@ -167,31 +207,37 @@ class Grid:
         """What the grid maximises: the shortfall first, then the mean success."""
         return self.shortfall(agent), self.success(agent)
 
+    def plan_alone(self, condition: str) -> dict[int, bool]:
+        """Whether the plan alone succeeds on each scene of ``condition``."""
+        ff = self.record("ff", condition, SIZES[0])
+        assert ff is not None
+        return {e["scene_seed"]: e["success"] for e in ff["episodes"]}
 
-POINTS = {point_name(p): p for p in [*GRID, EARLIER]}
+
+def _episode(scene: int, success: bool, steps: int, log: dict[str, Any]) -> dict[str, Any]:
+    """What a record keeps of one episode."""
+    kept = {"scene_seed": scene, "success": success, "steps": steps,
+            "switches": [[s["step"], s["to"], s["plan_index"], s["reason"]]
+                         for s in log.get("switches", [])]}  # fmt: skip
+    for field in ("il_steps", "ff_steps", "trust", "disturbance"):
+        if field in log:
+            kept[field] = log[field]
+    return kept
 
 
 def run_grid(grid: Grid) -> list[str]:
-    """Every record: the baselines, the grid, the earlier rule, the best without lookahead.
-
-    Returns the agents of the table: the baselines, then the points best first.
-    """
+    """Every record: the baselines, the grid. Returns the table's agents, points best first."""
     for agent in ("ff", "il"):
         grid.success(agent)
-    scores = {point_name(p): grid.score(point_name(p)) for p in GRID}
-    scores[point_name(EARLIER)] = grid.score(point_name(EARLIER))
-    best = POINTS[max(scores, key=lambda n: tuple(np.nan_to_num(scores[n], nan=-np.inf)))]
-    if best.lookahead:
-        blind = EnsembleConfig(**{**asdict(best), "lookahead": 0})
-        POINTS[point_name(blind)] = blind
-        scores[point_name(blind)] = grid.score(point_name(blind))
+    scores = {name: grid.score(name) for name in POINTS}
     ranked = sorted(scores, key=lambda n: tuple(np.nan_to_num(scores[n], nan=-np.inf)))
-    return ["ff", "il", *reversed(ranked)]
+    return ["ff", "il", *reversed(ranked), EARLIER]
 
 
 def markdown(grid: Grid, agents: list[str], command: str) -> str:
     """The table: every agent's success per condition and policy, the points best first."""
     head = " | ".join(f"{c}, {s} demos" for c in CONDITIONS for s in SIZES)
+    default = point_name(EnsembleConfig())
     lines = [
         "# The ensemble's switching rule",
         "",
@@ -200,12 +246,18 @@ def markdown(grid: Grid, agents: list[str], command: str) -> str:
         f"{SIZES[1]} demos, training seed {TRAIN_SEED}) with the stack run's best annotation; "
         f"{grid.episodes} episodes per cell on evaluation seed {EVAL_SEED}, apart from every "
         f"reported evaluation's. Disturbed: one block moved {DISTURBANCE.distance * 100:g} cm "
-        "before the robot touches it (`evaluate --disturb`). Success [%], switches per episode in "
-        "brackets. A point's name: h `handover_tau`, w `window`, l `lookahead`, r "
-        f"`rejoin_tau`, z `rejoin_horizon`. Shortfall: the mean over the cells of how far the "
+        "before the robot touches it (`evaluate --disturb`). Success [%], switches per episode "
+        "in brackets. A point's name: g `grasp_distance`, h `heading_distance`, r "
+        "`rejoin_distance` [cm], w `window` [steps], t `trust_distance` [cm] (off: no trust "
+        "check); the others at their defaults (lookahead 60, lookback 20, rejoin horizon 20, "
+        "cooldown 5, trust lead 10). Shortfall: the mean over the cells of how far the "
         "ensemble falls below the better of FF and IL alone (a cell above counts 0); the "
-        "points are ranked by it, then by their mean. The default: "
-        f"{point_name(EnsembleConfig())}; the earlier rule: {point_name(EARLIER)}.",
+        "points are ranked by it, then by their mean. The first round changes one setting at a "
+        f"time from {point_name(PROBE)}, the second combines changes around the first's best, "
+        f"{point_name(BEST_FIRST)}; c: the rejoin needs the policy's grasp to confirm a plan "
+        f"grasp ahead. The default: {default}. Last row: "
+        f"the rule this one replaced ({EARLIER}: the similarity of the two actions below -0.3 "
+        "for 10 steps, over a 10-goal lookahead), its records as the earlier tuning made them.",
         "",
         f"| agent | {head} | mean | shortfall |",
         "|---|" + "---:|" * (len(CONDITIONS) * len(SIZES) + 2),
@@ -215,42 +267,53 @@ def markdown(grid: Grid, agents: list[str], command: str) -> str:
         for condition, size in itertools.product(CONDITIONS, SIZES):
             r = grid.record(agent, condition, size)
             assert r is not None
-            switches = f" ({r['switches_per_episode']:.1f})" if agent in POINTS else ""
+            switches = "" if agent in ("ff", "il") else f" ({r['switches_per_episode']:.2f})"
             cells.append(f"{100 * r['success_rate']:.1f}{switches}")
-        shortfall = f"{100 * grid.shortfall(agent):.1f}" if agent in POINTS else "-"
+        ensemble = agent not in ("ff", "il")
+        shortfall = f"{100 * grid.shortfall(agent):.1f}" if ensemble else "-"
+        shown = f"**{agent}**" if agent == default else agent
         lines.append(
-            f"| {agent} | {' | '.join(cells)} | {100 * grid.success(agent):.1f} | {shortfall} |"
+            f"| {shown} | {' | '.join(cells)} | {100 * grid.success(agent):.1f} | {shortfall} |"
         )
-    return "\n".join(lines + ["", *handovers(grid, point_name(EnsembleConfig()))]) + "\n"
+    return "\n".join(lines + ["", *handovers(grid, default)]) + "\n"
 
 
 def handovers(grid: Grid, agent: str) -> list[str]:
-    """When ``agent`` switches: per cell, on the scenes where the plan alone fails or succeeds."""
+    """What ``agent`` did per cell, on the scenes where the plan alone fails or succeeds."""
     lines = [
-        f"## When the default ({agent}) switches",
+        f"## What the default ({agent}) did",
         "",
-        "Switches per episode (to IL and back) on the scenes where the plan alone fails and "
-        "where it succeeds (the FF record's outcome on the same scene; episodes in brackets), "
-        "why control went to IL, and how often the ensemble then succeeded where the plan "
-        "alone failed.",
+        "Per cell, on the scenes where the plan alone fails and where it succeeds (the FF "
+        "record's outcome on the same scene; episodes in brackets): switches per episode (to "
+        "IL and back), steps under IL and under the plan per episode, why control went to IL "
+        "(disagreement / plan ended), the episodes whose policy passed the trust check, and "
+        "how often the ensemble succeeded where the plan alone failed, and failed where it "
+        "succeeded.",
         "",
-        "| cell | plan fails | plan succeeds | to IL: disagreement / plan ended | rescued |",
-        "|---|---:|---:|---:|---:|",
+        "| cell | switches, plan fails | switches, plan succeeds | IL / plan steps | "
+        "to IL: disagreement / plan ended | trusted | rescued | lost |",
+        "|---|---:|---:|---:|---:|---:|---:|---:|",
     ]
     for condition, size in itertools.product(CONDITIONS, SIZES):
-        ours, ff = grid.record(agent, condition, size), grid.record("ff", condition, size)
-        assert ours is not None and ff is not None
-        plan = {e["scene_seed"]: e["success"] for e in ff["episodes"]}
+        ours = grid.record(agent, condition, size)
+        assert ours is not None
+        plan = grid.plan_alone(condition)
+        episodes = ours["episodes"]
         split: dict[bool, list[int]] = {False: [], True: []}
-        reasons = [s[2] for e in ours["episodes"] for s in e["switches"] if s[1] == "il"]
-        for e in ours["episodes"]:
+        for e in episodes:
             split[plan[e["scene_seed"]]].append(len(e["switches"]))
-        rescued = sum(e["success"] and not plan[e["scene_seed"]] for e in ours["episodes"])
+        reasons = [s[3] for e in episodes for s in e["switches"] if s[1] == "il"]
+        rescued = sum(e["success"] and not plan[e["scene_seed"]] for e in episodes)
+        lost = sum(not e["success"] and plan[e["scene_seed"]] for e in episodes)
+        trusted = sum(e["trust"]["trusted"] for e in episodes)
+        il = np.mean([e["il_steps"] for e in episodes])
+        ff = np.mean([e["ff_steps"] for e in episodes])
         cells = [f"{np.mean(v):.2f} ({len(v)})" if v else "-" for v in (split[False], split[True])]
         lines.append(
-            f"| {condition}, {size} demos | {' | '.join(cells)} | "
+            f"| {condition}, {size} demos | {' | '.join(cells)} | {il:.0f} / {ff:.0f} | "
             f"{reasons.count('disagreement')} / {reasons.count('plan ended')} | "
-            f"{rescued} of {len(split[False])} |"
+            f"{trusted} of {len(episodes)} | {rescued} of {len(split[False])} | "
+            f"{lost} of {len(split[True])} |"
         )
     return lines
 
@@ -275,7 +338,7 @@ def main() -> None:
         raise SystemExit(
             f"{len(grid.skipped)} records are being made by other processes: rerun later"
         )
-    command = shlex.join(["python", "benchmarks/ensemble_tuning.py", *sys.argv[1:]])
+    command = shlex.join(["python", "benchmarks/ensemble_tuning.py", *study_arguments()])
     text = markdown(grid, agents, command)
     args.out.write_text(text)
     print(text)

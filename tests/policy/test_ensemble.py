@@ -222,18 +222,18 @@ def test_a_policy_grasping_elsewhere_than_the_plan_switches() -> None:
 
 def test_a_policy_trusted_at_the_start_hands_over_when_it_means_to_grasp_elsewhere() -> None:
     # asked where it would grasp with the hand 10 steps before the plan's grasp, in the scene
-    # as first seen, it answers 0.5 cm from the plan's grasp: trusted
+    # as first seen, it answers 0.3 cm from the plan's grasp: trusted (0.5 cm)
     plan = _grasp_plan()
-    il = grasping_at(20.0, 0.5, answers=True)
+    il = grasping_at(20.0, 0.3, answers=True)
     agent = EnsembleAgent(il, plan, EnsembleConfig(window=3))
     run(agent, [float(x) for x in plan.line.eef[:60, 0] / CM])
     (asked,) = il.asked
     assert asked.step == 10 and asked.eef_pose.position[0] == pytest.approx(0.10)
-    assert agent.episode_log()["trust"] == {"distance": pytest.approx(0.005), "trusted": True}
+    assert agent.episode_log()["trust"] == {"distance": pytest.approx(0.003), "trusted": True}
     assert agent.switches == []
     # the same policy meeting a block moved 4 cm (it grasps where the block is now)
     moved = ScriptedIL(
-        lambda t, obs: grasping_at(20.0, 0.5 if t < 0 else 4.0).chunker(t, obs), answers=True
+        lambda t, obs: grasping_at(20.0, 0.3 if t < 0 else 4.0).chunker(t, obs), answers=True
     )
     agent = EnsembleAgent(moved, _grasp_plan(), EnsembleConfig(window=3))
     run(agent, [float(x) for x in plan.line.eef[:30, 0] / CM])
@@ -279,7 +279,7 @@ def test_rejoin_takes_the_first_qualifying_point_near_the_plans_index() -> None:
     # is the first that qualifies; later ones fit better (index 11, 0.5 cm; on the way back
     # and out again, goals at 12.5 cm exactly), and are not taken.
     xs = list(range(31)) + [29.5 - i for i in range(30)] + [0.5 + i for i in range(30)]
-    config = EnsembleConfig(window=5, rejoin_horizon=100)
+    config = EnsembleConfig(window=5, rejoin_horizon=100, rejoin_distance=0.02)
     agent = EnsembleAgent(_leave_at_5_then(_along_x), ScriptedPlan(xs), config)
     run(agent, list(range(5)) + [11.5] * 10)
     to_il, back = agent.switches[:2]
@@ -292,7 +292,7 @@ def test_rejoin_takes_the_first_qualifying_point_near_the_plans_index() -> None:
 def test_rejoin_never_jumps_past_the_horizon() -> None:
     # The policy is 20 cm on from where control left the plan (4 cm): the points it fits
     # (goals near 25.5 cm) lie past the plan's clock plus the horizon until step 19.
-    config = EnsembleConfig(window=5, rejoin_horizon=4)
+    config = EnsembleConfig(window=5, rejoin_horizon=4, rejoin_distance=0.02)
     agent = EnsembleAgent(_leave_at_5_then(_along_x), straight(), config)
     run(agent, list(range(5)) + [24.5] * 20)
     back = agent.switches[1]

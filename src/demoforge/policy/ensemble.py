@@ -77,16 +77,16 @@ class EnsembleConfig:
         trust_lead: plan steps before its first grasp the hand is put for that question.
     """
 
-    grasp_distance: float = 0.025
+    grasp_distance: float = 0.02
     heading_distance: float = 0.04
     window: int = 5
     lookahead: int = 60
     lookback: int = 20
-    rejoin_distance: float = 0.02
+    rejoin_distance: float = 0.01
     rejoin_horizon: int = 20
     rejoin_confirms_grasp: bool = False
     cooldown: int = 5
-    trust_distance: float | None = 0.01
+    trust_distance: float | None = 0.005
     trust_lead: int = 10
 
     def __post_init__(self) -> None:
