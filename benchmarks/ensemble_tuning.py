@@ -286,13 +286,14 @@ def handovers(grid: Grid, agent: str) -> list[str]:
         "Per cell, on the scenes where the plan alone fails and where it succeeds (the FF "
         "record's outcome on the same scene; episodes in brackets): switches per episode (to "
         "IL and back), steps under IL and under the plan per episode, why control went to IL "
-        "(disagreement / plan ended), the episodes whose policy passed the trust check, and "
-        "how often the ensemble succeeded where the plan alone failed, and failed where it "
-        "succeeded.",
+        "(disagreement / plan ended), the episodes whose policy passed the trust check (and "
+        "how far from the plan's first grasp the policy placed it [cm]: median, 90th "
+        "percentile), and how often the ensemble succeeded where the plan alone failed, and "
+        "failed where it succeeded.",
         "",
         "| cell | switches, plan fails | switches, plan succeeds | IL / plan steps | "
-        "to IL: disagreement / plan ended | trusted | rescued | lost |",
-        "|---|---:|---:|---:|---:|---:|---:|---:|",
+        "to IL: disagreement / plan ended | trusted | trust distance | rescued | lost |",
+        "|---|---:|---:|---:|---:|---:|---:|---:|---:|",
     ]
     for condition, size in itertools.product(CONDITIONS, SIZES):
         ours = grid.record(agent, condition, size)
@@ -306,13 +307,15 @@ def handovers(grid: Grid, agent: str) -> list[str]:
         rescued = sum(e["success"] and not plan[e["scene_seed"]] for e in episodes)
         lost = sum(not e["success"] and plan[e["scene_seed"]] for e in episodes)
         trusted = sum(e["trust"]["trusted"] for e in episodes)
+        placed = [e["trust"]["distance"] for e in episodes if e["trust"]["distance"] is not None]
+        spread = f"{100 * np.median(placed):.2f}, {100 * np.percentile(placed, 90):.2f}"
         il = np.mean([e["il_steps"] for e in episodes])
         ff = np.mean([e["ff_steps"] for e in episodes])
         cells = [f"{np.mean(v):.2f} ({len(v)})" if v else "-" for v in (split[False], split[True])]
         lines.append(
             f"| {condition}, {size} demos | {' | '.join(cells)} | {il:.0f} / {ff:.0f} | "
             f"{reasons.count('disagreement')} / {reasons.count('plan ended')} | "
-            f"{trusted} of {len(episodes)} | {rescued} of {len(split[False])} | "
+            f"{trusted} of {len(episodes)} | {spread} | {rescued} of {len(split[False])} | "
             f"{lost} of {len(split[True])} |"
         )
     return lines
