@@ -808,6 +808,10 @@ def _report_generation(result: Any) -> None:
         f"{(stats['success_rate'] or 0):.1%}; stats in {result.store.stats_path}",
         markup=False,
     )
+    unmet = stats.get("unmet_criteria") or {}
+    if unmet:
+        named = ", ".join(f"{name} {count}" for name, count in unmet.items())
+        out.print(f"failed rollouts left unmet: {named}", markup=False)
     _report_llm_usage(stats.get("llm") or {})
     per_success = (stats.get("cost") or {}).get("per_success_usd")
     if per_success:

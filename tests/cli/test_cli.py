@@ -243,3 +243,17 @@ def test_existing_output_is_kept(pick_place_file: Path) -> None:
         run_cli("record", "--task", "pick-place", "--out", pick_place_file), "--force"
     )
     assert pick_place_file.read_bytes() == before
+
+
+def test_generate_says_which_criteria_its_failed_rollouts_left_unmet(
+    source_file: Callable[[str, int], Path], tmp_path: Path
+) -> None:
+    run = tmp_path / "run"
+    source = source_file("stack-walking", 0)
+    result = run_cli("generate", "--task", "stack-walking", "--source", source, "--num-demos", "3",
+                     "--out", run)  # fmt: skip
+    assert result.returncode == 0, result.stderr
+    unmet = json.loads((run / "stats.json").read_text())["unmet_criteria"]
+    assert unmet, "seed 0's run has failed rollouts"
+    named = ", ".join(f"{name} {count}" for name, count in unmet.items())
+    assert f"failed rollouts left unmet: {named}" in " ".join(result.stdout.split())
