@@ -35,6 +35,7 @@ from study_cells import (
     Study,
     add_run_arguments,
     cached_record,
+    ensemble_rule_text,
     ensure_eval,
     ensure_policy,
     eval_path,
@@ -43,7 +44,6 @@ from study_cells import (
     study_run,
 )
 
-from demoforge.policy.ensemble import EnsembleConfig
 from demoforge.policy.evaluate import AgentKind, EvaluateConfig
 
 SIZE = 200
@@ -97,8 +97,8 @@ def markdown(cells: dict[str, dict[str, Any]], command: str) -> str:
         f"{', '.join(map(str, SEEDS))}), {EPISODES} episodes each on the study's own scenes "
         "of that seed; success [%] as mean ± std over the seeds. IL alone and FF: the "
         "study's records (benchmarks/results/il-study/evals). Ensemble: the default rule, "
-        f"{_config_text()}. Switches per episode (to IL and back) on the scenes where the plan "
-        "alone fails and where it succeeds (its outcome on the same scene), episodes in "
+        f"{ensemble_rule_text()}. Switches per episode (to IL and back) on the scenes where the "
+        "plan alone fails and where it succeeds (its outcome on the same scene), episodes in "
         "brackets.",
         "",
         "| cell | FF | IL | ensemble | switches, plan fails | switches, plan succeeds | "
@@ -123,15 +123,6 @@ def markdown(cells: dict[str, dict[str, Any]], command: str) -> str:
             f"{rescued} of {len(split[False])} | {lost} of {len(split[True])} |"
         )
     return "\n".join(lines) + "\n"
-
-
-def _config_text() -> str:
-    c = EnsembleConfig()
-    trust = "off" if c.trust_distance is None else f"{100 * c.trust_distance:g} cm"
-    return (
-        f"grasp {100 * c.grasp_distance:g} cm, heading {100 * c.heading_distance:g} cm, "
-        f"window {c.window}, rejoin {100 * c.rejoin_distance:g} cm, trust {trust}"
-    )
 
 
 def main() -> None:

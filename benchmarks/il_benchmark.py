@@ -26,6 +26,15 @@ is locked while a process makes it (a lock the kernel drops when that process ex
 others skip to the next one. The table goes to ``--out``; ``--quick`` writes elsewhere by
 default and labels its table as a smoke run: it is not the study.
 
+    python benchmarks/il_benchmark.py --ensemble-only --nice   # the ensemble's records alone
+    python benchmarks/il_benchmark.py --table-only             # il.md from the kept records
+
+``--ensemble-only`` makes the ensemble's evaluations alone (after a change of its rule, its
+old records moved away), ``--il-only`` IL's; neither writes the table. ``--table-only``
+makes nothing, not even a claim: it writes the table from the records in ``--results``,
+checked against the settings the study asks for, and names each cell whose trials' records
+are not all there *not made yet*.
+
     python benchmarks/il_benchmark.py --steps 24000 --tasks stack --sizes 200 --seeds 0,1
 
 is an ablation on the same runs: policies trained for ``--steps`` optimiser steps instead of
@@ -44,6 +53,7 @@ import platform
 import shlex
 import tempfile
 import time
+from contextlib import AbstractContextManager, nullcontext
 from pathlib import Path
 from typing import Any
 
@@ -55,13 +65,16 @@ from study_cells import (
     add_cell_arguments,
     cached_record,
     claim,
+    ensemble_rule_text,
     ensure_eval,
     ensure_policy,
     ensure_run,
     eval_path,
+    kept_eval,
     log,
     paper_cell,
     pct,
+    policy_path,
     save_record,
     study_arguments,
     tagged,
@@ -113,16 +126,33 @@ DISTURBED_SIZES = (100, 200)
 AGENT_COLUMNS = ("il", "ensemble", "il at default steps", "ensemble at default steps")
 
 
-def run_study(study: Study, trained_on: str | None = None, il_only: bool = False) -> dict[str, Any]:
+def run_study(
+    study: Study,
+    trained_on: str | None = None,
+    il_only: bool = False,
+    ensemble_only: bool = False,
+    make: bool = True,
+) -> dict[str, Any]:
     """Every cell: per task and size, IL and ensemble per training seed; FF per task.
 
     Each policy is evaluated on every task it serves as soon as it is trained. Any number of
     processes can share the study: each policy's cell is claimed while it is made, and a
     process skips the cells others hold. With ``trained_on`` only the policies trained on
-    that task (and their evaluations) are made; with ``il_only``, only the IL evaluations.
+    that task (and their evaluations) are made; with ``il_only``, only the IL evaluations;
+    with ``ensemble_only``, only the ensemble's (FF's records are made or read as ever).
+    With ``make=False`` (``--table-only``) nothing is made, run, trained or claimed: the
+    cells are read from the kept records (checked against the settings asked for), and what
+    is not there stays empty.
     """
+
+    def held(name: str) -> AbstractContextManager[bool]:
+        return claim(name, study, skipped) if make else nullcontext(True)
+
+    def evaluated(name: str, config: EvaluateConfig) -> dict[str, Any] | None:
+        return ensure_eval(name, config, study) if make else kept_eval(name, config, study)
+
     runs = {
-        task: ensure_run(task, study)
+        task: ensure_run(task, study) if make else study.work / task / "run"
         for task in sorted(set(TRAINED_ON[t] for t in study.tasks))
         if trained_on in (None, task)
     }
@@ -130,12 +160,11 @@ def run_study(study: Study, trained_on: str | None = None, il_only: bool = False
     skipped: list[str] = []
     eval_seconds = 0.0
     for task in (t for t in study.tasks if TRAINED_ON[t] in runs):
-        with claim(f"{task}-ff", study, skipped) as held:
-            ff = None if not held else ensure_eval(
+        with held(f"{task}-ff") as mine:
+            ff = None if not mine else evaluated(
                 f"{task}-ff",
                 EvaluateConfig(task=task, agent=AgentKind.FF, episodes=study.episodes,
                                seeds=study.train_seeds, annotations=runs[TRAINED_ON[task]]),
-                study,
             )  # fmt: skip
         eval_seconds += ff["seconds"] if ff else 0.0
         cells[task] = {
@@ -146,19 +175,22 @@ def run_study(study: Study, trained_on: str | None = None, il_only: bool = False
             },
         }
         if task in DISTURBED and study.disturbed and not il_only:
-            with claim(f"{task}-disturbed-ff", study, skipped) as held:
-                cells[task]["disturbed ff"] = None if not held else ensure_eval(
+            with held(f"{task}-disturbed-ff") as mine:
+                cells[task]["disturbed ff"] = None if not mine else evaluated(
                     f"{task}-disturbed-ff",
                     EvaluateConfig(task=task, agent=AgentKind.FF, episodes=study.episodes,
                                    seeds=study.train_seeds, annotations=runs[TRAINED_ON[task]],
                                    disturb=DISTURBANCE),
-                    study,
                 )  # fmt: skip
     policies: dict[str, list[dict[str, Any]]] = {}
     for trained_on, run in runs.items():
         for size in study.sizes:
             for seed in study.train_seeds:
-                agents = (AgentKind.IL,) if il_only else (AgentKind.IL, AgentKind.ENSEMBLE)
+                agents = (
+                    (AgentKind.IL,) if il_only
+                    else (AgentKind.ENSEMBLE,) if ensemble_only
+                    else (AgentKind.IL, AgentKind.ENSEMBLE)
+                )  # fmt: skip
                 evals = [
                     (task, agent, f"{task}-{agent.value}-{size}-seed{seed}", None)
                     for task in study.tasks
@@ -172,24 +204,34 @@ def run_study(study: Study, trained_on: str | None = None, il_only: bool = False
                     for agent in agents
                 ]  # fmt: skip
                 cell = tagged(f"{trained_on}-{size}-seed{seed}", study)
-                with claim(cell, study, skipped) as held:
-                    if not held:
+                with held(cell) as mine:
+                    if not mine:
                         continue
                     pending = any(
                         cached_record(eval_path(tagged(name, study), study)) is None
                         for _, _, name, _ in evals
                     )
-                    record = ensure_policy(trained_on, run, size, seed, study, checkpoint=pending)
-                    policies.setdefault(f"{trained_on}, {size} demos", []).append(record)
+                    record = (
+                        ensure_policy(trained_on, run, size, seed, study, checkpoint=pending)
+                        if make
+                        else cached_record(policy_path(trained_on, size, seed, study))
+                    )
+                    if record is not None:
+                        policies.setdefault(f"{trained_on}, {size} demos", []).append(record)
+                    checkpoint = (
+                        study.work / record["policy"] if record is not None
+                        else study.work / trained_on / tagged(f"policy-{size}-seed{seed}", study)
+                    )  # fmt: skip
                     for task, agent, name, disturb in evals:
                         config = EvaluateConfig(
                             task=task, agent=agent, episodes=study.episodes, seeds=(seed,),
-                            policy=study.work / record["policy"], annotations=run,
-                            disturb=disturb,
+                            policy=checkpoint, annotations=run, disturb=disturb,
                         )  # fmt: skip
                         kind = "disturbed" if disturb else "sizes"
                         row = cells[task][kind][size]
-                        made = ensure_eval(tagged(name, study), config, study)
+                        made = evaluated(tagged(name, study), config)
+                        if made is None:
+                            continue
                         row[agent.value] += made["success_rates"]
                         eval_seconds += made["seconds"]
                         if study.steps is not None and (
@@ -204,7 +246,16 @@ def run_study(study: Study, trained_on: str | None = None, il_only: bool = False
     }
 
 
-def markdown(study: Study, results: dict[str, Any], command: str, wall_s: float) -> str:
+def shown(rates: list[float], trials: int) -> str:
+    """A cell of ``trials`` trials' success rates, or what of it is not made yet."""
+    if len(rates) >= trials:
+        return pct(rates)
+    return "not made yet" + (f" ({len(rates)} of {trials} trials)" if rates else "")
+
+
+def markdown(
+    study: Study, results: dict[str, Any], command: str, wall_s: float, table_only: bool = False
+) -> str:
     """The report: one table per task, ours beside the paper's."""
     ablation = study.steps is not None
     title = (
@@ -228,21 +279,30 @@ def markdown(study: Study, results: dict[str, Any], command: str, wall_s: float)
         f"{'s' if len(study.train_seeds) != 1 else ''} (trials) x {study.episodes} "
         f"evaluation episodes; success [%] as mean ± std over the trials. IL: the "
         f"`demoforge train` default policy ({DEFAULT_FAMILY}) with adaptive temporal "
-        "ensembling; ensemble: the feed-forward plan corrected by the policy (§III-E); "
+        "ensembling; ensemble: the feed-forward plan corrected by the policy (§III-E), "
+        f"the default rule ({ensemble_rule_text()}); "
         "FF: the run's best annotation retargeted and run open loop. Paper: ACT baseline "
         "(trained on One ACT Play data), ours IL, ours ensembled. Not like for like: our "
         "policy sees every object's true pose at every step and no camera; the paper's ACT "
         "sees camera images and the robot's own state.",
         "",
     ]  # fmt: skip
+    if table_only:
+        lines += [
+            "Written from the kept records alone (`--table-only`): a cell whose trials' "
+            "records are not all there says *not made yet*, and the command above makes it.",
+            "",
+        ]
+    trials = len(study.train_seeds)
     for task in study.tasks:
         cell = results["cells"][task]
-        ff = cell["ff"]["success_rates"]
+        ff = shown(cell["ff"]["success_rates"] if cell["ff"] else [], trials)
         lines += [
             f"## {task}" + (" (policies and annotation trained on stack)"
                             if TRAINED_ON[task] != task else ""),
             "",
-            f"Feed-forward agent alone: {pct(ff)} % (paper: {PAPER_FF[task]}).",
+            f"Feed-forward agent alone: {ff}{' %' if cell['ff'] else ''} "
+            f"(paper: {PAPER_FF[task]}).",
             "",
             "| demos | IL | ensemble | "
             + ("IL, default steps | ensemble, default steps | " if ablation
@@ -251,8 +311,10 @@ def markdown(study: Study, results: dict[str, Any], command: str, wall_s: float)
             "|---:|---:|---:|" + ("---:|---:|" if ablation else "") + "---:|---:|---:|",
         ]  # fmt: skip
         for size, row in cell["sizes"].items():
-            agents = AGENT_COLUMNS if ablation else AGENT_COLUMNS[:2]
-            ours = " | ".join(pct(row[k]) if row[k] else "-" for k in agents)
+            ours = " | ".join(
+                [shown(row[k], trials) for k in AGENT_COLUMNS[:2]]
+                + [pct(row[k]) if row[k] else "-" for k in AGENT_COLUMNS[2:] if ablation]
+            )
             paper = " | ".join(
                 paper_cell(PAPER, task, int(size), k) for k in ("act", "il", "ensemble")
             )
@@ -296,13 +358,14 @@ def disturbance_tables(study: Study, results: dict[str, Any]) -> list[str]:
         "| task | demos | FF | IL | ensemble |",
         "|---|---:|---:|---:|---:|",
     ]
+    trials = len(study.train_seeds)
     for task in tasks:
         cell = results["cells"][task]
         ff = cell.get("disturbed ff")
         for size, row in cell["disturbed"].items():
-            ours = " | ".join(pct(row[k]) if row[k] else "-" for k in ("il", "ensemble"))
-            lines.append(f"| {task} | {size} | {pct(ff['success_rates']) if ff else '-'} | "
-                         f"{ours} |")  # fmt: skip
+            ours = " | ".join(shown(row[k], trials) for k in ("il", "ensemble"))
+            lines.append(f"| {task} | {size} | {shown(ff['success_rates'] if ff else [], trials)}"
+                         f" | {ours} |")  # fmt: skip
     return [*lines, ""]
 
 
@@ -321,13 +384,20 @@ def switch_table(study: Study, results: dict[str, Any]) -> list[str]:
         for kind, label in (("sizes", task), ("disturbed", f"{task}, disturbed")):
             for size in results["cells"][task][kind]:
                 split: dict[bool, list[int]] = {False: [], True: []}
+                found = 0
                 for seed in study.train_seeds:
                     infix = "-disturbed" if kind == "disturbed" else ""
                     name = tagged(f"{task}{infix}-ensemble-{size}-seed{seed}", study)
-                    for e in (cached_record(eval_path(name, study)) or {}).get("episodes", []):
+                    record = cached_record(eval_path(name, study))
+                    found += record is not None
+                    for e in (record or {}).get("episodes", []):
                         if "ff_success" in e and "plan_error" not in e:  # no plan: IL alone
                             split[e["ff_success"]].append(len(e.get("switches", [])))
-                cells = [f"{np.mean(v):.2f} ({len(v)})" if v else "-" for v in split.values()]
+                cells = (
+                    [f"{np.mean(v):.2f} ({len(v)})" if v else "-" for v in split.values()]
+                    if found == len(study.train_seeds)
+                    else [shown([0.0] * found, len(study.train_seeds))] * 2
+                )
                 lines.append(f"| {label} | {size} | {' | '.join(cells)} |")
     return [*lines, ""]
 
@@ -353,6 +423,18 @@ def main() -> None:
         action="store_true",
         help="train and evaluate IL alone, not the ensemble (no table); rerun without it to "
         "write the table",
+    )
+    parser.add_argument(
+        "--ensemble-only",
+        action="store_true",
+        help="evaluate the ensemble alone, not IL (no table): its records remade after a change "
+        "of its rule; rerun without it to write the table",
+    )
+    parser.add_argument(
+        "--table-only",
+        action="store_true",
+        help="write the table from the kept records, making nothing (cells whose records are "
+        "not all there say so)",
     )
     parser.add_argument(
         "--steps", type=int, help="ablation: optimiser steps per policy (default: by data size)"
@@ -399,17 +481,25 @@ def main() -> None:
     if study.quick and out.resolve().is_relative_to(Path("benchmarks/results").resolve()):
         raise SystemExit("a --quick table is not the study: write it outside benchmarks/results")
     start = time.perf_counter()
-    results = run_study(study, args.trained_on, args.il_only)
+    if args.il_only and args.ensemble_only:
+        raise SystemExit("--il-only and --ensemble-only: give one of them")
+    if args.table_only and (args.trained_on or args.il_only or args.ensemble_only):
+        raise SystemExit("--table-only makes nothing: give it without --trained-on/--il-only/"
+                         "--ensemble-only")  # fmt: skip
+    results = run_study(
+        study, args.trained_on, args.il_only, args.ensemble_only, make=not args.table_only
+    )
     if results["skipped"]:
         raise SystemExit(
             f"{len(results['skipped'])} cells are being made by other processes "
             f"({', '.join(results['skipped'])}): rerun when they are done for the table"
         )
-    if args.trained_on or args.il_only:
-        log("the cells asked for are done; rerun without --trained-on/--il-only for the table")
+    if args.trained_on or args.il_only or args.ensemble_only:
+        log("the cells asked for are done; rerun without --trained-on/--il-only/--ensemble-only "
+            "for the table")  # fmt: skip
         return
     command = shlex.join(["python", "benchmarks/il_benchmark.py", *study_arguments()])
-    text = markdown(study, results, command, time.perf_counter() - start)
+    text = markdown(study, results, command, time.perf_counter() - start, args.table_only)
     save_record(study.results / f"{out.stem}.json", results)
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(text + "\n")

@@ -33,6 +33,7 @@ from demoforge.envs import make_env
 from demoforge.generate.config import GenerateConfig
 from demoforge.generate.loop import generate
 from demoforge.policy.checkpoint import CHECKPOINT_NAME, load_checkpoint
+from demoforge.policy.ensemble import EnsembleConfig
 from demoforge.policy.evaluate import (
     AgentKind,
     EvaluateConfig,
@@ -174,7 +175,7 @@ def ensure_policy(
     (a fresh clone, a cleaned scratch folder) is trained again.
     """
     out = study.work / task / tagged(f"policy-{size}-seed{seed}", study)
-    path = study.results / "policies" / f"{tagged(f'{task}-{size}-seed{seed}', study)}.json"
+    path = policy_path(task, size, seed, study)
     record = cached_record(path)
     if record is None and (out / CHECKPOINT_NAME).exists():  # trained, its record not written
         record = save_record(path, _policy_record(out, study))
@@ -190,6 +191,11 @@ def ensure_policy(
     )
     train_policy(config)
     return save_record(path, _policy_record(out, study))
+
+
+def policy_path(task: str, size: int, seed: int, study: Study) -> Path:
+    """Where the record of a policy trained on ``task`` (``size`` demos, ``seed``) is kept."""
+    return study.results / "policies" / f"{tagged(f'{task}-{size}-seed{seed}', study)}.json"
 
 
 def _policy_record(out: Path, study: Study) -> dict[str, Any]:
@@ -220,17 +226,10 @@ def ensure_eval(name: str, config: EvaluateConfig, study: Study) -> dict[str, An
     why the episode could not start.
     """
     path = eval_path(name, study)
-    record = cached_record(path)
-    settings = eval_settings(config)
+    record = kept_eval(name, config, study)
     if record is not None:
-        made = record.get("settings", settings)  # a record from before they were kept: as asked
-        if made != settings:
-            changed = sorted(k for k in settings if made.get(k) != settings[k])
-            raise SystemExit(
-                f"{path} was made with other {', '.join(changed)} than this study asks for "
-                f"({made} against {settings}): move it away to make it again"
-            )
         return record
+    settings = eval_settings(config)
     log(f"evaluating {name}")
     start = time.perf_counter()
     report = evaluate(config)
@@ -257,6 +256,27 @@ def ensure_eval(name: str, config: EvaluateConfig, study: Study) -> dict[str, An
             ],
         },
     )
+
+
+def kept_eval(name: str, config: EvaluateConfig, study: Study) -> dict[str, Any] | None:
+    """The record of one evaluation if it is kept, None if not; it must match ``config``.
+
+    A record made with other settings than ``config``'s stops the study (it would stand for
+    another evaluation); one from before records kept their settings is taken as asked.
+    """
+    path = eval_path(name, study)
+    record = cached_record(path)
+    if record is None:
+        return None
+    settings = eval_settings(config)
+    made = record.get("settings", settings)
+    if made != settings:
+        changed = sorted(k for k in settings if made.get(k) != settings[k])
+        raise SystemExit(
+            f"{path} was made with other {', '.join(changed)} than this study asks for "
+            f"({made} against {settings}): move it away to make it again"
+        )
+    return record
 
 
 def eval_settings(config: EvaluateConfig) -> dict[str, Any]:
@@ -307,6 +327,16 @@ def claim(name: str, study: Study, skipped: list[str]) -> Iterator[bool]:
             fcntl.flock(handle, fcntl.LOCK_UN)
 
 
+def ensemble_rule_text(config: EnsembleConfig | None = None) -> str:
+    """The ensemble's switch rule (default: :class:`EnsembleConfig`'s), as the tables name it."""
+    c = config or EnsembleConfig()
+    trust = "off" if c.trust_distance is None else f"{100 * c.trust_distance:g} cm"
+    return (
+        f"grasp {100 * c.grasp_distance:g} cm, heading {100 * c.heading_distance:g} cm, "
+        f"window {c.window}, rejoin {100 * c.rejoin_distance:g} cm, trust {trust}"
+    )
+
+
 def pct(rates: list[float]) -> str:
     return f"{100 * np.mean(rates):.1f} ± {100 * np.std(rates):.1f}"
 
@@ -331,9 +361,9 @@ def comma_separated_ints(text: str) -> tuple[int, ...]:
         raise argparse.ArgumentTypeError(
             f"{text!r} is not a comma-separated list of integers"
         ) from None
-    if not numbers or min(comma_separated_ints) < 0:
+    if not numbers or min(numbers) < 0:
         raise argparse.ArgumentTypeError(f"{text!r}: give one or more non-negative integers")
-    return comma_separated_ints
+    return numbers
 
 
 def add_cell_arguments(parser: argparse.ArgumentParser) -> None:
@@ -369,5 +399,6 @@ def study_run(task: str, results: Path, work: Path) -> Path:
 
 
 def study_arguments() -> list[str]:
-    """This invocation's arguments, less those that only say how it ran (``--nice``)."""
-    return [a for a in sys.argv[1:] if a != "--nice"]
+    """This invocation's arguments, less those that only say how it ran (``--nice``,
+    ``--table-only``)."""
+    return [a for a in sys.argv[1:] if a not in ("--nice", "--table-only")]
