@@ -121,10 +121,15 @@ def generated_record(task: str, num_demos: int, work: Path) -> dict[str, Any]:
     return record
 
 
-def _kept(results: Path, name: str, make: Callable[[], dict[str, Any]]) -> dict[str, Any]:
+def _kept(
+    results: Path, name: str, make: Callable[[], dict[str, Any]] | None
+) -> dict[str, Any] | None:
+    """The record ``name``, made and kept when missing; ``make=None``: ``None`` when missing."""
     path = results / f"{name}.json"
     if path.exists():
         return dict(json.loads(path.read_text()))
+    if make is None:
+        return None
     record = make()
     results.mkdir(parents=True, exist_ok=True)
     path.write_text(json.dumps(record, indent=1) + "\n")
@@ -132,7 +137,9 @@ def _kept(results: Path, name: str, make: Callable[[], dict[str, Any]]) -> dict[
     return record
 
 
-def _row(task: str, what: str, record: dict[str, Any]) -> str:
+def _row(task: str, what: str, record: dict[str, Any] | None) -> str:
+    if record is None:
+        return f"| {task} | {what}: not made yet | | | | | | |"
     n, ok = record["demos"], record["successes"]
     return (
         f"| {task} | {what} | {n} | {record['recorded']}/{n} | {ok['robosuite']}/{n} "
@@ -150,6 +157,10 @@ def main() -> None:
     parser.add_argument("--num-demos", type=int, default=50, help="generated demos per task")
     parser.add_argument("--quick", action="store_true", help="coffee, 2 experts, 2 demos")
     parser.add_argument("--nice", action="store_true", help="run at the lowest CPU priority")
+    parser.add_argument(
+        "--table-only", action="store_true",
+        help="write the table from the records there, making nothing (missing rows named)",
+    )  # fmt: skip
     parser.add_argument(
         "--results", type=Path, help="records (default: results/robosuite-agreement/)"
     )
@@ -171,19 +182,18 @@ def main() -> None:
     rows = []
     for task in args.tasks:
         experts = _kept(
-            results, f"{task}-experts-{args.seeds}", partial(expert_record, task, args.seeds)
-        )
+            results, f"{task}-experts-{args.seeds}",
+            None if args.table_only else partial(expert_record, task, args.seeds),
+        )  # fmt: skip
         rows.append(_row(task, f"experts, seeds 0..{args.seeds - 1}", experts))
         made = _kept(
             results, f"{task}-generated-{args.num_demos}",
-            partial(generated_record, task, args.num_demos, work),
+            None if args.table_only else partial(generated_record, task, args.num_demos, work),
         )  # fmt: skip
-        rows.append(
-            _row(task, f"generated on the compiled loop ({made['attempts']} attempts)", made)
-        )
-    command = shlex.join(
-        ["python", "benchmarks/robosuite_agreement.py", *(a for a in sys.argv[1:] if a != "--nice")]
-    )
+        attempts = f" ({made['attempts']} attempts)" if made else ""
+        rows.append(_row(task, f"generated on the compiled loop{attempts}", made))
+    kept = (a for a in sys.argv[1:] if a not in ("--nice", "--table-only"))
+    command = shlex.join(["python", "benchmarks/robosuite_agreement.py", *kept])
     write_table(
         out,
         [
