@@ -296,20 +296,11 @@ class AttemptRunner:
         start = time.perf_counter()
         try:
             demo = self._execute(actions, first, annotation)
-        except UnsafeCommandError as exc:
+        except DemoforgeError as exc:  # unsafe, or a stage of a staged plan not made
+            cause = "unsafe" if isinstance(exc, UnsafeCommandError) else "planning"
             return self._failed(
                 job,
-                f"unsafe: {exc}",
-                reset_s + time.perf_counter() - start,
-                plan_s,
-                llm_s,
-                annotation,
-                usage_before,
-            )
-        except DemoforgeError as exc:  # a stage of a staged plan could not be made
-            return self._failed(
-                job,
-                f"planning: {exc}",
+                f"{cause}: {exc}",
                 reset_s + time.perf_counter() - start,
                 plan_s,
                 llm_s,
