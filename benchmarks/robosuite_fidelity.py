@@ -111,6 +111,13 @@ def _contact(env: world.SuiteTask, name: str) -> list[float]:
     return [*model.geom_solref[geom], *model.geom_solimp[geom][:3]]
 
 
+def _osc_gains(env: world.SuiteTask) -> list[float]:
+    """The arm's OSC_POSE kp and damping ratio (robosuite keeps kd = 2 sqrt(kp) ratio)."""
+    controller = env._robot.part_controllers["right"]
+    kp, kd = float(controller.kp[0]), float(controller.kd[0])
+    return [kp, kd / (2.0 * np.sqrt(kp))]
+
+
 def _cos(n: int) -> float:
     return float(np.cos(np.pi / n))
 
@@ -129,6 +136,16 @@ def _shared(env_file: str) -> list[Row]:
             [20],
             f"{env_file} (__init__)",
             lambda e: [e._env.control_freq],
+        ),
+        Row(
+            "arm controller: OSC_POSE kp, damping ratio (shared)",
+            [150, 1],
+            "robosuite's default OSC_POSE (controllers/config/default/parts), which MimicGen's "
+            "tasks load",
+            _osc_gains,
+            "kp 300, chosen on the old 25 Hz tasks (at 150 the tool lagged 5 cm behind a 0.3 m/s "
+            "goal); and ours takes absolute goals, where MimicGen's takes deltas capped at "
+            "5 cm and 0.5 rad a step: being measured (panda-stiffness.md, mimicgen-gap.md)",
         ),
         Row(
             "robot start noise: gaussian, magnitude (shared)",
