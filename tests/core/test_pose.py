@@ -77,7 +77,7 @@ def test_scene_json_round_trip() -> None:
 
 @given(poses)
 def test_a_scene_reads_back_from_its_json_to_the_bit(pose: Pose) -> None:
-    scene = Scene("stack", {"a": pose})
+    scene = Scene("stack", {"a": pose}).storable()
     stored = scene.object_poses["a"]
     assert stored.isclose(pose, atol_m=0.0, atol_rad=1e-15)  # moved by an ulp or two at most
     back = Scene.from_json(scene.to_json()).object_poses["a"]

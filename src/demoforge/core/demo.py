@@ -60,8 +60,7 @@ class Scene(_Picklable):
 
     ``object_poses`` holds the initial pose of every named object (movable objects and the
     goal markers the task shows); ``params`` holds task-specific choices (e.g. ``flipped``).
-    Each pose is kept :meth:`~demoforge.core.pose.Pose.storable`, so that
-    ``Scene.from_json(scene.to_json())`` holds the same numbers to the bit.
+    :meth:`storable` gives the scene whose JSON reads back to the same numbers, to the bit.
     """
 
     task: str
@@ -70,10 +69,17 @@ class Scene(_Picklable):
     seed: int | None = None
 
     def __post_init__(self) -> None:
-        # storable poses: a scene read back from its JSON resets a simulator to the same bits
-        poses = {name: pose.storable() for name, pose in self.object_poses.items()}
-        object.__setattr__(self, "object_poses", MappingProxyType(poses))
+        object.__setattr__(self, "object_poses", MappingProxyType(dict(self.object_poses)))
         object.__setattr__(self, "params", MappingProxyType(dict(self.params)))
+
+    def storable(self) -> Scene:
+        """The scene with every pose :meth:`~demoforge.core.pose.Pose.storable`.
+
+        Its ``to_json`` reads back (``from_json``) to the same numbers, to the bit, so a
+        simulator reset from a stored scene starts where the run that stored it did.
+        """
+        poses = {name: pose.storable() for name, pose in self.object_poses.items()}
+        return Scene(self.task, poses, dict(self.params), self.seed)
 
     def to_json(self) -> str:
         """Serialise to JSON (poses as 7-vectors, quaternions ``xyzw``)."""

@@ -223,8 +223,14 @@ class SuiteTask(SceneEpisodes):
 
     # -- TaskEnv -------------------------------------------------------------------------------
     def reset_to(self, scene: Scene) -> Observation:
-        """Reset the MuJoCo state and the controller, then place everything as ``scene`` says."""
+        """Reset the MuJoCo state and the controller, then place everything as ``scene`` says.
+
+        The scene is made :meth:`~demoforge.core.Scene.storable` first: contact grows a
+        quaternion's last bit into another outcome, so the scene a run keeps (``env.scene``)
+        must reset the simulator to the same bits once written and read back.
+        """
         self.spec.check_scene(scene)
+        scene = scene.storable()
         self._robot.init_qpos = self._home_joints + self.start_noise(scene)
         self._pending = scene
         try:
