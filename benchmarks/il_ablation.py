@@ -13,7 +13,13 @@ absolute goals, 8000 steps of 64, idle steps kept). The screen ran in three roun
 first from ``no-shift`` (chunks of 10, no shift; variants ``...-no-shift``), which found the
 corrective EE shift; the second from ``chunk-10`` (with the shift; variants ``...-k10``),
 which found chunks of 20 better; the third from the default, first with 300 epochs
-(``epochs-300``), then with 100, which did as well at a third of the cost.
+(``epochs-300``), then with 100, which did as well at a third of the cost. The fourth
+(``vision-...``) screens the vision policy's recipe, which sees the overview camera's images
+(drawn once into ``WORK/stack/run-overview-SIZE/`` by ``demoforge render``) and the robot's
+own state, no object poses: its training length, image features, resolution, shift and
+chunks. A vision policy trains at 0.6-2k samples/s against the state policy's 19k: a 100-demo
+screen at 6000 steps is 13 to 15 minutes of training and one of evaluation, 30 epochs 3 to
+12 minutes (keypoints the slowest); six variants about 1.5 hours of one core.
 
 Each (variant, seed) writes one JSON record to ``--results`` and is skipped when it is
 there, so an interrupted ablation continues where it stopped; cells are locked while a
@@ -38,6 +44,7 @@ from study_cells import (
     claim,
     comma_separated,
     comma_separated_ints,
+    image_run,
     log,
     save_record,
     study_run,
@@ -75,6 +82,9 @@ SHIFT_OFF = {"eef_shift": 0.0}
 NO_SHIFT = {**E300, **SHIFT_OFF}
 """Round 1's base: chunks of 10, 300 epochs, without the corrective augmentation."""
 ACT_STEPS = {"steps": 8000, "batch_size": 64}
+E30 = {"epochs": 30}
+"""Round 4 (vision) screens at 30 epochs: a vision policy trains 8 to 15x slower."""
+KEYPOINTS = {"image_features": "keypoints"}
 
 VARIANTS: dict[str, Variant] = {
     "default": Variant(
@@ -182,18 +192,46 @@ VARIANTS: dict[str, Variant] = {
     ),
     "batch-64": Variant("batch", "batch 64 (default 256)", train={"batch_size": 64}),
     "dropout": Variant("regularisation", "dropout 0.1 (default 0)", policy={"dropout": 0.1}),
+    # round 4: the vision policy (camera images and the robot's own state, no object poses)
+    "vision-flat-e30": Variant(
+        "training length", "vision: 84 px overview, flattened map of 4 stride-2 convs, "
+        "4 px shift, 30 epochs", "vision", {"image_features": "flat"}, E30,
+    ),
+    "vision-default": Variant(
+        "recipe", "`demoforge train --policy vision`'s default: vision-flat-e30 for 6000 "
+        "steps (114 epochs)", "vision",
+    ),
+    "vision-keypoints-e30": Variant(
+        "image features", "vision-flat-e30 with 32 spatial-softmax keypoints of a 21 x 21 map",
+        "vision", KEYPOINTS, E30,
+    ),
+    "vision-64px": Variant(
+        "resolution", "vision-default at 64 px", "vision", {"image_size": 64},
+    ),
+    "vision-no-shift": Variant(
+        "image augmentation", "vision-default without the random shift", "vision",
+        train={"image_shift": 0},
+    ),
+    "vision-chunk-10": Variant(
+        "chunk", "vision-default with chunks of 10", "vision", K10,
+    ),
 }  # fmt: skip
 
 
-def _train_config(variant: Variant, data: Path, out: Path, seed: int) -> TrainConfig:
+def _train_config(variant: Variant, run: Path, out: Path, seed: int) -> TrainConfig:
+    """The variant's training; a policy that reads images trains on the run drawn with them."""
     policy = policy_family(variant.family).config(**variant.policy)
+    data = (
+        image_run(run, policy.camera, policy.image_size) if policy.use_images
+        else run / "demos.hdf5"
+    )  # fmt: skip
     return TrainConfig(
         data=data, out=out, num_demos=SIZE, seed=seed, policy=policy, force=True, **variant.train
     )
 
 
-def ensure_cell(name: str, seed: int, data: Path, results: Path, work: Path) -> dict[str, Any]:
-    """Train and evaluate one variant with one training seed (or read its record)."""
+def ensure_cell(name: str, seed: int, run: Path, results: Path, work: Path) -> dict[str, Any]:
+    """Train and evaluate one variant with one training seed (or read its record) on ``run``."""
     path = results / f"{name}-seed{seed}.json"
     if (record := cached_record(path)) is not None:
         return record
@@ -204,7 +242,7 @@ def ensure_cell(name: str, seed: int, data: Path, results: Path, work: Path) -> 
         train_record: dict[str, Any] = {}  # the evaluated variant's record has its training
     else:
         log(f"training {trained_as}, seed {seed}")
-        result = train_policy(_train_config(VARIANTS[trained_as], data, out, seed))
+        result = train_policy(_train_config(VARIANTS[trained_as], run, out, seed))
         train_record = {
             "seconds": result.seconds,
             "samples_per_s": result.samples_per_s,
@@ -245,7 +283,9 @@ def markdown(results: Path, command: str) -> str:
         f"{EPISODES} episodes on evaluation seed 100 + training seed (the study reports seeds "
         "0-2). Each variant changes one factor of its round's base: `no-shift` (round 1, "
         "variants `...-no-shift`), `chunk-10` (round 2, variants `...-k10`) or the default "
-        "(round 3). Success [%]: the trials' mean ± std, and each trial's in "
+        "(round 3); round 4, the vision policy (variants `vision-...`: camera images and the "
+        "robot's own state, no object poses; the others see every object's ground-truth "
+        "pose), from `vision-default`. Success [%]: the trials' mean ± std, and each trial's in "
         "brackets. Training time as measured, one CPU thread, beside another job on the "
         "second core; a variant of evaluation only has none of its own.",
         "",
@@ -298,7 +338,7 @@ def main() -> None:
         for seed in args.seeds:
             with claim(f"ablation-{name}-seed{seed}", study, []) as held:
                 if held:
-                    ensure_cell(name, seed, run / "demos.hdf5", args.results, work)
+                    ensure_cell(name, seed, run, args.results, work)
     text = markdown(args.results, "python benchmarks/il_ablation.py")
     args.out.write_text(text)
     print(text)

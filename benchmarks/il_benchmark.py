@@ -54,11 +54,14 @@ import shlex
 import tempfile
 import time
 from contextlib import AbstractContextManager, nullcontext
+from dataclasses import replace
+from itertools import islice
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 from study_cells import (
+    STATE_FAMILY,
     STUDY_DEMOS,
     STUDY_SCRATCH,
     Study,
@@ -67,6 +70,7 @@ from study_cells import (
     claim,
     ensemble_rule_text,
     ensure_eval,
+    ensure_expert_run,
     ensure_policy,
     ensure_run,
     eval_path,
@@ -80,12 +84,13 @@ from study_cells import (
     tagged,
 )
 
+from demoforge.data.hdf5_layout import iter_demos
 from demoforge.policy.disturb import DisturbConfig
 from demoforge.policy.evaluate import (
     AgentKind,
     EvaluateConfig,
 )
-from demoforge.policy.families import DEFAULT_FAMILY
+from demoforge.policy.families import policy_family
 
 # Paper Tables II (OneACTPlay tasks: ACT baseline, ours IL, ours ensembled) and III
 # (stack walking: IL, ensembled), success [%] as (mean, std).
@@ -117,7 +122,25 @@ PAPER_FF = {
     "pick-place": "not reported; its best annotation generated at 92",
     "stack-walking": "14",
 }
-TRAINED_ON = {"stack": "stack", "pick-place": "pick-place", "stack-walking": "stack"}
+TRAINED_ON = {
+    "stack": "stack",
+    "pick-place": "pick-place",
+    "stack-walking": "stack",
+    "stack-flipped": "stack-flipped",
+}
+EXPERT_DATA = {"stack-flipped": (200,)}
+"""Tasks trained on scripted-expert demos (their sizes): no annotator sees stack-flipped's flip
+(the state is the same either way), so a generated run keeps mostly unflipped scenes, and a
+policy can learn the flip only from demos of both orders, each stacked correctly."""
+
+
+def task_sizes(task: str, study: Study) -> tuple[int, ...]:
+    """The demo counts ``task``'s policies are trained on (a quick run: its largest)."""
+    if task not in EXPERT_DATA:
+        return study.sizes
+    return (max(study.sizes),) if study.quick else EXPERT_DATA[task]
+
+
 DISTURBED = ("stack", "pick-place")
 """Tasks also evaluated with one block moved before it is grasped (``evaluate --disturb``)."""
 DISTURBANCE = DisturbConfig(0.05)
@@ -151,8 +174,17 @@ def run_study(
     def evaluated(name: str, config: EvaluateConfig) -> dict[str, Any] | None:
         return ensure_eval(name, config, study) if make else kept_eval(name, config, study)
 
+    def made_run(task: str) -> Path:
+        if not make:
+            return study.work / task / "run"
+        if task in EXPERT_DATA:
+            run = ensure_expert_run(task, max(task_sizes(task, study)), study)
+            record_flips(task, run, study)
+            return run
+        return ensure_run(task, study)
+
     runs = {
-        task: ensure_run(task, study) if make else study.work / task / "run"
+        task: made_run(task)
         for task in sorted(set(TRAINED_ON[t] for t in study.tasks))
         if trained_on in (None, task)
     }
@@ -160,6 +192,11 @@ def run_study(
     skipped: list[str] = []
     eval_seconds = 0.0
     for task in (t for t in study.tasks if TRAINED_ON[t] in runs):
+        sizes = task_sizes(task, study)
+        if task in EXPERT_DATA:  # no annotation to plan from: IL alone
+            cells[task] = {"ff": None, "disturbed": {},
+                           "sizes": {s: {k: [] for k in AGENT_COLUMNS} for s in sizes}}  # fmt: skip
+            continue
         with held(f"{task}-ff") as mine:
             ff = None if not mine else evaluated(
                 f"{task}-ff",
@@ -169,7 +206,7 @@ def run_study(
         eval_seconds += ff["seconds"] if ff else 0.0
         cells[task] = {
             "ff": ff,
-            "sizes": {s: {k: [] for k in AGENT_COLUMNS} for s in study.sizes},
+            "sizes": {s: {k: [] for k in AGENT_COLUMNS} for s in sizes},
             "disturbed": {
                 s: {k: [] for k in AGENT_COLUMNS} for s in study.disturbed if task in DISTURBED
             },
@@ -184,10 +221,10 @@ def run_study(
                 )  # fmt: skip
     policies: dict[str, list[dict[str, Any]]] = {}
     for trained_on, run in runs.items():
-        for size in study.sizes:
+        for size in task_sizes(trained_on, study):
             for seed in study.train_seeds:
                 agents = (
-                    (AgentKind.IL,) if il_only
+                    (AgentKind.IL,) if il_only or trained_on in EXPERT_DATA
                     else (AgentKind.ENSEMBLE,) if ensemble_only
                     else (AgentKind.IL, AgentKind.ENSEMBLE)
                 )  # fmt: skip
@@ -254,9 +291,18 @@ def shown(rates: list[float], trials: int) -> str:
 
 
 def markdown(
-    study: Study, results: dict[str, Any], command: str, wall_s: float, table_only: bool = False
+    study: Study,
+    results: dict[str, Any],
+    command: str,
+    wall_s: float,
+    table_only: bool = False,
+    vision: dict[str, Any] | None = None,
 ) -> str:
-    """The report: one table per task, ours beside the paper's."""
+    """The report: one table per task, ours beside the paper's.
+
+    ``vision``: the vision policy's study on the same tasks (its IL and ensemble columns
+    stand beside the state policy's).
+    """
     ablation = study.steps is not None
     title = (
         "# QUICK SMOKE RUN of the IL benchmark: NOT the study (tiny data, few episodes)"
@@ -265,27 +311,43 @@ def markdown(
         if ablation
         else "# Imitation learning on generated data (paper Tables II-III)"
     )
-    training_s = sum(r["seconds"] for records in results["policies"].values() for r in records)
+    studies = [results] + ([vision] if vision else [])
+    training_s = sum(
+        r["seconds"] for made in studies for records in made["policies"].values() for r in records
+    )
+    eval_s = sum(made["eval_seconds"] for made in studies)
     lines = [
         title,
         "",
         f"Command: `{command}`  ",
         f"Machine: {os.cpu_count()} logical CPUs, {platform.processor() or platform.machine()}; "
         f"Python {platform.python_version()}. Compute recorded: trainings "
-        f"{training_s / 3600:.1f} h, evaluations {results['eval_seconds'] / 3600:.1f} h (one "
+        f"{training_s / 3600:.1f} h, evaluations {eval_s / 3600:.1f} h (one "
         f"CPU thread each; this invocation's wall time {wall_s / 60:.1f} min, the rest read "
         "from the records).  ",
         f"Per cell: {len(study.train_seeds)} training seed"
         f"{'s' if len(study.train_seeds) != 1 else ''} (trials) x {study.episodes} "
-        f"evaluation episodes; success [%] as mean ± std over the trials. IL: the "
-        f"`demoforge train` default policy ({DEFAULT_FAMILY}) with adaptive temporal "
-        "ensembling; ensemble: the feed-forward plan corrected by the policy (§III-E), "
-        f"the default rule ({ensemble_rule_text()}); "
-        "FF: the run's best annotation retargeted and run open loop. Paper: ACT baseline "
-        "(trained on One ACT Play data), ours IL, ours ensembled. Not like for like: our "
-        "policy sees every object's true pose at every step and no camera; the paper's ACT "
-        "sees camera images and the robot's own state.",
+        f"evaluation episodes; success [%] as mean ± std over the trials. IL: a "
+        f"`demoforge train` policy with adaptive temporal ensembling; ensemble: the "
+        "feed-forward plan corrected by the policy (§III-E), the default rule "
+        f"({ensemble_rule_text()}); FF: the run's best annotation retargeted and run open "
+        "loop. Paper: ACT baseline (trained on One ACT Play data), ours IL, ours ensembled.",
         "",
+        "What each policy sees at every step:",
+        "",
+        f"- **IL, ensemble** (`--policy {study.family}`): {sees(study.family)}.",
+        *([f"- **IL, vision; ensemble, vision** (`--policy vision`): {sees('vision')}; "
+           "made by `python benchmarks/il_benchmark.py --policy vision`."] if vision else []),
+        "- **paper**: One ACT Play's ACT, given camera images and the robot's own state "
+        "(`policy(qpos, curr_image)`); object poses only for a scene's first observation "
+        "(§III-A).",
+        "",
+        *(["Like for like with the paper: the vision columns. The state policy's columns "
+           "are on easier terms: it sees every object's true pose at every step.", ""]
+          if vision else
+          ["Not like for like: this policy sees every object's true pose at every step; "
+           "the paper's sees a camera and the robot's own state.", ""]
+          if policy_family(study.family).config().object_poses else []),
     ]  # fmt: skip
     if table_only:
         lines += [
@@ -296,29 +358,39 @@ def markdown(
     trials = len(study.train_seeds)
     for task in study.tasks:
         cell = results["cells"][task]
-        ff = shown(cell["ff"]["success_rates"] if cell["ff"] else [], trials)
+        other = vision["cells"].get(task) if vision else None
+        if task in EXPERT_DATA:
+            about = [expert_data_text(task, study), ""]
+        else:
+            ff = shown(cell["ff"]["success_rates"] if cell["ff"] else [], trials)
+            about = [f"Feed-forward agent alone: {ff}{' %' if cell['ff'] else ''} "
+                     f"(paper: {PAPER_FF[task]}).", ""]  # fmt: skip
         lines += [
             f"## {task}" + (" (policies and annotation trained on stack)"
                             if TRAINED_ON[task] != task else ""),
             "",
-            f"Feed-forward agent alone: {ff}{' %' if cell['ff'] else ''} "
-            f"(paper: {PAPER_FF[task]}).",
-            "",
+            *about,
             "| demos | IL | ensemble | "
-            + ("IL, default steps | ensemble, default steps | " if ablation
-               else "")
+            + ("IL, default steps | ensemble, default steps | " if ablation else "")
+            + ("IL, vision | ensemble, vision | " if vision else "")
             + "paper ACT | paper IL | paper ensemble |",
-            "|---:|---:|---:|" + ("---:|---:|" if ablation else "") + "---:|---:|---:|",
+            "|---:|---:|---:|" + ("---:|---:|" if ablation else "")
+            + ("---:|---:|" if vision else "") + "---:|---:|---:|",
         ]  # fmt: skip
         for size, row in cell["sizes"].items():
-            ours = " | ".join(
-                [shown(row[k], trials) for k in AGENT_COLUMNS[:2]]
-                + [pct(row[k]) if row[k] else "-" for k in AGENT_COLUMNS[2:] if ablation]
-            )
+            ours = {k: shown(row[k], trials) for k in AGENT_COLUMNS[:2]}
+            if ablation:
+                ours |= {k: pct(row[k]) if row[k] else "-" for k in AGENT_COLUMNS[2:]}
+            if vision:
+                seen = other["sizes"].get(size) if other else None
+                ours |= {f"{k}, vision": shown(seen[k], trials) if seen else "-"
+                         for k in AGENT_COLUMNS[:2]}  # fmt: skip
+            if task in EXPERT_DATA:  # no plan, so no ensemble
+                ours = {k: "-" if "ensemble" in k else v for k, v in ours.items()}
             paper = " | ".join(
                 paper_cell(PAPER, task, int(size), k) for k in ("act", "il", "ensemble")
             )
-            lines.append(f"| {size} | {ours} | {paper} |")
+            lines.append(f"| {size} | {' | '.join(ours.values())} | {paper} |")
         lines.append("")
     lines += disturbance_tables(study, results) + switch_table(study, results)
     lines += [
@@ -330,15 +402,55 @@ def markdown(
         "| policy | trained | frames | epochs | mean minutes | max minutes | mean samples/s |",
         "|---|---:|---:|---:|---:|---:|---:|",
     ]
-    for cell_name, records in results["policies"].items():
-        minutes = [r["seconds"] / 60 for r in records]
-        lines.append(
-            f"| {cell_name} | {len(records)} | {records[0]['frames']} | "
-            f"{records[0]['epochs']} | {np.mean(minutes):.1f} | {max(minutes):.1f} | "
-            f"{np.mean([r['samples_per_s'] for r in records]):.0f} |"
-        )
+    for made, family in zip(studies, [study.family, "vision"], strict=False):
+        for cell_name, records in made["policies"].items():
+            minutes = [r["seconds"] / 60 for r in records]
+            lines.append(
+                f"| {cell_name}, {family} | {len(records)} | {records[0]['frames']} | "
+                f"{records[0]['epochs']} | {np.mean(minutes):.1f} | {max(minutes):.1f} | "
+                f"{np.mean([r['samples_per_s'] for r in records]):.0f} |"
+            )
     lines.append("")
     return "\n".join(lines)
+
+
+def sees(family: str) -> str:
+    """What a policy of ``family`` (its default config) observes, in words."""
+    config = policy_family(family).config()
+    if config.object_poses:
+        return ("the robot's own state (end-effector pose, gripper) and every object's "
+                "ground-truth pose, as the simulator knows it; no camera")  # fmt: skip
+    return (f"camera '{config.camera}' images at {config.image_size} x {config.image_size} px "
+            "and the robot's own state (end-effector pose, gripper); no object poses")  # fmt: skip
+
+
+def flips_path(task: str, study: Study) -> Path:
+    return study.results / task / "run" / "flips.json"
+
+
+def record_flips(task: str, run: Path, study: Study) -> None:
+    """Keep how many of the first demos of each size of ``task``'s expert run are flipped."""
+    demos = list(islice(iter_demos(run / "demos.hdf5"), max(task_sizes(task, study))))
+    flipped = [bool(d.scene.params.get("flipped", False)) for d in demos]
+    counts = {str(n): sum(flipped[:n]) for n in task_sizes(task, study)}
+    save_record(flips_path(task, study), {"flipped": counts})
+
+
+def expert_data_text(task: str, study: Study) -> str:
+    """Where an expert-data task's demos come from, and the share of them flipped."""
+    record = cached_record(flips_path(task, study))
+    shares = (
+        ", ".join(f"{k} of {n} flipped ({100 * k / int(n):.0f} %)"
+                  for n, k in record["flipped"].items()) if record
+        else "share of flipped scenes not recorded yet"
+    )  # fmt: skip
+    return (
+        f"Trained on **scripted-expert demos** of {task} (the expert's scenes of seeds 0, 1, "
+        f"..., its failures left out), not generated ones: {shares}. No annotator sees the "
+        "flip (the state is the same either way), so a generated run keeps mostly unflipped "
+        "scenes. No plan, so no FF or ensemble. The paper gives no IL figure for "
+        f"{task}. A policy that cannot see the flip (the state policy) tops out near 50 %."
+    )
 
 
 def disturbance_tables(study: Study, results: dict[str, Any]) -> list[str]:
@@ -380,7 +492,7 @@ def switch_table(study: Study, results: dict[str, Any]) -> list[str]:
         "| task | demos | plan fails | plan succeeds |",
         "|---|---:|---:|---:|",
     ]
-    for task in study.tasks:
+    for task in (t for t in study.tasks if t not in EXPERT_DATA):
         for kind, label in (("sizes", task), ("disturbed", f"{task}, disturbed")):
             for size in results["cells"][task][kind]:
                 split: dict[bool, list[int]] = {False: [], True: []}
@@ -439,6 +551,14 @@ def main() -> None:
     parser.add_argument(
         "--steps", type=int, help="ablation: optimiser steps per policy (default: by data size)"
     )
+    parser.add_argument(
+        "--policy",
+        choices=(STATE_FAMILY, "vision"),
+        default=STATE_FAMILY,
+        help="the family whose cells to make: mlp (the state policy, which sees every "
+        "object's ground-truth pose) or vision (camera images and the robot's own state); "
+        "the table has both",
+    )
     add_cell_arguments(parser)
     args = parser.parse_args()
     if args.nice:
@@ -446,7 +566,7 @@ def main() -> None:
     if args.steps is not None and (args.steps < 1 or args.quick):
         raise SystemExit("--steps is an ablation of the study: a positive count, without --quick")
     scratch = Path(tempfile.gettempdir()) / "demoforge-il-quick"
-    tasks = args.tasks or ("stack", "pick-place", "stack-walking")
+    tasks = args.tasks or tuple(TRAINED_ON)
     if unknown := set(tasks) - set(TRAINED_ON):
         raise SystemExit(f"unknown --tasks {sorted(unknown)}; the study has {sorted(TRAINED_ON)}")
     if args.quick:
@@ -460,7 +580,8 @@ def main() -> None:
             args.results or scratch / "results",
             args.work or scratch / "work",
             True,
-            (max(args.sizes or (3, 6)),),
+            (max(args.sizes or (3, 6)),) if args.policy == STATE_FAMILY else (),
+            args.policy,
         )
         out = args.out or scratch / "il_quick.md"
     else:
@@ -474,7 +595,8 @@ def main() -> None:
             args.results or Path("benchmarks/results/il-study"),
             args.work or STUDY_SCRATCH,
             False,
-            DISTURBED_SIZES if args.steps is None else (),
+            DISTURBED_SIZES if args.steps is None and args.policy == STATE_FAMILY else (),
+            args.policy,
         )
         table = "il.md" if args.steps is None else f"il-steps{args.steps}.md"
         out = args.out or Path("benchmarks/results") / table
@@ -499,8 +621,19 @@ def main() -> None:
             "for the table")  # fmt: skip
         return
     command = shlex.join(["python", "benchmarks/il_benchmark.py", *study_arguments()])
-    text = markdown(study, results, command, time.perf_counter() - start, args.table_only)
-    save_record(study.results / f"{out.stem}.json", results)
+    if study.quick or study.steps is not None:
+        table = markdown(study, results, command, time.perf_counter() - start, args.table_only)
+        save_record(study.results / f"{out.stem}.json", results)
+    else:  # the study's table: both families, each read from its records
+        state = replace(study, family=STATE_FAMILY, disturbed=DISTURBED_SIZES)
+        vision = replace(study, family="vision", disturbed=())
+        made = {
+            s.family: results if s == study else run_study(s, make=False) for s in (state, vision)
+        }
+        table = markdown(state, made[STATE_FAMILY], command, time.perf_counter() - start,
+                         args.table_only, made["vision"])  # fmt: skip
+        save_record(study.results / f"{out.stem}.json", made)
+    text = table
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(text + "\n")
     print(text)

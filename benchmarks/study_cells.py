@@ -28,7 +28,8 @@ import numpy as np
 
 from demoforge.core import Demo
 from demoforge.data.hdf5_layout import dataset_digest, dataset_summary
-from demoforge.data.sources import record_expert_demos, write_source_dataset
+from demoforge.data.render import render_dataset
+from demoforge.data.sources import record_expert_demo, record_expert_demos, write_source_dataset
 from demoforge.envs import make_env
 from demoforge.generate.config import GenerateConfig
 from demoforge.generate.loop import generate
@@ -41,7 +42,11 @@ from demoforge.policy.evaluate import (
     evaluate,
     run_episode,
 )
+from demoforge.policy.families import policy_family
 from demoforge.policy.training import TrainConfig, train_policy
+
+STATE_FAMILY = "mlp"
+"""The family of the studies' first records, named without a family."""
 
 
 @dataclass(frozen=True)
@@ -58,10 +63,14 @@ class Study:
     work: Path  # scratch: checkpoints
     quick: bool
     disturbed: tuple[int, ...] = ()  # sizes also evaluated with a disturbance (DISTURBED tasks)
+    family: str = STATE_FAMILY  # the policies' family (demoforge train --policy)
 
 
 def tagged(name: str, study: Study) -> str:
-    """A record's name; an ablation's records carry their step count."""
+    """A record's name; an ablation's records carry their step count, and a study of another
+    family than the state policy's its family (``...-vision``)."""
+    if study.family != STATE_FAMILY:
+        name = f"{name}-{study.family}"
     return name if study.steps is None else f"{name}-steps{study.steps}"
 
 
@@ -145,6 +154,49 @@ def _shown(path: Path) -> str:
     return full.name
 
 
+def ensure_expert_run(task: str, count: int, study: Study) -> Path:
+    """``count`` successful scripted-expert demos of ``task`` in ``--work/TASK/run``.
+
+    The expert's scenes of seeds 0, 1, ... (its failures left out); the dataset's digest is
+    kept in ``--results/TASK/run/digest.json`` and checked when it is made again.
+    """
+    run = study.work / task / "run"
+    demos_file = run / "demos.hdf5"
+    if not demos_file.exists() or len(dataset_summary(demos_file).demos) < count:
+        log(f"recording {count} scripted-expert demos of {task}")
+        env = make_env(task, render_on_reset=False)
+        try:
+            successes = (
+                demo
+                for demo in (record_expert_demo(env, seed, images=False) for seed in range(10**6))
+                if demo.success
+            )
+            run.mkdir(parents=True, exist_ok=True)
+            write_source_dataset(demos_file, task, (next(successes) for _ in range(count)), 0)
+        finally:
+            env.close()
+    check_digest(demos_file, count, study.results / task / "run" / "digest.json")
+    return run
+
+
+def image_run(run: Path, camera: str, size: int) -> Path:
+    """``run``'s demos with ``camera``'s images at ``size`` px, drawn on the first call.
+
+    The images go to ``RUN-CAMERA-SIZE/demos.hdf5`` beside the run (``demoforge render``,
+    every core); they are drawn into a partial file and renamed when whole, so a stopped
+    drawing is begun again rather than read.
+    """
+    out = run.parent / f"{run.name}-{camera}-{size}" / "demos.hdf5"
+    if not out.exists():
+        out.parent.mkdir(parents=True, exist_ok=True)
+        partial = out.with_suffix(".partial.hdf5")
+        log(f"drawing {camera} images at {size} px into {out.parent.name}")
+        render_dataset(run / "demos.hdf5", partial, camera, size=(size, size),
+                       workers=os.cpu_count() or 1, force=True)  # fmt: skip
+        os.replace(partial, out)
+    return out
+
+
 def check_digest(demos: Path, count: int, record: Path) -> None:
     """Record the digest of ``demos``' first ``count`` demos, or check it against the record.
 
@@ -171,6 +223,9 @@ def ensure_policy(
 ) -> dict[str, Any]:
     """Train (or reuse) the policy on the first ``size`` demos with training seed ``seed``.
 
+    The policy is the default of the study's family; one that reads images trains on the
+    run's demos drawn with its camera (:func:`image_run`).
+
     With ``checkpoint`` the policy itself is needed, so a record whose checkpoint is gone
     (a fresh clone, a cleaned scratch folder) is trained again.
     """
@@ -186,8 +241,13 @@ def ensure_policy(
     fields: dict[str, Any] = {"epochs": study.epochs} if study.epochs is not None else {}
     if study.steps is not None:
         fields["steps"] = study.steps
+    policy = policy_family(study.family).config()
+    data = (
+        image_run(run, policy.camera, policy.image_size) if policy.use_images
+        else run / "demos.hdf5"
+    )  # fmt: skip
     config = TrainConfig(
-        data=run / "demos.hdf5", out=out, num_demos=size, seed=seed, force=True, **fields
+        data=data, out=out, num_demos=size, seed=seed, policy=policy, force=True, **fields
     )
     train_policy(config)
     return save_record(path, _policy_record(out, study))

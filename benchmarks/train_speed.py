@@ -23,9 +23,8 @@ import time
 from pathlib import Path
 from typing import Any
 
-from study_cells import add_run_arguments, study_run
+from study_cells import add_run_arguments, image_run, study_run
 
-from demoforge.data.render import render_dataset
 from demoforge.policy.families import FAMILIES
 from demoforge.policy.training import TrainConfig, train_policy
 
@@ -40,16 +39,6 @@ RECIPES: dict[str, dict[str, Any]] = {
     "vision (default)": {"policy": FAMILIES["vision"].config()},
 }
 IMAGE_SIZE = FAMILIES["vision"].config().image_size  # [px]
-
-
-def image_run(data: Path, work: Path) -> Path:
-    """``data`` with overview images at the vision policy's size (drawn on the first call)."""
-    out = work / "stack" / f"run-overview-{IMAGE_SIZE}" / "demos.hdf5"
-    if not out.exists():
-        out.parent.mkdir(parents=True, exist_ok=True)
-        size = (IMAGE_SIZE, IMAGE_SIZE)
-        render_dataset(data, out, "overview", size=size, workers=os.cpu_count() or 1)
-    return out
 
 
 def measure(data: Path, images: Path, steps: int, threads: int) -> list[dict[str, Any]]:
@@ -87,8 +76,9 @@ def main() -> None:
     add_run_arguments(parser)
     parser.add_argument("--out", type=Path, default=Path("benchmarks/results/train-speed.md"))
     args = parser.parse_args()
-    data = study_run("stack", args.study, args.work) / "demos.hdf5"
-    images = image_run(data, args.work)
+    run = study_run("stack", args.study, args.work)
+    data = run / "demos.hdf5"
+    images = image_run(run, "overview", IMAGE_SIZE)
     cores = os.cpu_count() or 1
     rows = measure(data, images, args.steps, 1) + measure(data, images, args.steps, cores)
     base = next(r["samples_per_s"] for r in rows if r["recipe"] == "act (before)")

@@ -1065,7 +1065,8 @@ def train(
         typer.Option(
             "--epochs",
             min=1,
-            help="Passes over the data (default: 100, and at least 6000 optimiser steps).",
+            help="Passes over the data (default: the family's, and at least its fewest "
+            "optimiser steps: mlp and act 100 epochs and 6000 steps, vision 30 and 6000).",
         ),
     ] = None,
     steps: Annotated[

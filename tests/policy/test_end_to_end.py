@@ -23,12 +23,9 @@ from demoforge.policy.evaluate import (  # noqa: E402
     evaluation_scene_seeds,
 )
 from demoforge.policy.feedforward import plan_feedforward  # noqa: E402
-from demoforge.policy.training import (  # noqa: E402
-    DEFAULT_EPOCHS,
-    MIN_STEPS,
-    TrainConfig,
-    train_policy,
-)
+from demoforge.policy.mlp.config import MLPConfig  # noqa: E402
+from demoforge.policy.training import TrainConfig, train_policy  # noqa: E402
+from demoforge.policy.vision.config import VisionConfig  # noqa: E402
 
 SMALL = ACTConfig(
     chunk_size=10, d_model=32, n_heads=2, dim_feedforward=64, n_encoder_layers=1,
@@ -164,7 +161,10 @@ def test_epochs_come_from_the_step_budget(stack_run: Path, tmp_path: Path) -> No
     per_epoch = one.n_frames // 64 + (one.n_frames % 64 > 0)
     config = TrainConfig(data=data, out=tmp_path / "p", steps=13, batch_size=64, policy=SMALL)
     assert train_policy(config).epochs == -(-13 // per_epoch)
-    assert TrainConfig(data=data, out=tmp_path).epochs_for(100) == DEFAULT_EPOCHS
-    assert TrainConfig(data=data, out=tmp_path).epochs_for(1) == MIN_STEPS
+    for policy in (MLPConfig(), VisionConfig()):
+        default = TrainConfig(data=data, out=tmp_path, policy=policy)
+        assert default.epochs_for(1000) == policy.default_epochs  # long data: the epochs
+        assert default.epochs_for(1) == policy.min_steps  # short data: the fewest steps
+    assert VisionConfig().default_epochs < MLPConfig().default_epochs
     with pytest.raises(ValueError, match="give epochs or steps, not both"):
         TrainConfig(data=data, out=tmp_path, epochs=2, steps=3)

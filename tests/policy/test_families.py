@@ -43,6 +43,10 @@ TINY: dict[str, PolicyConfig] = {
     "mlp": MLPConfig(chunk_size=4, hidden=32, n_blocks=1),
     "vision": VisionConfig(chunk_size=4, hidden=32, n_blocks=1, image_size=16, image_channels=8),
 }  # fmt: skip
+VARIANTS: dict[str, PolicyConfig] = {
+    "vision-keypoints": replace(TINY["vision"], image_features="keypoints", keypoints=4),
+}
+"""Configs of other networks within a family: trained and round-tripped as the families are."""
 
 
 def test_every_registered_family_has_a_tiny_config_here() -> None:
@@ -62,9 +66,9 @@ def _policy(config: PolicyConfig, seed: int = 0) -> TrainedPolicy:
     return TrainedPolicy(model.eval(), config, stats, "stack")
 
 
-@pytest.mark.parametrize("name", sorted(FAMILIES))
+@pytest.mark.parametrize("name", sorted(FAMILIES) + sorted(VARIANTS))
 def test_family_trains_down_and_round_trips_through_a_checkpoint(name: str, tmp_path: Path) -> None:
-    config = TINY[name]
+    config = (TINY | VARIANTS)[name]
     size = config.image_size if config.use_images else None
     demos = [synthetic_demo(i, steps=12, image_size=size) for i in range(3)]
     layout = observation_layout("stack", config, demos)

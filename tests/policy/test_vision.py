@@ -21,7 +21,11 @@ from demoforge.policy.checkpoint import load_checkpoint, save_checkpoint  # noqa
 from demoforge.policy.errors import CheckpointError, PolicyError  # noqa: E402
 from demoforge.policy.evaluate import AgentKind, EvaluateConfig, evaluate  # noqa: E402
 from demoforge.policy.features import ObsLayout  # noqa: E402
-from demoforge.policy.image_encoder import random_shift  # noqa: E402
+from demoforge.policy.image_encoder import (  # noqa: E402
+    KeypointImageFeatures,
+    random_shift,
+    spatial_soft_argmax,
+)
 from demoforge.policy.trained import TrainedPolicy  # noqa: E402
 from demoforge.policy.training import TrainConfig, train_policy  # noqa: E402
 from demoforge.policy.vision.config import VisionConfig  # noqa: E402
@@ -195,3 +199,25 @@ def test_a_task_of_other_objects_is_refused(vision_policy: Path) -> None:
     policy = load_checkpoint(vision_policy, "stack-walking")  # the same objects: runs
     with pytest.raises(CheckpointError, match="on task 'stack', whose scenes hold blue_block"):
         policy.check_task("pick-place")
+
+
+def test_spatial_soft_argmax_finds_each_maps_peak() -> None:
+    logits = torch.zeros(1, 2, 5, 7)
+    logits[0, 0, 4, 0] = 50.0  # bottom-left cell
+    logits[0, 1, 2, 3] = 50.0  # the centre
+    points = spatial_soft_argmax(logits, torch.tensor(1.0))
+    np.testing.assert_allclose(points[0].numpy(), [-1.0, 0.0, 1.0, 0.0], atol=1e-6)
+    flat = spatial_soft_argmax(torch.zeros(1, 1, 4, 4), torch.tensor(1.0))
+    np.testing.assert_allclose(flat[0].numpy(), [0.0, 0.0], atol=1e-6)  # no peak: the middle
+
+
+def test_keypoint_features_follow_a_moving_spot() -> None:
+    """A keypoint of a bright spot moves with it: the feature keeps where things are."""
+    torch.manual_seed(0)
+    encoder = KeypointImageFeatures(image_size=32, channels=8, width=16, keypoints=4)
+    images = torch.zeros(2, 3, 32, 32, dtype=torch.uint8)
+    images[0, :, 4:8, 4:8] = 255
+    images[1, :, 4:8, 20:24] = 255
+    x = images.float() / 255.0
+    points = spatial_soft_argmax(encoder.convs((x - 0.5) / 0.25), torch.tensor(0.05))
+    assert not torch.allclose(points[0], points[1], atol=1e-3)

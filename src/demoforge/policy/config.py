@@ -68,6 +68,12 @@ class PolicyConfig:
 
     family: ClassVar[str] = ""
     positive_ints: ClassVar[tuple[str, ...]] = ("chunk_size", "image_size", "image_channels")
+    default_epochs: ClassVar[int] = 100
+    """Passes over the data of a run given neither epochs nor steps: the step budget grows
+    with the data. On stack at 100 demos 300 epochs did no better
+    (benchmarks/results/il-ablation.md)."""
+    min_steps: ClassVar[int] = 6000
+    """The fewest optimiser steps of such a run, so that a small dataset is fitted too."""
 
     chunk_size: int = 20
     rotation: RotationRepr = RotationRepr.ROT6D

@@ -3,7 +3,9 @@
 :class:`ConvStack`: four stride-2 convolutions take an ``S x S`` RGB image to a feature map of
 side ``ceil(S / 16)``. :class:`ConvImageEncoder` turns its cells into transformer tokens (a
 1x1 convolution to ``d_model``, row-major); :class:`ConvImageFeatures` flattens the whole map
-into one vector, keeping where in the image each feature is.
+into one vector, keeping where in the image each feature is; :class:`KeypointImageFeatures`
+reads a finer map (side ``ceil(S / 4)``) as spatial-softmax keypoints, the expected image
+coordinates of each of its channels (Levine et al. 2016; robomimic's default image encoder).
 """
 
 from __future__ import annotations
@@ -106,3 +108,51 @@ class ConvImageFeatures(nn.Module):
         """One feature vector per image."""
         result: torch.Tensor = self.norm(self.project(self.stack(images).flatten(1)))
         return result
+
+
+class KeypointImageFeatures(nn.Module):
+    """``(B, 3, S, S)`` uint8 images -> ``(B, width)``: spatial-softmax keypoints, projected.
+
+    Two stride-2 and two stride-1 convolutions keep a map of side ``ceil(S / 4)`` (21 at
+    84 px), so that an object a few pixels across still has cells of its own; each of
+    ``keypoints`` channels of a 1x1 convolution over it becomes a softmax over the map, and its
+    feature the expected ``(x, y)`` in ``[-1, 1]``: sub-pixel positions, which a policy that
+    must grasp what it sees in a small image needs more than what a flattened map keeps.
+    """
+
+    def __init__(self, image_size: int, channels: int, width: int, keypoints: int) -> None:
+        super().__init__()
+        half = max(channels // 2, 8)
+        widths_strides = ((3, half, 2), (half, channels, 2), (channels, channels, 1))
+        layers: list[nn.Module] = []
+        for c_in, c_out, stride in widths_strides:
+            layers += [nn.Conv2d(c_in, c_out, 3, stride=stride, padding=1), nn.ReLU()]
+        layers.append(nn.Conv2d(channels, keypoints, 1))
+        self.convs = nn.Sequential(*layers)
+        self.image_size = image_size
+        self.log_temperature = nn.Parameter(torch.zeros(()))
+        self.project = nn.Linear(2 * keypoints, width)
+        self.norm = nn.LayerNorm(width)
+
+    def forward(self, images: torch.Tensor) -> torch.Tensor:
+        """One feature vector per image."""
+        x = images.float() / 255.0
+        if x.shape[-2:] != (self.image_size, self.image_size):
+            x = F.interpolate(x, size=(self.image_size, self.image_size), mode="area")
+        logits = self.convs((x - _MEAN) / _STD)
+        points = spatial_soft_argmax(logits, self.log_temperature.exp())
+        result: torch.Tensor = self.norm(self.project(points))
+        return result
+
+
+def spatial_soft_argmax(logits: torch.Tensor, temperature: torch.Tensor) -> torch.Tensor:
+    """``(B, K, H, W)`` maps -> ``(B, 2K)``: each map's expected ``(x, y)`` in ``[-1, 1]``.
+
+    The expectation is under the softmax of the map over its cells (divided by
+    ``temperature``): ``x`` runs along the width, ``y`` down the height; all ``x`` first.
+    """
+    b, k, height, width = logits.shape
+    weights = torch.softmax(logits.flatten(2) / temperature, dim=-1).view(b, k, height, width)
+    xs = torch.linspace(-1.0, 1.0, width, device=logits.device)
+    ys = torch.linspace(-1.0, 1.0, height, device=logits.device)
+    return torch.cat([weights.sum(2) @ xs, weights.sum(3) @ ys], dim=-1)

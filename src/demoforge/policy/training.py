@@ -43,12 +43,6 @@ from demoforge.policy.image_encoder import random_shift
 from demoforge.policy.network import PolicyNetwork
 from demoforge.policy.trained import TrainedPolicy
 
-DEFAULT_EPOCHS = 100
-"""Passes over the data of a run given neither ``epochs`` nor ``steps``: the step budget
-grows with the data. On stack at 100 demos 300 epochs did no better
-(benchmarks/results/il-ablation.md)."""
-MIN_STEPS = 6000
-"""The fewest optimiser steps of a default run, so that a small dataset is fitted too."""
 DEFAULT_EEF_SHIFT = 0.01
 """[m] Std of the corrective EE shift (:class:`~demoforge.policy.dataset.EEFShift`): on stack
 at 100 demos it lifted IL alone from 44 to 80 % (benchmarks/results/il-ablation.md)."""
@@ -73,8 +67,9 @@ class TrainConfig(BaseModel):
     :func:`~demoforge.policy.dataset.active_steps`);
     ``image_shift``: the largest random shift [px] of a training image (0: none; only for
     a policy that reads images); ``epochs``: passes over the data; ``steps``: optimiser
-    steps (rounded up to whole epochs). Given neither, a run takes :data:`DEFAULT_EPOCHS`
-    epochs and at least :data:`MIN_STEPS` steps. ``obs_noise``: std of the Gaussian noise
+    steps (rounded up to whole epochs). Given neither, a run takes the policy family's
+    ``default_epochs`` epochs and at least its ``min_steps`` steps
+    (:class:`~demoforge.policy.config.PolicyConfig`). ``obs_noise``: std of the Gaussian noise
     added to the normalised training states; ``lr_schedule``: ``cosine`` (linear warm-up,
     then cosine decay to a tenth) or ``constant``; ``threads``: torch's CPU threads
     (``None``: torch's default). One by default: on a shared CPU a second thread makes every
@@ -114,7 +109,8 @@ class TrainConfig(BaseModel):
             return self.epochs
         if self.steps is not None:
             return math.ceil(self.steps / steps_per_epoch)
-        return max(DEFAULT_EPOCHS, math.ceil(MIN_STEPS / steps_per_epoch))
+        policy = self.policy
+        return max(policy.default_epochs, math.ceil(policy.min_steps / steps_per_epoch))
 
 
 @dataclass(frozen=True)

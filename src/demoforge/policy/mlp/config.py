@@ -3,9 +3,11 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import ClassVar
+from typing import ClassVar, Literal
 
 from demoforge.policy.config import ActionFrame, PolicyConfig
+
+ImageFeatures = Literal["flat", "keypoints"]
 
 
 @dataclass(frozen=True)
@@ -18,10 +20,21 @@ class MLPConfig(PolicyConfig):
     Attributes (beyond :class:`~demoforge.policy.config.PolicyConfig`'s):
         hidden: width of every hidden layer.
         n_blocks: residual blocks (each LayerNorm, Linear, GELU, dropout, Linear).
+        image_features: how an image becomes features (with ``use_images``): ``flat``, the
+            flattened map of four stride-2 convolutions
+            (:class:`~demoforge.policy.image_encoder.ConvImageFeatures`), or ``keypoints``,
+            spatial-softmax keypoints of a map four times finer
+            (:class:`~demoforge.policy.image_encoder.KeypointImageFeatures`).
+        keypoints: keypoints of ``image_features="keypoints"``.
     """
 
     family: ClassVar[str] = "mlp"
-    positive_ints: ClassVar[tuple[str, ...]] = (*PolicyConfig.positive_ints, "hidden", "n_blocks")
+    positive_ints: ClassVar[tuple[str, ...]] = (
+        *PolicyConfig.positive_ints,
+        "hidden",
+        "n_blocks",
+        "keypoints",
+    )
 
     chunk_size: int = 20
     action_frame: ActionFrame = ActionFrame.RELATIVE
@@ -29,3 +42,13 @@ class MLPConfig(PolicyConfig):
     dropout: float = 0.0
     hidden: int = 256
     n_blocks: int = 3
+    image_features: ImageFeatures = "flat"
+    keypoints: int = 32
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        if self.image_features not in ("flat", "keypoints"):
+            raise ValueError(
+                f"{type(self).__name__}.image_features must be flat or keypoints, got "
+                f"{self.image_features!r}"
+            )

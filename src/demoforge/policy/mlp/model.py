@@ -3,8 +3,9 @@
 No latent and no attention: on low-dimensional states a residual MLP fits the data's one
 motion as well as ACT does at a fraction of the compute (benchmarks/results/il-ablation.md).
 An image enters as the whole flattened feature map of a small conv stack
-(:class:`~demoforge.policy.image_encoder.ConvImageFeatures`), which keeps where in the image
-each thing is: what a policy that sees objects only in images must read.
+(:class:`~demoforge.policy.image_encoder.ConvImageFeatures`) or as spatial-softmax keypoints
+(:class:`~demoforge.policy.image_encoder.KeypointImageFeatures`): both keep where in the image
+each thing is, what a policy that sees objects only in images must read.
 """
 
 from __future__ import annotations
@@ -13,7 +14,7 @@ import torch
 from torch import nn
 
 from demoforge.policy.dataset import Batch
-from demoforge.policy.image_encoder import ConvImageFeatures
+from demoforge.policy.image_encoder import ConvImageFeatures, KeypointImageFeatures
 from demoforge.policy.mlp.config import MLPConfig
 from demoforge.policy.network import LossTerms, PolicyNetwork, masked_l1, reset_common_
 
@@ -46,11 +47,13 @@ class ChunkMLP(PolicyNetwork):
         super().__init__()
         self.config, self.state_dim, self.action_dim = config, state_dim, action_dim
         width = config.hidden
-        self.image_encoder = (
-            ConvImageFeatures(config.image_size, config.image_channels, width)
-            if config.use_images
-            else None
-        )
+        self.image_encoder: nn.Module | None = None
+        if config.use_images and config.image_features == "keypoints":
+            self.image_encoder = KeypointImageFeatures(
+                config.image_size, config.image_channels, width, config.keypoints
+            )
+        elif config.use_images:
+            self.image_encoder = ConvImageFeatures(config.image_size, config.image_channels, width)
         self.state_in = nn.Linear(state_dim, width)
         self.blocks = nn.Sequential(
             *(_Block(width, config.dropout) for _ in range(config.n_blocks))

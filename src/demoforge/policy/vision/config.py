@@ -21,6 +21,10 @@ class VisionConfig(MLPConfig):
     """
 
     family: ClassVar[str] = "vision"
+    default_epochs: ClassVar[int] = 30
+    """A vision policy trains 10x slower than the state policy: its budget is the state
+    policy's fewest steps, 6000 (on stack, every count up to about 400 demos), and 30 passes
+    beyond (benchmarks/results/il-ablation.md: at 100 demos 30 epochs learnt nothing)."""
 
     object_poses: bool = False
     object_offsets: bool = False
