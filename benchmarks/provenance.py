@@ -34,9 +34,13 @@ def study_header(script: str, arguments: Sequence[str], started: float) -> list[
     ``arguments``: the command line's (``--nice`` left out: it changes no number);
     ``started``: this invocation's ``time.perf_counter()`` at its start.
     """
-    command = shlex.join(
-        ["python", f"benchmarks/{script}", *(a for a in arguments if a != "--nice")]
+    home = str(Path.home())
+    shown = (  # a path under this machine's home folder as the shell's ~
+        "~" + shlex.quote(a[len(home) :]) if a.startswith(home + os.sep) else shlex.quote(a)
+        for a in arguments
+        if a != "--nice"
     )
+    command = " ".join(["python", f"benchmarks/{script}", *shown])
     return [
         f"Command: `{command}`  ",
         f"Machine: {os.cpu_count()} CPUs, {platform.machine()}, Python "
