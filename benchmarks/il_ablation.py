@@ -199,7 +199,7 @@ VARIANTS: dict[str, Variant] = {
     ),
     "vision-default": Variant(
         "recipe", "`demoforge train --policy vision`'s default: vision-flat-e30 for 6000 "
-        "steps (114 epochs)", "vision",
+        "steps (112 epochs at 100 demos)", "vision",
     ),
     "vision-keypoints-e30": Variant(
         "image features", "vision-flat-e30 with 32 spatial-softmax keypoints of a 21 x 21 map",
@@ -214,6 +214,13 @@ VARIANTS: dict[str, Variant] = {
     ),
     "vision-chunk-10": Variant(
         "chunk", "vision-default with chunks of 10", "vision", K10,
+    ),
+    "vision-shift-8": Variant(
+        "image augmentation", "vision-default with shifts of up to 8 px", "vision",
+        train={"image_shift": 8},
+    ),
+    "vision-100px": Variant(
+        "resolution", "vision-default at 100 px", "vision", {"image_size": 100},
     ),
 }  # fmt: skip
 

@@ -43,6 +43,31 @@ the default policies of the same seeds (table: ``benchmarks/results/il-steps2400
 
 The study before the chunked-MLP recipe (ACT, 8000 steps, 25-200 demos) is kept, records and
 table, in ``benchmarks/results/il-study-2026-12-17/``.
+
+    python benchmarks/il_benchmark.py --policy vision --nice   # the vision policy's cells
+
+makes the same cells with the vision policy (``demoforge train --policy vision``: the overview
+camera's images and the robot's own state, no object poses), trained on the same runs drawn
+with its camera at its size (``WORK/TASK/run-overview-84/``, ``demoforge render``), and writes
+il.md with its columns beside the state policy's. Its records carry ``-vision`` in their
+names. ``stack-flipped`` is trained on 200 scripted-expert demos of its scenes, both orders
+(no annotator sees the flip), and evaluated as IL alone; the state policy's cell there is
+the control that cannot see the flip.
+
+Plan of the vision cells, from measured rates (one core each; vision training 1,800 samples/s
+at 84 px, 6000 steps of 256 a policy up to 400 demos; 50 IL episodes with the camera 70 s,
+an ensemble evaluation about 100 s with its plan-alone check):
+
+| cells | policies | training [core-min] | evaluations [core-min] |
+|---|---:|---:|---:|
+| stack (and stack-walking), 25-400 demos x 3 seeds | 15 | 215 | 15 x 4 x 1.4 = 85 |
+| pick-place, 25-400 demos x 3 seeds | 15 | 215 | 15 x 2 x 1.4 = 42 |
+| stack-flipped, 200 expert demos x 3 seeds | 3 | 43 | 4 |
+| drawing the images (pick-place 400, stack-flipped 200; stack's are there) | - | 8 | - |
+| **total** | 33 | 481 | 131: about 10 core-hours |
+
+Start one process per free core (``--trained-on TASK`` to take one task's cells first); the
+cells resume one by one.
 """
 
 from __future__ import annotations
@@ -138,7 +163,9 @@ def task_sizes(task: str, study: Study) -> tuple[int, ...]:
     """The demo counts ``task``'s policies are trained on (a quick run: its largest)."""
     if task not in EXPERT_DATA:
         return study.sizes
-    return (max(study.sizes),) if study.quick else EXPERT_DATA[task]
+    if study.quick:
+        return (max(study.sizes),)
+    return tuple(s for s in EXPERT_DATA[task] if s in study.sizes)
 
 
 DISTURBED = ("stack", "pick-place")
@@ -186,7 +213,7 @@ def run_study(
     runs = {
         task: made_run(task)
         for task in sorted(set(TRAINED_ON[t] for t in study.tasks))
-        if trained_on in (None, task)
+        if trained_on in (None, task) and task_sizes(task, study)
     }
     cells: dict[str, Any] = {}
     skipped: list[str] = []
@@ -356,7 +383,7 @@ def markdown(
             "",
         ]
     trials = len(study.train_seeds)
-    for task in study.tasks:
+    for task in (t for t in study.tasks if t in results["cells"]):
         cell = results["cells"][task]
         other = vision["cells"].get(task) if vision else None
         if task in EXPERT_DATA:

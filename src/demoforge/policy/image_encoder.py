@@ -29,6 +29,18 @@ def prepare_images(frames: NDArray[np.uint8], size: int) -> torch.Tensor:
     return resized.round().clamp(0, 255).to(torch.uint8)
 
 
+def normalised(images: torch.Tensor, size: int) -> torch.Tensor:
+    """``(B, 3, S', S')`` uint8 images -> ``(B, 3, size, size)``, normalised.
+
+    Pixels scaled to ``[0, 1]``, less ``_MEAN``, over ``_STD``; another size is area-resized
+    first.
+    """
+    x = images.float() / 255.0
+    if x.shape[-2:] != (size, size):
+        x = F.interpolate(x, size=(size, size), mode="area")
+    return (x - _MEAN) / _STD
+
+
 def feature_side(image_size: int) -> int:
     """The side of :class:`ConvStack`'s feature map for ``image_size`` [px] images."""
     side = image_size
@@ -48,12 +60,10 @@ def random_shift(images: torch.Tensor, pad: int, generator: torch.Generator) -> 
         return images
     b, _, height, width = images.shape
     padded = F.pad(images.float(), (pad, pad, pad, pad), mode="replicate")
-    offsets = torch.randint(0, 2 * pad + 1, (b, 2), generator=generator)
-    rows = (offsets[:, 0, None] + torch.arange(height))[:, None, :, None]
-    cols = (offsets[:, 1, None] + torch.arange(width))[:, None, None, :]
-    batch = torch.arange(b)[:, None, None, None]
-    channels = torch.arange(images.shape[1])[None, :, None, None]
-    return padded[batch, channels, rows, cols].to(images.dtype)
+    offsets = torch.randint(0, 2 * pad + 1, (b, 2), generator=generator).tolist()
+    # One slice an image: 4x faster than one gather over broadcast index tensors.
+    crops = [padded[i, :, r : r + height, c : c + width] for i, (r, c) in enumerate(offsets)]
+    return torch.stack(crops).to(images.dtype)
 
 
 class ConvStack(nn.Module):
@@ -74,10 +84,7 @@ class ConvStack(nn.Module):
 
     def forward(self, images: torch.Tensor) -> torch.Tensor:
         """The feature map of ``images``."""
-        x = images.float() / 255.0
-        if x.shape[-2:] != (self.image_size, self.image_size):
-            x = F.interpolate(x, size=(self.image_size, self.image_size), mode="area")
-        result: torch.Tensor = self.convs((x - _MEAN) / _STD)
+        result: torch.Tensor = self.convs(normalised(images, self.image_size))
         return result
 
 
@@ -136,10 +143,7 @@ class KeypointImageFeatures(nn.Module):
 
     def forward(self, images: torch.Tensor) -> torch.Tensor:
         """One feature vector per image."""
-        x = images.float() / 255.0
-        if x.shape[-2:] != (self.image_size, self.image_size):
-            x = F.interpolate(x, size=(self.image_size, self.image_size), mode="area")
-        logits = self.convs((x - _MEAN) / _STD)
+        logits = self.convs(normalised(images, self.image_size))
         points = spatial_soft_argmax(logits, self.log_temperature.exp())
         result: torch.Tensor = self.norm(self.project(points))
         return result
