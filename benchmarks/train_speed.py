@@ -7,8 +7,10 @@ the IL ablation: ACT, batches of 64, idle steps kept) trains on the first 100 de
 IL study's stack run for ``--steps`` optimiser steps, on one thread and then on every core,
 one after the other in this process. The vision policy trains on the same demos with their
 overview images, drawn once into ``WORK/stack/run-overview-<size>/`` at the size it reads
-(``demoforge render``). Samples per second are the ratio that matters: run it on an idle
-machine (the table records the load average before each measurement).
+(``demoforge render``). With lerobot installed, its ACT and Diffusion Policy are timed on one
+thread too (:func:`lerobot_rows`): the field's own image policies on this CPU. Samples per
+second are the ratio that matters: run it on an idle machine (the table records the load
+average before each measurement).
 """
 
 from __future__ import annotations
@@ -68,11 +70,84 @@ def measure(data: Path, images: Path, steps: int, threads: int) -> list[dict[str
     return rows
 
 
+LEROBOT_BATCH = 8  # lerobot's own training default (TrainPipelineConfig.batch_size)
+
+
+def lerobot_rows(steps: int, threads: int) -> list[dict[str, Any]]:
+    """Samples per second of lerobot's ACT and Diffusion Policy, as lerobot configures them.
+
+    Their defaults but for what this machine cannot have: no pretrained resnet18 (from
+    scratch) and no 84 px crop of an 84 px image; ACT with chunks of 20, as ours. Fed batches
+    of the export's shapes (``observation.state`` 9, the camera 3 x 84 x 84, ``action`` 8):
+    the cost of a step does not depend on the numbers in it. None without lerobot.
+    """
+    try:
+        import torch
+
+        import demoforge
+
+        demoforge.make_torchvision_importable()  # their backbones are torchvision's resnet18
+        from lerobot.configs.types import FeatureType, PolicyFeature
+        from lerobot.policies.act.configuration_act import ACTConfig
+        from lerobot.policies.act.modeling_act import ACTPolicy
+        from lerobot.policies.diffusion.configuration_diffusion import DiffusionConfig
+        from lerobot.policies.diffusion.modeling_diffusion import DiffusionPolicy
+    except ImportError:
+        return []
+    torch.set_num_threads(threads)
+    size = IMAGE_SIZE
+    camera = "observation.images.agentview"
+    inputs = {
+        "observation.state": PolicyFeature(FeatureType.STATE, (9,)),
+        camera: PolicyFeature(FeatureType.VISUAL, (3, size, size)),
+    }
+    outputs = {"action": PolicyFeature(FeatureType.ACTION, (8,))}
+    common = {"input_features": inputs, "output_features": outputs, "device": "cpu",
+              "pretrained_backbone_weights": None}  # fmt: skip
+    act = ACTConfig(chunk_size=20, n_action_steps=20, **common)
+    diffusion = DiffusionConfig(crop_shape=None, **common)
+    b = LEROBOT_BATCH
+    rows = []
+    for name, policy, frames, horizon in (
+        ("lerobot ACT (resnet18, from scratch)", ACTPolicy(act), (b,), act.chunk_size),
+        ("lerobot Diffusion Policy", DiffusionPolicy(diffusion), (b, diffusion.n_obs_steps),
+         diffusion.horizon),
+    ):  # fmt: skip
+        batch = {
+            "observation.state": torch.randn(*frames, 9),
+            camera: torch.rand(*frames, 3, size, size),
+            "action": torch.randn(b, horizon, 8),
+            "action_is_pad": torch.zeros(b, horizon, dtype=torch.bool),
+        }
+        optimizer = torch.optim.AdamW(policy.parameters(), lr=1e-4)
+        policy.train()
+
+        def step(policy: Any = policy, batch: dict[str, Any] = batch, opt: Any = optimizer) -> None:
+            opt.zero_grad()
+            loss, _ = policy.forward(batch)
+            loss.backward()
+            opt.step()
+
+        step()  # the first (allocation) untimed
+        load = os.getloadavg()[0]
+        start = time.perf_counter()
+        for _ in range(steps):
+            step()
+        seconds = time.perf_counter() - start
+        rows.append({"recipe": name, "threads": threads, "samples_per_s": steps * b / seconds,
+                     "load": load, "wall_s": seconds})  # fmt: skip
+    return rows
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
     parser.add_argument("--steps", type=int, default=300, help="optimiser steps per recipe")
+    parser.add_argument(
+        "--lerobot-steps", type=int, default=5,
+        help=f"optimiser steps (of {LEROBOT_BATCH}) per lerobot policy, when lerobot is there",
+    )  # fmt: skip
     add_run_arguments(parser)
     parser.add_argument("--out", type=Path, default=Path("benchmarks/results/train-speed.md"))
     args = parser.parse_args()
@@ -80,7 +155,11 @@ def main() -> None:
     data = run / "demos.hdf5"
     images = image_run(run, "overview", IMAGE_SIZE)
     cores = os.cpu_count() or 1
-    rows = measure(data, images, args.steps, 1) + measure(data, images, args.steps, cores)
+    rows = [
+        *measure(data, images, args.steps, 1),
+        *lerobot_rows(args.lerobot_steps, 1),
+        *measure(data, images, args.steps, cores),
+    ]
     base = next(r["samples_per_s"] for r in rows if r["recipe"] == "act (before)")
     command = shlex.join(["python", "benchmarks/train_speed.py", *sys.argv[1:]])
     lines = [
@@ -90,8 +169,12 @@ def main() -> None:
         f"Machine: {os.cpu_count()} logical CPUs, {platform.processor() or platform.machine()}; "
         f"Python {platform.python_version()}. Stack, 100 demos, {args.steps} optimiser steps "
         "per row, in one process, one row after the other; the vision policy on the same "
-        f"demos' overview images at {IMAGE_SIZE} x {IMAGE_SIZE} px. Load: the 1-minute load "
-        "average before the row (other processes on the machine).",
+        f"demos' overview images at {IMAGE_SIZE} x {IMAGE_SIZE} px. lerobot's policies "
+        f"(lerobot 0.4.4, when installed; one thread): {args.lerobot_steps} steps of their "
+        f"default batch of {LEROBOT_BATCH}, on inputs of our LeRobot export's shapes (state 9, "
+        f"camera 3 x {IMAGE_SIZE} x {IMAGE_SIZE}, action 8), their defaults but resnet18 from "
+        "scratch (no weights can be downloaded), no crop, and ACT's chunks of 20. Load: the "
+        "1-minute load average before the row (other processes on the machine).",
         "",
         "| recipe | threads | samples/s | vs act, 1 thread | load |",
         "|---|---:|---:|---:|---:|",
