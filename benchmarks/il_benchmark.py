@@ -107,6 +107,7 @@ from study_cells import (
     save_record,
     study_arguments,
     tagged,
+    training_cost_table,
 )
 
 from demoforge.data.hdf5_layout import iter_demos
@@ -426,17 +427,12 @@ def markdown(
         "The step budget grows with the data (`demoforge train`'s default). Wall time "
         "depends on what else the machine ran: mostly two jobs at once, one per core.",
         "",
-        "| policy | trained | frames | epochs | mean minutes | max minutes | mean samples/s |",
-        "|---|---:|---:|---:|---:|---:|---:|",
     ]
-    for made, family in zip(studies, [study.family, "vision"], strict=False):
-        for cell_name, records in made["policies"].items():
-            minutes = [r["seconds"] / 60 for r in records]
-            lines.append(
-                f"| {cell_name}, {family} | {len(records)} | {records[0]['frames']} | "
-                f"{records[0]['epochs']} | {np.mean(minutes):.1f} | {max(minutes):.1f} | "
-                f"{np.mean([r['samples_per_s'] for r in records]):.0f} |"
-            )
+    lines += training_cost_table(
+        (f"{cell_name}, {family}", records)
+        for made, family in zip(studies, [study.family, "vision"], strict=False)
+        for cell_name, records in made["policies"].items()
+    )
     lines.append("")
     return "\n".join(lines)
 

@@ -33,7 +33,6 @@ from functools import partial
 from pathlib import Path
 from typing import Any
 
-import numpy as np
 from provenance import commit_and_date
 from robosuite_tasks import record_sources
 from study_cells import (
@@ -50,6 +49,7 @@ from study_cells import (
     pct,
     save_record,
     study_arguments,
+    training_cost_table,
 )
 
 from demoforge.policy.evaluate import AgentKind, EvaluateConfig
@@ -225,17 +225,9 @@ def markdown(
     lines += [
         "## Compute per cell",
         "",
-        "| policy | trained | frames | epochs | mean minutes | max minutes | mean samples/s |",
-        "|---|---:|---:|---:|---:|---:|---:|",
+        *training_cost_table(results["policies"].items()),
+        "",
     ]
-    for cell_name, records in results["policies"].items():
-        minutes = [r["seconds"] / 60 for r in records]
-        lines.append(
-            f"| {cell_name} | {len(records)} | {records[0]['frames']} | {records[0]['epochs']} "
-            f"| {np.mean(minutes):.1f} | {max(minutes):.1f} | "
-            f"{np.mean([r['samples_per_s'] for r in records]):.0f} |"
-        )
-    lines.append("")
     return "\n".join(lines)
 
 

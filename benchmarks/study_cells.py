@@ -18,7 +18,7 @@ import os
 import shutil
 import sys
 import time
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterable, Iterator
 from contextlib import contextmanager
 from dataclasses import asdict, dataclass
 from pathlib import Path
@@ -395,6 +395,22 @@ def ensemble_rule_text(config: EnsembleConfig | None = None) -> str:
         f"grasp {100 * c.grasp_distance:g} cm, heading {100 * c.heading_distance:g} cm, "
         f"window {c.window}, rejoin {100 * c.rejoin_distance:g} cm, trust {trust}"
     )
+
+
+def training_cost_table(policies: Iterable[tuple[str, list[dict[str, Any]]]]) -> list[str]:
+    """The table of what each cell's policies cost: ``(label, their records)`` a row."""
+    lines = [
+        "| policy | trained | frames | epochs | mean minutes | max minutes | mean samples/s |",
+        "|---|---:|---:|---:|---:|---:|---:|",
+    ]
+    for label, records in policies:
+        minutes = [r["seconds"] / 60 for r in records]
+        lines.append(
+            f"| {label} | {len(records)} | {records[0]['frames']} | {records[0]['epochs']} "
+            f"| {np.mean(minutes):.1f} | {max(minutes):.1f} | "
+            f"{np.mean([r['samples_per_s'] for r in records]):.0f} |"
+        )
+    return lines
 
 
 def pct(rates: list[float]) -> str:
