@@ -115,6 +115,21 @@ def test_other_errors_mid_write_propagate_and_clean_up(
     assert list(tmp_path.iterdir()) == []
 
 
+def test_ctrl_c_while_the_file_is_opened_leaves_nothing(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """The window between creating the temporary file and entering the `with` block."""
+
+    def interrupted(self: h5py.Group, name: str) -> None:
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(h5py.Group, "create_group", interrupted)
+    writer = DatasetWriter(tmp_path / "d.hdf5", {}, np.random.default_rng(0))
+    with pytest.raises(KeyboardInterrupt), writer:
+        pass  # pragma: no cover - never entered
+    assert list(tmp_path.iterdir()) == []
+
+
 def test_writer_commits_only_on_clean_exit(tmp_path: Path, demos: list[Demo]) -> None:
     path = tmp_path / "nested" / "out.hdf5"
     with DatasetWriter(path, {"robots": "Panda"}, np.random.default_rng(0)) as writer:

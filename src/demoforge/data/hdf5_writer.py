@@ -73,9 +73,16 @@ class DatasetWriter:
         try:
             self.path.parent.mkdir(parents=True, exist_ok=True)
             self._file = h5py.File(self._output.temp_path, "x")
-        except OSError as exc:
-            raise DatasetError(f"cannot create a dataset file beside {self.path}: {exc}") from exc
-        self._file.create_group("data")
+            self._file.create_group("data")
+        except BaseException as exc:
+            # __exit__ runs only once this returns: a Ctrl-C just after the file is made
+            # would leave it behind.
+            self._abort()
+            if isinstance(exc, OSError):
+                raise DatasetError(
+                    f"cannot create a dataset file beside {self.path}: {exc}"
+                ) from exc
+            raise
         return self
 
     @property
