@@ -55,16 +55,20 @@ names. ``stack-flipped`` is trained on 200 scripted-expert demos of its scenes, 
 the control that cannot see the flip.
 
 Plan of the vision cells, from measured rates (one core each; vision training 1,800 samples/s
-at 84 px, 6000 steps of 256 a policy up to 400 demos; 50 IL episodes with the camera 70 s,
-an ensemble evaluation about 100 s with its plan-alone check):
+at 84 px, 6000 steps of 256 a policy up to 400 demos, about 14 min; 50 IL episodes with the
+camera 70 s where the policy succeeds (the ablation's 40 % policy) and up to 9 min where it
+fails, every episode running its whole budget (stack, 25 demos: 2 %, 519 s); an ensemble
+evaluation, which mostly follows the plan, about 70 s with its plan-alone check):
 
 | cells | policies | training [core-min] | evaluations [core-min] |
 |---|---:|---:|---:|
-| stack (and stack-walking), 25-400 demos x 3 seeds | 15 | 215 | 15 x 4 x 1.4 = 85 |
-| pick-place, 25-400 demos x 3 seeds | 15 | 215 | 15 x 2 x 1.4 = 42 |
-| stack-flipped, 200 expert demos x 3 seeds | 3 | 43 | 4 |
+| stack (and stack-walking), 25-400 demos x 3 seeds | 15 | 215 | 15 x (2 x 5 + 2 x 1.2) = 186 |
+| pick-place, 25-400 demos x 3 seeds | 15 | 215 | 15 x (5 + 1.2) = 93 |
+| stack-flipped, 200 expert demos x 3 seeds | 3 | 43 | 3 x 5 = 15 |
 | drawing the images (pick-place 400, stack-flipped 200; stack's are there) | - | 8 | - |
-| **total** | 33 | 481 | 131: about 10 core-hours |
+| **total** | 33 | 481 | 294: about 13 core-hours |
+
+(IL evaluations at 5 min: a mean between the two ends, to be corrected from the records.)
 
 Start one process per free core (``--trained-on TASK`` to take one task's cells first); the
 cells resume one by one.
