@@ -180,6 +180,12 @@ def test_ensemble_with_the_vision_policy_runs_an_episode(
     (episode,) = report.episodes
     assert episode.steps >= 1 and "switches" in episode.log
     assert report.sees.endswith(SEES)
+    alone = run_cli(
+        "evaluate", "--task", "stack", "--agent", "il", "--policy", vision_policy,
+        "--episodes", "1", "--max-steps", "5",
+    )  # fmt: skip
+    assert alone.returncode == 0, alone.stderr
+    assert f"il sees {SEES}" in " ".join(alone.stdout.split())
 
 
 def test_train_help_says_what_each_policy_sees() -> None:

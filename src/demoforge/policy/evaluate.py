@@ -220,7 +220,7 @@ def build_agent(config: EvaluateConfig) -> BuiltAgent:
         policy = load_checkpoint(config.policy, config.task)
         used.update(policy.stats.scene_seeds)
         il, images = ILAgent(policy, config.temporal), policy.config.use_images
-        sees, shape = f"the policy: {policy.layout.sees()}", policy.layout.image_shape
+        sees, shape = policy.layout.sees(), policy.layout.image_shape
         size = None if shape is None else (shape[1], shape[0])
     if config.agent is AgentKind.IL:
         assert il is not None
@@ -251,7 +251,7 @@ def build_agent(config: EvaluateConfig) -> BuiltAgent:
 
     assert il is not None
     agent = EnsembleAgent(il, ff, config.ensemble)
-    both = f"{plan_sees}; {sees}"
+    both = f"{plan_sees}; the policy: {sees}"
     return BuiltAgent(agent, frozenset(used), images, images or looks, both, size, client)
 
 
