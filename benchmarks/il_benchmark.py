@@ -316,10 +316,12 @@ def run_study(
 
 
 def shown(rates: list[float], trials: int) -> str:
-    """A cell of ``trials`` trials' success rates, or what of it is not made yet."""
+    """A cell of ``trials`` trials' success rates, or what of it is made so far."""
     if len(rates) >= trials:
         return pct(rates)
-    return "not made yet" + (f" ({len(rates)} of {trials} trials)" if rates else "")
+    if not rates:
+        return "not made yet"
+    return f"{100 * np.mean(rates):.1f} so far ({len(rates)} of {trials} trials)"
 
 
 def markdown(
@@ -384,7 +386,8 @@ def markdown(
     if table_only:
         lines += [
             "Written from the kept records alone (`--table-only`): a cell whose trials' "
-            "records are not all there says *not made yet*, and the command above makes it.",
+            "records are not all there says *not made yet*, or its mean *so far* over the "
+            "trials made, and the command above makes the rest.",
             "",
         ]
     trials = len(study.train_seeds)
@@ -535,8 +538,9 @@ def switch_table(study: Study, results: dict[str, Any]) -> list[str]:
                 cells = (
                     [f"{np.mean(v):.2f} ({len(v)})" if v else "-" for v in split.values()]
                     if found == len(study.train_seeds)
-                    else [shown([0.0] * found, len(study.train_seeds))] * 2
-                )
+                    else ["not made yet" + (f" ({found} of {len(study.train_seeds)} trials)"
+                                            if found else "")] * 2
+                )  # fmt: skip
                 lines.append(f"| {label} | {size} | {' | '.join(cells)} |")
     return [*lines, ""]
 
