@@ -7,8 +7,9 @@ the IL ablation: ACT, batches of 64, idle steps kept) trains on the first 100 de
 IL study's stack run for ``--steps`` optimiser steps, on one thread and then on every core,
 one after the other in this process. The vision policy trains on the same demos with their
 overview images, drawn once into ``WORK/stack/run-overview-<size>/`` at the size it reads
-(``demoforge render``). With lerobot installed, its ACT and Diffusion Policy are timed on one
-thread too (:func:`lerobot_rows`): the field's own image policies on this CPU. Samples per
+(``demoforge render``). With lerobot and robomimic installed, lerobot's ACT and Diffusion Policy
+and robomimic's image BC are timed on one thread too (:func:`lerobot_rows`,
+:func:`robomimic_rows`): the field's own image policies on this CPU. Samples per
 second are the ratio that matters: run it on an idle machine (the table records the load
 average before each measurement).
 """
@@ -16,6 +17,8 @@ average before each measurement).
 from __future__ import annotations
 
 import argparse
+import contextlib
+import io
 import os
 import platform
 import shlex
@@ -136,7 +139,56 @@ def lerobot_rows(steps: int, threads: int) -> list[dict[str, Any]]:
         seconds = time.perf_counter() - start
         rows.append({"recipe": name, "threads": threads, "samples_per_s": steps * b / seconds,
                      "load": load, "wall_s": seconds})  # fmt: skip
-    return rows
+    return rows + robomimic_rows(steps, threads)
+
+
+def robomimic_rows(steps: int, threads: int) -> list[dict[str, Any]]:
+    """Samples per second of robomimic's image BC at its defaults, as :func:`lerobot_rows`.
+
+    robomimic's ``bc`` config with our export's keys (the EE pose and fingers as low-dim, the
+    camera as rgb): its VisualCore (ResNet18Conv, not pretrained, spatial softmax) and its
+    batch of 100, on inputs of the export's shapes. None without robomimic.
+    """
+    try:
+        from collections import OrderedDict
+
+        import torch
+
+        import demoforge
+
+        demoforge.make_torchvision_importable()
+        import robomimic.utils.obs_utils as obs_utils
+        from robomimic.algo import algo_factory
+        from robomimic.config import config_factory
+    except ImportError:
+        return []
+    torch.set_num_threads(threads)
+    config = config_factory("bc")
+    low_dim = {"robot0_eef_pos": [3], "robot0_eef_quat": [4], "robot0_gripper_qpos": [2]}
+    with config.values_unlocked():
+        config.observation.modalities.obs.low_dim = list(low_dim)
+        config.observation.modalities.obs.rgb = ["overview_image"]
+    with contextlib.redirect_stdout(io.StringIO()):  # it prints its observation spec
+        obs_utils.initialize_obs_utils_with_config(config)
+    shapes = OrderedDict(low_dim, overview_image=[3, IMAGE_SIZE, IMAGE_SIZE])
+    model = algo_factory(
+        config.algo_name, config, obs_key_shapes=shapes, ac_dim=8, device=torch.device("cpu")
+    )
+    b = int(config.train.batch_size)
+    batch = {
+        "obs": {k: torch.rand(b, *shape) for k, shape in shapes.items()},
+        "actions": torch.rand(b, 8) * 2 - 1,
+        "goal_obs": None,
+    }
+    model.set_train()
+    model.train_on_batch(batch, 0, validate=False)  # the first (allocation) untimed
+    load = os.getloadavg()[0]
+    start = time.perf_counter()
+    for _ in range(steps):
+        model.train_on_batch(batch, 0, validate=False)
+    seconds = time.perf_counter() - start
+    return [{"recipe": f"robomimic BC, image (batch {b})", "threads": threads,
+             "samples_per_s": steps * b / seconds, "load": load, "wall_s": seconds}]  # fmt: skip
 
 
 def main() -> None:
@@ -146,7 +198,7 @@ def main() -> None:
     parser.add_argument("--steps", type=int, default=300, help="optimiser steps per recipe")
     parser.add_argument(
         "--lerobot-steps", type=int, default=5,
-        help=f"optimiser steps (of {LEROBOT_BATCH}) per lerobot policy, when lerobot is there",
+        help="optimiser steps per lerobot or robomimic policy, when they are installed",
     )  # fmt: skip
     add_run_arguments(parser)
     parser.add_argument("--out", type=Path, default=Path("benchmarks/results/train-speed.md"))
@@ -169,12 +221,15 @@ def main() -> None:
         f"Machine: {os.cpu_count()} logical CPUs, {platform.processor() or platform.machine()}; "
         f"Python {platform.python_version()}. Stack, 100 demos, {args.steps} optimiser steps "
         "per row, in one process, one row after the other; the vision policy on the same "
-        f"demos' overview images at {IMAGE_SIZE} x {IMAGE_SIZE} px. lerobot's policies "
-        f"(lerobot 0.4.4, when installed; one thread): {args.lerobot_steps} steps of their "
-        f"default batch of {LEROBOT_BATCH}, on inputs of our LeRobot export's shapes (state 9, "
-        f"camera 3 x {IMAGE_SIZE} x {IMAGE_SIZE}, action 8), their defaults but resnet18 from "
-        "scratch (no weights can be downloaded), no crop, and ACT's chunks of 20. Load: the "
-        "1-minute load average before the row (other processes on the machine).",
+        f"demos' overview images at {IMAGE_SIZE} x {IMAGE_SIZE} px. The field's image "
+        f"policies (when installed; one thread), {args.lerobot_steps} steps each: lerobot "
+        f"0.4.4's ACT and Diffusion Policy at their default batch of {LEROBOT_BATCH}, on "
+        f"inputs of our LeRobot export's shapes (state 9, camera 3 x {IMAGE_SIZE} x "
+        f"{IMAGE_SIZE}, action 8), their defaults but resnet18 from scratch (no weights can "
+        "be downloaded), no crop, and ACT's chunks of 20; robomimic 0.3.0's `bc` with our "
+        "robomimic export's keys, at its defaults (ResNet18Conv from scratch, spatial "
+        "softmax, batch 100). Load: the 1-minute load average before the row (other "
+        "processes on the machine).",
         "",
         "| recipe | threads | samples/s | vs act, 1 thread | load |",
         "|---|---:|---:|---:|---:|",
