@@ -44,10 +44,10 @@ from study_cells import (
     claim,
     comma_separated,
     comma_separated_ints,
-    image_run,
     log,
     save_record,
     study_run,
+    training_data,
 )
 
 from demoforge.policy.evaluate import AgentKind, EvaluateConfig, evaluate
@@ -228,12 +228,14 @@ VARIANTS: dict[str, Variant] = {
 def _train_config(variant: Variant, run: Path, out: Path, seed: int) -> TrainConfig:
     """The variant's training; a policy that reads images trains on the run drawn with them."""
     policy = policy_family(variant.family).config(**variant.policy)
-    data = (
-        image_run(run, policy.camera, policy.image_size) if policy.use_images
-        else run / "demos.hdf5"
-    )  # fmt: skip
     return TrainConfig(
-        data=data, out=out, num_demos=SIZE, seed=seed, policy=policy, force=True, **variant.train
+        data=training_data(run, policy),
+        out=out,
+        num_demos=SIZE,
+        seed=seed,
+        policy=policy,
+        force=True,
+        **variant.train,
     )
 
 

@@ -21,6 +21,8 @@ import time
 from collections.abc import Callable, Iterable, Iterator
 from contextlib import contextmanager
 from dataclasses import asdict, dataclass
+from itertools import count as every
+from itertools import islice
 from pathlib import Path
 from typing import Any
 
@@ -34,6 +36,7 @@ from demoforge.envs import make_env
 from demoforge.generate.config import GenerateConfig
 from demoforge.generate.loop import generate
 from demoforge.policy.checkpoint import CHECKPOINT_NAME, load_checkpoint
+from demoforge.policy.config import PolicyConfig
 from demoforge.policy.ensemble import EnsembleConfig
 from demoforge.policy.evaluate import (
     AgentKind,
@@ -154,28 +157,28 @@ def _shown(path: Path) -> str:
     return full.name
 
 
-def ensure_expert_run(task: str, count: int, study: Study) -> Path:
-    """``count`` successful scripted-expert demos of ``task`` in ``--work/TASK/run``.
+def ensure_expert_run(task: str, wanted: int, study: Study) -> Path:
+    """``wanted`` successful scripted-expert demos of ``task`` in ``--work/TASK/run``.
 
     The expert's scenes of seeds 0, 1, ... (its failures left out); the dataset's digest is
     kept in ``--results/TASK/run/digest.json`` and checked when it is made again.
     """
     run = study.work / task / "run"
     demos_file = run / "demos.hdf5"
-    if not demos_file.exists() or len(dataset_summary(demos_file).demos) < count:
-        log(f"recording {count} scripted-expert demos of {task}")
+    if not demos_file.exists() or len(dataset_summary(demos_file).demos) < wanted:
+        log(f"recording {wanted} scripted-expert demos of {task}")
         env = make_env(task, render_on_reset=False)
         try:
             successes = (
                 demo
-                for demo in (record_expert_demo(env, seed, images=False) for seed in range(10**6))
+                for demo in (record_expert_demo(env, seed, images=False) for seed in every())
                 if demo.success
             )
             run.mkdir(parents=True, exist_ok=True)
-            write_source_dataset(demos_file, task, (next(successes) for _ in range(count)), 0)
+            write_source_dataset(demos_file, task, islice(successes, wanted), 0)
         finally:
             env.close()
-    check_digest(demos_file, count, study.results / task / "run" / "digest.json")
+    check_digest(demos_file, wanted, study.results / task / "run" / "digest.json")
     return run
 
 
@@ -195,6 +198,13 @@ def image_run(run: Path, camera: str, size: int) -> Path:
                        workers=os.cpu_count() or 1, force=True)  # fmt: skip
         os.replace(partial, out)
     return out
+
+
+def training_data(run: Path, policy: PolicyConfig) -> Path:
+    """The dataset ``policy`` trains on: ``run``'s, drawn with its camera if it reads images."""
+    if policy.use_images:
+        return image_run(run, policy.camera, policy.image_size)
+    return run / "demos.hdf5"
 
 
 def check_digest(demos: Path, count: int, record: Path) -> None:
@@ -242,12 +252,14 @@ def ensure_policy(
     if study.steps is not None:
         fields["steps"] = study.steps
     policy = policy_family(study.family).config()
-    data = (
-        image_run(run, policy.camera, policy.image_size) if policy.use_images
-        else run / "demos.hdf5"
-    )  # fmt: skip
     config = TrainConfig(
-        data=data, out=out, num_demos=size, seed=seed, policy=policy, force=True, **fields
+        data=training_data(run, policy),
+        out=out,
+        num_demos=size,
+        seed=seed,
+        policy=policy,
+        force=True,
+        **fields,
     )
     train_policy(config)
     return save_record(path, _policy_record(out, study))

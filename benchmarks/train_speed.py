@@ -28,7 +28,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from study_cells import add_run_arguments, image_run, study_run
+from study_cells import add_run_arguments, study_run, training_data
 
 from demoforge.policy.families import FAMILIES
 from demoforge.policy.training import TrainConfig, train_policy
@@ -46,14 +46,14 @@ RECIPES: dict[str, dict[str, Any]] = {
 IMAGE_SIZE = FAMILIES["vision"].config().image_size  # [px]
 
 
-def measure(data: Path, images: Path, steps: int, threads: int) -> list[dict[str, Any]]:
-    """Samples per second of every recipe with ``threads`` torch threads.
+def measure(run: Path, steps: int, threads: int) -> list[dict[str, Any]]:
+    """Samples per second of every recipe with ``threads`` torch threads, on ``run``.
 
-    A recipe whose policy reads images trains on ``images``, the others on ``data``.
+    A recipe whose policy reads images trains on the run drawn with its camera.
     """
     rows = []
     for name, fields in RECIPES.items():
-        source = images if fields["policy"].use_images else data
+        source = training_data(run, fields["policy"])
         with tempfile.TemporaryDirectory() as scratch:
             load = os.getloadavg()[0]
             start = time.perf_counter()
@@ -204,13 +204,11 @@ def main() -> None:
     parser.add_argument("--out", type=Path, default=Path("benchmarks/results/train-speed.md"))
     args = parser.parse_args()
     run = study_run("stack", args.study, args.work)
-    data = run / "demos.hdf5"
-    images = image_run(run, "overview", IMAGE_SIZE)
     cores = os.cpu_count() or 1
     rows = [
-        *measure(data, images, args.steps, 1),
+        *measure(run, args.steps, 1),
         *lerobot_rows(args.lerobot_steps, 1),
-        *measure(data, images, args.steps, cores),
+        *measure(run, args.steps, cores),
     ]
     base = next(r["samples_per_s"] for r in rows if r["recipe"] == "act (before)")
     command = shlex.join(["python", "benchmarks/train_speed.py", *sys.argv[1:]])
