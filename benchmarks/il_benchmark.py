@@ -365,7 +365,9 @@ def markdown(
         f"`demoforge train` policy with adaptive temporal ensembling; ensemble: the "
         "feed-forward plan corrected by the policy (§III-E), the default rule "
         f"({ensemble_rule_text()}); FF: the run's best annotation retargeted and run open "
-        "loop. Paper: ACT baseline (trained on One ACT Play data), ours IL, ours ensembled.",
+        "loop. Data: each task's run of `demoforge generate` from one scripted source demo "
+        "with the heuristic annotator and the bandit (the paper's: GPT-4o's annotations). "
+        "Paper: ACT baseline (trained on One ACT Play data), ours IL, ours ensembled.",
         "",
         "What each policy sees at every step:",
         "",
