@@ -222,6 +222,17 @@ VARIANTS: dict[str, Variant] = {
     "vision-100px": Variant(
         "resolution", "vision-default at 100 px", "vision", {"image_size": 100},
     ),
+    # round 5: what the vision policy learns from besides the actions
+    "vision-positions": Variant(
+        "auxiliary loss", "vision-default, and its image features trained to give every "
+        "object's position too (training only: weight 1, L1 in 5 cm units)", "vision",
+        {"object_position_loss": 1.0},
+    ),
+    "vision-workspace": Variant(
+        "camera", "vision-default reading the `workspace` camera (from the table's side, "
+        "framed on the blocks' square: a block 5-6 px wide, not 3) instead of the overview",
+        "vision", {"camera": "workspace"},
+    ),
 }  # fmt: skip
 
 

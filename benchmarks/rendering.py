@@ -109,7 +109,7 @@ def block_case(case: str, frames: int) -> dict[str, object]:
     for size in SIZES:
         proj = client.computeProjectionMatrixFOV(c.fov, 1.0, 0.05, 5.0)
         if case.startswith("tiny") and not options:  # the env's own render (its floor fill)
-            env.camera = dataclasses.replace(c, width=size, height=size)  # type: ignore[attr-defined]
+            env.cameras["overview"] = dataclasses.replace(c, width=size, height=size)  # type: ignore[attr-defined]
             draw = env.render
         else:
 

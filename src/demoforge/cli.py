@@ -1130,6 +1130,15 @@ def train(
             help="Largest random shift (px) of a training image (default 4; 0 turns it off).",
         ),
     ] = None,
+    position_loss: Annotated[
+        float | None,
+        typer.Option(
+            "--position-loss",
+            min=0.0,
+            help="Weight of the training-only loss that makes the image features give every "
+            "object's position (images only; the policy never reads the poses; 0 turns it off).",
+        ),
+    ] = None,
     threads: Annotated[
         int, typer.Option("--threads", min=1, help="torch CPU threads (1 is best on a busy CPU).")
     ] = 1,
@@ -1147,7 +1156,8 @@ def train(
     from demoforge.policy.training import TrainConfig, train_policy
 
     given_settings = (("use_images", images), ("camera", camera), ("image_size", image_size),
-                      ("chunk_size", chunk_size))  # fmt: skip
+                      ("chunk_size", chunk_size),
+                      ("object_position_loss", position_loss))  # fmt: skip
     settings: dict[str, Any] = {k: v for k, v in given_settings if v is not None}
     if kl_weight is not None:
         if family.name != "act":

@@ -221,3 +221,20 @@ def test_walking_blocks_move_until_picked_up() -> None:
             assert np.linalg.norm(obs.object_poses[name].position - p0) < 1e-4
     finally:
         env.close()
+
+
+def test_an_env_draws_the_cameras_it_is_asked_for() -> None:
+    env = make_env("stack", cameras=("workspace", "overview"), image_size=(48, 40))
+    try:
+        obs = env.reset(3)
+        assert sorted(obs.images) == ["overview", "workspace"]
+        assert obs.images["workspace"].shape == (40, 48, 3)
+        assert not np.array_equal(obs.images["workspace"], obs.images["overview"])
+        np.testing.assert_array_equal(env.render("workspace"), obs.images["workspace"])
+        with pytest.raises(ValueError, match="block tasks have overview, workspace"):
+            env.render("wrist")
+    finally:
+        env.close()
+    with pytest.raises(ValueError, match="unknown cameras \\['wrist'\\]"):
+        make_env("stack", cameras=("wrist",))
+    assert task_spec("stack-flipped").cameras == ("overview", "workspace")

@@ -17,7 +17,9 @@ from demoforge.data.hdf5_layout import iter_demos  # noqa: E402
 from demoforge.envs import make_env  # noqa: E402
 from demoforge.envs.registry import register_task, task_spec  # noqa: E402
 from demoforge.plugins import load_object  # noqa: E402
+from demoforge.policy.act.config import ACTConfig  # noqa: E402
 from demoforge.policy.checkpoint import load_checkpoint, save_checkpoint  # noqa: E402
+from demoforge.policy.dataset import POSITION_TARGET_SCALE, Batch, position_targets  # noqa: E402
 from demoforge.policy.errors import CheckpointError, PolicyError  # noqa: E402
 from demoforge.policy.evaluate import AgentKind, EvaluateConfig, evaluate  # noqa: E402
 from demoforge.policy.features import ObsLayout  # noqa: E402
@@ -26,6 +28,8 @@ from demoforge.policy.image_encoder import (  # noqa: E402
     random_shift,
     spatial_soft_argmax,
 )
+from demoforge.policy.mlp.config import MLPConfig  # noqa: E402
+from demoforge.policy.mlp.model import ChunkMLP  # noqa: E402
 from demoforge.policy.trained import TrainedPolicy  # noqa: E402
 from demoforge.policy.training import TrainConfig, train_policy  # noqa: E402
 from demoforge.policy.vision.config import VisionConfig  # noqa: E402
@@ -136,7 +140,7 @@ def test_a_camera_the_task_lacks_is_one_line(vision_policy: Path, tmp_path: Path
         "evaluate", "--task", "stack", "--agent", "il", "--policy", side, "--episodes", "1"
     )
     assert_one_error_line(result, f"reads camera 'side' images ({IMAGE_SIZE}x{IMAGE_SIZE} px)")
-    assert "task 'stack' has no such camera (it has overview)" in result.stderr
+    assert "task 'stack' has no such camera (it has overview, workspace)" in result.stderr
 
 
 def wide_camera_stack(**kwargs: Any) -> Any:
@@ -227,3 +231,80 @@ def test_keypoint_features_follow_a_moving_spot() -> None:
     x = images.float() / 255.0
     points = spatial_soft_argmax(encoder.convs((x - 0.5) / 0.25), torch.tensor(0.05))
     assert not torch.allclose(points[0], points[1], atol=1e-3)
+
+
+def test_the_position_loss_trains_a_head_no_checkpoint_keeps(
+    stack_images: Path, tmp_path: Path
+) -> None:
+    config = dataclasses.replace(TINY, object_position_loss=1.0)
+    result = train_policy(TrainConfig(data=stack_images, out=tmp_path, epochs=1, policy=config))
+    assert result.curve[-1].loss > result.curve[-1].l1  # the auxiliary term is in the loss
+    payload = torch.load(result.checkpoint, weights_only=True)
+    assert payload["state_dict"] and not any(
+        k.startswith("position_head") for k in payload["state_dict"]
+    )
+    policy = load_checkpoint(tmp_path, "stack")  # the network that runs has no head
+    assert policy.model.position_head is None and policy.layout.object_names == ()
+    assert policy.config.object_position_loss == 1.0
+
+
+def test_position_targets_are_every_objects_centred_position(stack_images: Path) -> None:
+    demos = list(iter_demos(stack_images))[:2]
+    targets = position_targets(demos, "stack")
+    names = task_spec("stack").object_names
+    raw = np.concatenate(
+        [np.concatenate([d.object_poses[n][:, :3] for n in names], axis=1) for d in demos]
+    )
+    assert targets.shape == (sum(len(d) for d in demos), 3 * len(names))
+    np.testing.assert_allclose(targets * POSITION_TARGET_SCALE + raw.mean(axis=0), raw)
+
+
+def test_the_position_head_learns_where_a_spot_is() -> None:
+    """From the image features alone, the head finds a spot's place: what the loss teaches."""
+    generator = torch.Generator().manual_seed(0)
+    config = VisionConfig(chunk_size=2, hidden=32, n_blocks=1, image_size=16, image_channels=8,
+                          object_position_loss=1.0)  # fmt: skip
+    model = ChunkMLP(config, 10, 10, generator, object_dim=2)
+    corners = torch.randint(0, 12, (256, 2), generator=generator)
+    images = torch.zeros(256, 3, 16, 16, dtype=torch.uint8)
+    for image, (row, col) in zip(images, corners.tolist(), strict=True):
+        image[:, row : row + 4, col : col + 4] = 255
+    no_pad = torch.zeros(256, 2, dtype=torch.bool)
+    targets = (corners.float() - 5.5) / 3.5
+    batch = Batch(torch.zeros(256, 10), torch.zeros(256, 2, 10), no_pad, images, targets)
+    optimizer = torch.optim.Adam(model.parameters(), lr=3e-3)
+    losses = []
+    for _ in range(150):
+        terms = model.loss(batch, generator)
+        optimizer.zero_grad()
+        terms.total.backward()
+        optimizer.step()
+        losses.append(float((terms.total - terms.l1).detach()))
+    assert losses[-1] < 0.25 * losses[0]
+
+
+def test_the_position_loss_needs_images_and_a_head() -> None:
+    with pytest.raises(ValueError, match="object_position_loss trains the image features"):
+        MLPConfig(object_position_loss=1.0)
+    with pytest.raises(ValueError, match="ACT has no auxiliary position head"):
+        ACTConfig(use_images=True, object_position_loss=1.0)
+    with pytest.raises(ValueError, match="finite and >= 0"):
+        VisionConfig(object_position_loss=-1.0)
+
+
+def test_a_policy_of_the_workspace_camera_is_evaluated_with_it(
+    stack_images: Path, tmp_path: Path
+) -> None:
+    """The env draws the camera the policy reads, whichever of the task's it is."""
+    from demoforge.data.render import render_dataset
+
+    data = tmp_path / "workspace.hdf5"
+    render_dataset(stack_images, data, "workspace", size=(IMAGE_SIZE, IMAGE_SIZE))
+    config = dataclasses.replace(TINY, camera="workspace")
+    out = tmp_path / "policy"
+    result = train_policy(TrainConfig(data=data, out=out, epochs=1, policy=config))
+    assert result.sees.startswith(f"camera 'workspace' images ({IMAGE_SIZE}x{IMAGE_SIZE} px)")
+    report = evaluate(
+        EvaluateConfig(task="stack", agent=AgentKind.IL, episodes=1, policy=out, max_steps=3)
+    )
+    assert len(report.episodes) == 1 and report.episodes[0].steps == 3

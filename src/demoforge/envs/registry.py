@@ -22,6 +22,7 @@ from demoforge.plugins import PluginError, load_object, load_plugins
 
 _BLOCK_WORKSPACE = Workspace(low=(-0.35, -0.3, 0.0), high=(0.3, 0.3, 0.45))
 _BLOCKS = "demoforge.envs.blocks.tasks"
+_BLOCK_CAMERAS = ("overview", "workspace")  # envs.blocks.world.CAMERAS, without pybullet
 _SUITE_WORKSPACE = Workspace(low=(-0.4, -0.45, 0.8), high=(0.35, 0.45, 1.35))
 _SUITE = "demoforge.envs.robosuite_tasks"
 _SUITE_CONTROL_PERIOD = 0.05  # [s] MimicGen's 20 Hz (robosuite's default control_freq)
@@ -77,6 +78,7 @@ _STACK = TaskSpec(
     step_budget=300,
     workspace=_BLOCK_WORKSPACE,
     entry_point=f"{_BLOCKS}:StackEnv",
+    cameras=_BLOCK_CAMERAS,
     expert=_BLOCK_EXPERT,
     hand_spec=STACK,  # written for the usual order: a hand spec cannot see a flip
 )
@@ -90,6 +92,7 @@ TASKS: dict[str, TaskSpec] = {
             step_budget=150,
             workspace=_BLOCK_WORKSPACE,
             entry_point=f"{_BLOCKS}:PickPlaceEnv",
+            cameras=_BLOCK_CAMERAS,
             notes="The goal region may float up to 20 cm above the table, as in panda-gym.",
             expert=_BLOCK_EXPERT,
             hand_spec=PICK_PLACE,

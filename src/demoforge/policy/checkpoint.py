@@ -78,7 +78,7 @@ def save_checkpoint(path: str | os.PathLike[str], policy: TrainedPolicy) -> Path
         "obs_dim": policy.layout.state_dim,
         "action_dim": policy.stats.codec.dim,
         "training": dict(policy.training),
-        "state_dict": policy.model.state_dict(),
+        "state_dict": policy.model.deployed_state_dict(),
     }
     write_file_atomic(target, lambda handle: torch.save(payload, handle))
     return target

@@ -64,6 +64,12 @@ class PolicyConfig:
         camera: the camera the image encoder reads.
         image_size: images are resized to ``image_size`` x ``image_size`` [px].
         image_channels: channels of the conv encoder's last layer.
+        object_position_loss: weight of a training-only auxiliary loss: from the image's
+            features alone, regress every object's world position (needs ``use_images``).
+            The positions are training targets, never inputs: the network run on a robot
+            is the same, and its checkpoint holds no part of the auxiliary head. Generated
+            data knows every object's pose at every step; a policy that must find the
+            objects in pixels learns from them where to look (0: no such loss).
     """
 
     family: ClassVar[str] = ""
@@ -86,6 +92,7 @@ class PolicyConfig:
     camera: str = "overview"
     image_size: int = 64
     image_channels: int = 32
+    object_position_loss: float = 0.0
 
     def __post_init__(self) -> None:
         name = type(self).__name__
@@ -108,6 +115,11 @@ class PolicyConfig:
             raise ValueError(f"{name}.object_offsets needs object_poses: offsets are object poses")
         if not isinstance(self.camera, str) or not self.camera:
             raise ValueError(f"{name}.camera must be a non-empty name, got {self.camera!r}")
+        check_finite_nonnegative(self, "object_position_loss")
+        if self.object_position_loss > 0.0 and not self.use_images:
+            raise ValueError(
+                f"{name}.object_position_loss trains the image features: it needs use_images"
+            )
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready form (stored in checkpoints)."""

@@ -22,6 +22,7 @@ from numpy.typing import NDArray
 
 from demoforge.core import Demo
 from demoforge.data.hdf5_layout import dataset_summary, iter_demos
+from demoforge.envs.registry import task_spec
 from demoforge.policy.config import ActionFrame, PolicyConfig
 from demoforge.policy.errors import PolicyError
 from demoforge.policy.features import ActionCodec, ObsLayout, delta_actions
@@ -179,12 +180,17 @@ def observation_layout(task: str, config: PolicyConfig, demos: Sequence[Demo]) -
 
 
 class Batch(NamedTuple):
-    """One minibatch: states ``(B, D)``, chunks ``(B, K, A)``, padding ``(B, K)``, images."""
+    """One minibatch: states ``(B, D)``, chunks ``(B, K, A)``, padding ``(B, K)``, images.
+
+    ``object_positions`` ``(B, 3 n)``: every object's world position, the target of a
+    policy's training-only auxiliary loss (``PolicyConfig.object_position_loss``), else None.
+    """
 
     states: torch.Tensor
     chunks: torch.Tensor
     pad: torch.Tensor
     images: torch.Tensor | None
+    object_positions: torch.Tensor | None = None
 
 
 @dataclass(frozen=True, eq=False)
@@ -195,6 +201,7 @@ class ChunkData:
     chunks: torch.Tensor  # (N, K, A) float32, normalised targets
     pad: torch.Tensor  # (N, K) bool
     images: torch.Tensor | None  # (N, 3, S, S) uint8
+    object_positions: torch.Tensor | None = None  # (N, 3 n) float32, auxiliary targets
 
     def __len__(self) -> int:
         return int(self.states.shape[0])
@@ -202,7 +209,14 @@ class ChunkData:
     def batch(self, rows: torch.Tensor) -> Batch:
         """The samples ``rows``."""
         images = self.images[rows] if self.images is not None else None
-        return Batch(self.states[rows], self.chunks[rows], self.pad[rows], images)
+        positions = self.object_positions
+        return Batch(
+            self.states[rows],
+            self.chunks[rows],
+            self.pad[rows],
+            images,
+            positions[rows] if positions is not None else None,
+        )
 
 
 def chunk_indices(lengths: Sequence[int], chunk_size: int) -> tuple[np.ndarray, np.ndarray]:
@@ -217,8 +231,32 @@ def chunk_indices(lengths: Sequence[int], chunk_size: int) -> tuple[np.ndarray, 
     return np.concatenate(index), np.concatenate(pad)
 
 
+POSITION_TARGET_SCALE = 0.05
+"""[m] One unit of an auxiliary position target: the width of a block. A fixed scale, not the
+data's spread: a block resting on the table barely moves in z, and its spread would magnify
+the physics' sub-millimetre jitter into the loss."""
+
+
+def position_targets(demos: Sequence[Demo], task: str) -> NDArray[np.float64]:
+    """``(N, 3 n)``: every step's object world positions (the task's order), centred and scaled.
+
+    The targets of the auxiliary loss; centred on their mean over ``demos``, in units of
+    :data:`POSITION_TARGET_SCALE`.
+    """
+    names = task_spec(task).object_names
+    positions = np.concatenate(
+        [np.concatenate([np.asarray(d.object_poses[n])[:, :3] for n in names], axis=1)
+         for d in demos]
+    )  # fmt: skip
+    return (positions - positions.mean(axis=0)) / POSITION_TARGET_SCALE
+
+
 def build_chunk_data(demos: Sequence[Demo], stats: DatasetStats, config: PolicyConfig) -> ChunkData:
-    """Normalised samples of ``demos`` (images only when ``config.use_images``)."""
+    """Normalised samples of ``demos``.
+
+    Images only when ``config.use_images``; object positions only for a policy with an
+    auxiliary position loss.
+    """
     states = np.concatenate(
         [stats.state_norm.normalize(stats.layout.demo_states(d)) for d in demos]
     )
@@ -235,11 +273,15 @@ def build_chunk_data(demos: Sequence[Demo], stats: DatasetStats, config: PolicyC
         images = torch.cat(
             [prepare_images(d.images[config.camera], config.image_size) for d in demos]
         )
+    positions = None
+    if config.object_position_loss > 0.0:
+        positions = torch.from_numpy(position_targets(demos, stats.layout.task)).float()
     return ChunkData(
         torch.from_numpy(states).float(),
         torch.from_numpy(chunks).float(),
         torch.from_numpy(pad),
         images,
+        positions,
     )
 
 

@@ -190,7 +190,8 @@ class BuiltAgent:
 
     ``sees``: what the agent is given, in words; ``image_size``: ``(width, height)`` [px] the
     env's cameras must draw at, the policy's training images' (``None``: the task's own);
-    ``client``: G's LLM client, whose usage the report sums (``None`` without G).
+    ``client``: G's LLM client, whose usage the report sums (``None`` without G);
+    ``cameras``: the cameras whose images the agent reads.
     """
 
     agent: Agent
@@ -200,6 +201,18 @@ class BuiltAgent:
     sees: str
     image_size: tuple[int, int] | None = None
     client: Any = None
+    cameras: tuple[str, ...] = ("overview",)
+
+    def env_options(self) -> dict[str, Any]:
+        """What the env is built with besides when it renders: image size, cameras.
+
+        Cameras are named only when other than the overview, which every task draws by
+        default (a task without ``cameras`` options has that one alone).
+        """
+        options: dict[str, Any] = {} if self.image_size is None else {"image_size": self.image_size}
+        if self.cameras != ("overview",):
+            options["cameras"] = self.cameras
+        return options
 
 
 PLAN_SEES = "the plan: every object's ground-truth pose in the scene's first observation"
@@ -211,6 +224,7 @@ def build_agent(config: EvaluateConfig) -> BuiltAgent:
     il: Agent | None = None
     images = False
     sees, size = "", None
+    cameras: tuple[str, ...] = ("overview",)
     if config.agent.needs_policy:
         assert config.policy is not None
         require_torch()
@@ -222,9 +236,11 @@ def build_agent(config: EvaluateConfig) -> BuiltAgent:
         il, images = ILAgent(policy, config.temporal), policy.config.use_images
         sees, shape = policy.layout.sees(), policy.layout.image_shape
         size = None if shape is None else (shape[1], shape[0])
+        if images:
+            cameras = (policy.config.camera,)
     if config.agent is AgentKind.IL:
         assert il is not None
-        return BuiltAgent(il, frozenset(used), images, images, sees, size)
+        return BuiltAgent(il, frozenset(used), images, images, sees, size, cameras=cameras)
     assert config.annotations is not None
     folder = RunFolder(config.annotations)
     spec = task_spec(config.task)
@@ -252,7 +268,9 @@ def build_agent(config: EvaluateConfig) -> BuiltAgent:
     assert il is not None
     agent = EnsembleAgent(il, ff, config.ensemble)
     both = f"{plan_sees}; the policy: {sees}"
-    return BuiltAgent(agent, frozenset(used), images, images or looks, both, size, client)
+    if looks and "overview" not in cameras:  # G reads the overview's first image
+        cameras = ("overview", *cameras)
+    return BuiltAgent(agent, frozenset(used), images, images or looks, both, size, client, cameras)
 
 
 def _retargeter(config: EvaluateConfig, best: BestAnnotation) -> tuple[Retargeter | None, Any]:
@@ -334,13 +352,12 @@ def evaluate(config: EvaluateConfig, on_episode: EpisodeHook | None = None) -> E
         import torch
 
         torch.set_num_threads(config.threads)  # an entry point may set process-wide state
-    size = {} if built.image_size is None else {"image_size": built.image_size}
     env = make_env(
         config.task,
         arm=config.robot_arm,
         render_every_step=built.render_every_step,
         render_on_reset=built.render_on_reset,
-        **size,
+        **built.env_options(),
     )
     max_steps = config.max_steps or env.spec.step_budget
     results: list[EpisodeResult] = []

@@ -103,10 +103,19 @@ def config_from_dict(name: str, values: Mapping[str, Any]) -> PolicyConfig:
 
 
 def build_network(
-    config: PolicyConfig, state_dim: int, action_dim: int, generator: torch.Generator
+    config: PolicyConfig,
+    state_dim: int,
+    action_dim: int,
+    generator: torch.Generator,
+    object_dim: int = 0,
 ) -> PolicyNetwork:
-    """A fresh network of ``config``'s family, its initial weights drawn from ``generator``."""
+    """A fresh network of ``config``'s family, its initial weights drawn from ``generator``.
+
+    ``object_dim`` > 0: with the auxiliary position head that training uses
+    (``config.object_position_loss``); a network to run, read from a checkpoint, has none.
+    """
     module_name, class_name = family_of(config).network.split(":")
     network_class = getattr(importlib.import_module(module_name), class_name)
-    network: PolicyNetwork = network_class(config, state_dim, action_dim, generator)
+    extra = {"object_dim": object_dim} if object_dim else {}
+    network: PolicyNetwork = network_class(config, state_dim, action_dim, generator, **extra)
     return network

@@ -3,7 +3,9 @@
 A subclass provides :meth:`PolicyNetwork.loss` (one minibatch's loss terms, in normalised
 units) and :meth:`PolicyNetwork.predict` (the chunk for a batch of states, deterministic).
 Its constructor takes ``(config, state_dim, action_dim, generator)`` and draws every initial
-weight from ``generator``.
+weight from ``generator``; a family with an auxiliary position head
+(``PolicyConfig.object_position_loss``) also takes ``object_dim``, the values of the position
+target, and names that head in :attr:`PolicyNetwork.training_only`.
 """
 
 from __future__ import annotations
@@ -31,6 +33,16 @@ class PolicyNetwork(nn.Module, ABC):
     """States ``(B, D)`` (and images ``(B, 3, S, S)``) -> action chunks ``(B, K, A)``."""
 
     config: PolicyConfig
+    training_only: tuple[str, ...] = ()
+    """Submodules that only training uses: a checkpoint leaves their weights out."""
+
+    def deployed_state_dict(self) -> dict[str, torch.Tensor]:
+        """The weights a checkpoint keeps: all but those of :attr:`training_only`."""
+        return {
+            key: value
+            for key, value in self.state_dict().items()
+            if key.split(".", 1)[0] not in self.training_only
+        }
 
     @abstractmethod
     def loss(self, batch: Batch, generator: torch.Generator) -> LossTerms:

@@ -213,7 +213,8 @@ def train_policy(config: TrainConfig, on_epoch: EpochHook | None = None) -> Trai
     layout = observation_layout(summary.env_name, policy, demos)
     stats = fit_statistics(demos, layout, policy)
     data = build_chunk_data(demos, stats, policy)
-    model = build_network(policy, layout.state_dim, stats.codec.dim, generator)
+    object_dim = data.object_positions.shape[1] if data.object_positions is not None else 0
+    model = build_network(policy, layout.state_dim, stats.codec.dim, generator, object_dim)
     optimizer = torch.optim.AdamW(
         model.parameters(), lr=config.lr, weight_decay=config.weight_decay
     )

@@ -72,6 +72,17 @@ class CameraConfig:
         check_image_size(self.width, self.height)
 
 
+CAMERAS: dict[str, CameraConfig] = {
+    "overview": CameraConfig(),
+    # From the table's side, away from the arm, its view two objects' widths past the square
+    # the blocks and goals are drawn from: a block is 5-6 px of an 84 px image, not 3 as in
+    # the overview's, and the arm comes down from its top edge rather than across the table
+    "workspace": CameraConfig(target=(0.0, 0.0, 0.08), distance=0.85, yaw=0.0, fov=42.0),
+}
+"""The block tasks' named cameras: ``overview`` (what a person, or G, is shown) and
+``workspace`` (what a vision policy reads: benchmarks/results/il-ablation.md)."""
+
+
 # Of every body: its id, base position, orientation (xyzw), linear and angular velocity, and
 # the position and velocity of each joint
 BodyState = tuple[int, tuple[float, ...], tuple[float, ...], tuple[float, ...], tuple[float, ...]]
@@ -130,13 +141,22 @@ class BlockWorld(SceneEpisodes):
         render_every_step: bool = False,
         render_on_reset: bool = True,
         image_size: tuple[int, int] | None = None,
+        cameras: Sequence[str] = ("overview",),
     ) -> None:
         self.gains = gains or PGainConfig()
-        self.camera = camera or CameraConfig()
-        if image_size is not None:  # (width, height) [px] of the named cameras' images
-            self.camera = dataclasses.replace(
-                self.camera, width=image_size[0], height=image_size[1]
+        unknown = [name for name in cameras if name not in CAMERAS]
+        if unknown or not cameras:
+            raise ValueError(
+                f"unknown cameras {unknown or list(cameras)}; the block tasks have "
+                f"{', '.join(CAMERAS)}"
             )
+        self.cameras = {**CAMERAS, "overview": camera or CAMERAS["overview"]}
+        if image_size is not None:  # (width, height) [px] of the named cameras' images
+            self.cameras = {
+                name: dataclasses.replace(c, width=image_size[0], height=image_size[1])
+                for name, c in self.cameras.items()
+            }
+        self.observed_cameras = tuple(cameras)
         self.render_every_step = render_every_step
         self.render_on_reset = render_on_reset
         self._solids: list[str] = []
@@ -235,11 +255,18 @@ class BlockWorld(SceneEpisodes):
         """All success criteria hold."""
         return all(self.success_report().values())
 
+    @property
+    def camera(self) -> CameraConfig:
+        """The overview camera's settings."""
+        return self.cameras["overview"]
+
     def render(self, camera: str = "overview") -> NDArray[np.uint8]:
-        """RGB image ``(H, W, 3)`` from the overview camera, Tiny renderer."""
-        if camera != "overview":
-            raise ValueError(f"unknown camera {camera!r}; block tasks have 'overview'")
-        c = self.camera
+        """RGB image ``(H, W, 3)`` from the named camera (:data:`CAMERAS`), Tiny renderer."""
+        if camera not in self.cameras:
+            raise ValueError(
+                f"unknown camera {camera!r}; block tasks have {', '.join(self.cameras)}"
+            )
+        c = self.cameras[camera]
         client = self.sim.physics_client
         view = client.computeViewMatrixFromYawPitchRoll(
             c.target, c.distance, c.yaw, c.pitch, 0.0, 2
@@ -349,8 +376,8 @@ class BlockWorld(SceneEpisodes):
 
     # -- helpers -------------------------------------------------------------------------------
     def observe(self, *, render: bool) -> Observation:
-        """The current observation; images only when ``render``."""
-        images = {"overview": self.render()} if render else {}
+        """The current observation; images (of each observed camera) only when ``render``."""
+        images = {name: self.render(name) for name in self.observed_cameras} if render else {}
         return Observation(
             step=self._step,
             eef_pose=self.eef_pose(),

@@ -52,3 +52,8 @@ class ACTConfig(PolicyConfig):
                 f"ACTConfig.n_heads ({self.n_heads})"
             )
         check_finite_nonnegative(self, "kl_weight")
+        if self.object_position_loss > 0.0:
+            raise ValueError(
+                "ACTConfig.object_position_loss must be 0: ACT has no auxiliary position head "
+                "(the mlp and vision policies do)"
+            )

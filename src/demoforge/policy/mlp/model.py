@@ -5,7 +5,9 @@ motion as well as ACT does at a fraction of the compute (benchmarks/results/il-a
 An image enters as the whole flattened feature map of a small conv stack
 (:class:`~demoforge.policy.image_encoder.ConvImageFeatures`) or as spatial-softmax keypoints
 (:class:`~demoforge.policy.image_encoder.KeypointImageFeatures`): both keep where in the image
-each thing is, what a policy that sees objects only in images must read.
+each thing is, what a policy that sees objects only in images must read. With an auxiliary
+position loss, a linear head regresses every object's position from those features during
+training (``PolicyConfig.object_position_loss``); it is not part of the policy that runs.
 """
 
 from __future__ import annotations
@@ -40,9 +42,15 @@ class ChunkMLP(PolicyNetwork):
     """A residual MLP for states ``(B, D)``, optional images ``(B, 3, S, S)``."""
 
     config: MLPConfig
+    training_only = ("position_head",)
 
     def __init__(
-        self, config: MLPConfig, state_dim: int, action_dim: int, generator: torch.Generator
+        self,
+        config: MLPConfig,
+        state_dim: int,
+        action_dim: int,
+        generator: torch.Generator,
+        object_dim: int = 0,
     ) -> None:
         super().__init__()
         self.config, self.state_dim, self.action_dim = config, state_dim, action_dim
@@ -61,22 +69,46 @@ class ChunkMLP(PolicyNetwork):
         self.head = nn.Sequential(
             nn.LayerNorm(width), nn.Linear(width, config.chunk_size * action_dim)
         )
+        self.position_head: nn.Module | None = None
+        if object_dim:
+            if self.image_encoder is None:
+                raise ValueError("an auxiliary position head reads image features: use_images")
+            self.position_head = nn.Sequential(nn.LayerNorm(width), nn.Linear(width, object_dim))
         reset_common_(self, generator)
 
-    def forward(self, states: torch.Tensor, images: torch.Tensor | None = None) -> torch.Tensor:
-        """The chunks ``(B, K, A)``; the image's features are added to the state's."""
-        x = self.state_in(states)
+    def _chunks_and_features(
+        self, states: torch.Tensor, images: torch.Tensor | None
+    ) -> tuple[torch.Tensor, torch.Tensor | None]:
+        """The chunks ``(B, K, A)`` and the image's features ``(B, width)`` (None without)."""
+        x, features = self.state_in(states), None
         if self.image_encoder is not None:
             if images is None:
                 raise ValueError("this policy reads images; pass images (B, 3, S, S)")
-            x = x + self.image_encoder(images)
+            features = self.image_encoder(images)
+            x = x + features
         out = self.head(self.blocks(x))
-        return out.view(states.shape[0], self.config.chunk_size, self.action_dim)
+        return out.view(states.shape[0], self.config.chunk_size, self.action_dim), features
+
+    def forward(self, states: torch.Tensor, images: torch.Tensor | None = None) -> torch.Tensor:
+        """The chunks ``(B, K, A)``; the image's features are added to the state's."""
+        return self._chunks_and_features(states, images)[0]
 
     def loss(self, batch: Batch, generator: torch.Generator) -> LossTerms:
-        """Masked L1 between the predicted and the demonstrated chunk."""
-        l1 = masked_l1(self(batch.states, batch.images), batch.chunks, batch.pad)
-        return LossTerms(l1, l1, torch.zeros(()))
+        """Masked L1 between the predicted and the demonstrated chunk.
+
+        With a position head, plus ``object_position_loss`` times the L1 of the objects'
+        positions it reads from the image features.
+        """
+        chunks, features = self._chunks_and_features(batch.states, batch.images)
+        l1 = masked_l1(chunks, batch.chunks, batch.pad)
+        total = l1
+        if self.position_head is not None and features is not None:
+            if batch.object_positions is None:
+                raise ValueError("a policy with a position head trains on object positions")
+            positions = self.position_head(features)
+            aux = (positions - batch.object_positions).abs().mean()
+            total = l1 + self.config.object_position_loss * aux
+        return LossTerms(total, l1, torch.zeros(()))
 
     def predict(self, states: torch.Tensor, images: torch.Tensor | None = None) -> torch.Tensor:
         """The chunks for ``states``."""
