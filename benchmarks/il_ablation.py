@@ -233,6 +233,15 @@ VARIANTS: dict[str, Variant] = {
         "framed on the blocks' square: a block 5-6 px wide, not 3) instead of the overview",
         "vision", {"camera": "workspace"},
     ),
+    "vision-no-eef-shift": Variant(
+        "corrective augmentation", "vision-default without the EE shift: the shift moves the "
+        "state's end effector, and the image's stays where it is", "vision",
+        train=SHIFT_OFF,
+    ),
+    "vision-keypoints": Variant(
+        "image features", "vision-default with 32 spatial-softmax keypoints of a 21 x 21 map",
+        "vision", KEYPOINTS,
+    ),
 }  # fmt: skip
 
 

@@ -86,8 +86,10 @@ def cached_record(path: Path) -> dict[str, Any] | None:
 
 
 def save_record(path: Path, value: dict[str, Any]) -> dict[str, Any]:
+    """Write ``value`` to ``path`` atomically; each writer has its own temporary file, so
+    processes that start together and record the same run do not take each other's."""
     path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_suffix(".tmp")
+    tmp = path.with_suffix(f".{os.getpid()}.tmp")
     tmp.write_text(json.dumps(value, indent=2))
     os.replace(tmp, path)
     return value
