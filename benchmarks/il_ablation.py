@@ -238,6 +238,11 @@ VARIANTS: dict[str, Variant] = {
         "state's end effector, and the image's stays where it is", "vision",
         train=SHIFT_OFF,
     ),
+    "vision-pretrained": Variant(
+        "pretraining", "vision-positions, its encoder first taught where every object is in "
+        "10,000 scenes the simulator samples and draws (2000 steps; no demos)", "vision",
+        {"object_position_loss": 1.0}, {"pretrain_scenes": 10_000},
+    ),
     "vision-keypoints": Variant(
         "image features", "vision-default with 32 spatial-softmax keypoints of a 21 x 21 map",
         "vision", KEYPOINTS,

@@ -1139,6 +1139,15 @@ def train(
             "object's position (images only; the policy never reads the poses; 0 turns it off).",
         ),
     ] = None,
+    pretrain_scenes: Annotated[
+        int,
+        typer.Option(
+            "--pretrain-scenes",
+            min=0,
+            help="Images only: first teach the image encoder where every object is in this "
+            "many scenes the task's simulator samples and draws (no demos; 0: none).",
+        ),
+    ] = 0,
     threads: Annotated[
         int, typer.Option("--threads", min=1, help="torch CPU threads (1 is best on a busy CPU).")
     ] = 1,
@@ -1177,6 +1186,7 @@ def train(
         lr=lr,
         obs_noise=obs_noise,
         keep_idle=keep_idle,
+        pretrain_scenes=pretrain_scenes,
         threads=threads,
         policy=policy,
         force=force,

@@ -25,11 +25,13 @@ from demoforge.policy.evaluate import AgentKind, EvaluateConfig, evaluate  # noq
 from demoforge.policy.features import ObsLayout  # noqa: E402
 from demoforge.policy.image_encoder import (  # noqa: E402
     KeypointImageFeatures,
+    prepare_images,
     random_shift,
     spatial_soft_argmax,
 )
 from demoforge.policy.mlp.config import MLPConfig  # noqa: E402
 from demoforge.policy.mlp.model import ChunkMLP  # noqa: E402
+from demoforge.policy.pretrain import draw_scenes, scene_seeds  # noqa: E402
 from demoforge.policy.trained import TrainedPolicy  # noqa: E402
 from demoforge.policy.training import TrainConfig, train_policy  # noqa: E402
 from demoforge.policy.vision.config import VisionConfig  # noqa: E402
@@ -248,15 +250,19 @@ def test_the_position_loss_trains_a_head_no_checkpoint_keeps(
     assert policy.config.object_position_loss == 1.0
 
 
-def test_position_targets_are_every_objects_centred_position(stack_images: Path) -> None:
+def test_position_targets_are_every_objects_position_from_the_workspace_centre(
+    stack_images: Path,
+) -> None:
     demos = list(iter_demos(stack_images))[:2]
     targets = position_targets(demos, "stack")
-    names = task_spec("stack").object_names
+    spec = task_spec("stack")
     raw = np.concatenate(
-        [np.concatenate([d.object_poses[n][:, :3] for n in names], axis=1) for d in demos]
-    )
-    assert targets.shape == (sum(len(d) for d in demos), 3 * len(names))
-    np.testing.assert_allclose(targets * POSITION_TARGET_SCALE + raw.mean(axis=0), raw)
+        [np.concatenate([d.object_poses[n][:, :3] for n in spec.object_names], axis=1)
+         for d in demos]
+    )  # fmt: skip
+    assert targets.shape == (sum(len(d) for d in demos), 3 * len(spec.object_names))
+    centre = (np.asarray(spec.workspace.low) + np.asarray(spec.workspace.high)) / 2
+    np.testing.assert_allclose(targets * POSITION_TARGET_SCALE + np.tile(centre, 3), raw)
 
 
 def test_the_position_head_learns_where_a_spot_is() -> None:
@@ -308,3 +314,28 @@ def test_a_policy_of_the_workspace_camera_is_evaluated_with_it(
         EvaluateConfig(task="stack", agent=AgentKind.IL, episodes=1, policy=out, max_steps=3)
     )
     assert len(report.episodes) == 1 and report.episodes[0].steps == 3
+
+
+def test_pretraining_teaches_the_encoder_from_drawn_scenes(
+    stack_images: Path, tmp_path: Path
+) -> None:
+    """Scenes the env samples, not demos; their images are the policy camera's."""
+    scenes = draw_scenes("stack", "overview", (IMAGE_SIZE, IMAGE_SIZE), IMAGE_SIZE, 3, seed=0)
+    assert scenes.images.shape == (3, 3, IMAGE_SIZE, IMAGE_SIZE)
+    assert scenes.positions.shape == (3, 9) and len(set(scene_seeds(0, 50))) == 50
+    env = make_env("stack", image_size=(IMAGE_SIZE, IMAGE_SIZE))
+    try:
+        first = env.reset(scene_seeds(0, 1)[0])
+    finally:
+        env.close()
+    np.testing.assert_array_equal(
+        scenes.images[0].numpy(), prepare_images(first.images["overview"][None], IMAGE_SIZE)[0]
+    )
+    config = TrainConfig(data=stack_images, out=tmp_path, epochs=1, policy=TINY,
+                         pretrain_scenes=4, pretrain_steps=2)  # fmt: skip
+    result = train_policy(config)
+    training = load_checkpoint(tmp_path).training
+    assert training["pretrain_scenes"] == 4 and training["pretrain_final_loss"] > 0
+    assert result.curve[-1].loss == result.curve[-1].l1  # no position loss on the demos
+    with pytest.raises(ValueError, match="the policy reads none"):
+        TrainConfig(data=stack_images, out=tmp_path, pretrain_scenes=4)

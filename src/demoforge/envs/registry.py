@@ -203,6 +203,15 @@ def simulator_installed(spec: TaskSpec) -> bool:
     return importlib.util.find_spec(spec.simulator) is not None
 
 
+def camera_options(cameras: tuple[str, ...]) -> dict[str, Any]:
+    """The :func:`make_env` options that draw ``cameras`` in every observation.
+
+    None for the overview alone, which every task draws by default: a task whose env takes
+    no ``cameras`` (it has that one camera alone) is built as always.
+    """
+    return {} if cameras == ("overview",) else {"cameras": cameras}
+
+
 def make_env(task: str | TaskSpec, *, arm: str | None = None, **kwargs: Any) -> TaskEnv:
     """Build the env of ``task`` (a name or a spec; imports its simulator now).
 

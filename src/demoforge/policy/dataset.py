@@ -18,7 +18,7 @@ from typing import NamedTuple
 
 import numpy as np
 import torch
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from demoforge.core import Demo
 from demoforge.data.hdf5_layout import dataset_summary, iter_demos
@@ -237,18 +237,28 @@ data's spread: a block resting on the table barely moves in z, and its spread wo
 the physics' sub-millimetre jitter into the loss."""
 
 
-def position_targets(demos: Sequence[Demo], task: str) -> NDArray[np.float64]:
-    """``(N, 3 n)``: every step's object world positions (the task's order), centred and scaled.
+def scaled_positions(positions: ArrayLike, task: str) -> NDArray[np.float64]:
+    """Object positions ``(..., 3 n)`` [m] as position targets.
 
-    The targets of the auxiliary loss; centred on their mean over ``demos``, in units of
-    :data:`POSITION_TARGET_SCALE`.
+    From the centre of ``task``'s workspace, in units of :data:`POSITION_TARGET_SCALE`.
+    """
+    workspace = task_spec(task).workspace
+    middle = (np.asarray(workspace.low) + np.asarray(workspace.high)) / 2.0
+    centre = np.tile(middle, np.shape(positions)[-1] // 3)
+    return (np.asarray(positions, dtype=np.float64) - centre) / POSITION_TARGET_SCALE
+
+
+def position_targets(demos: Sequence[Demo], task: str) -> NDArray[np.float64]:
+    """``(N, 3 n)``: every step's object world positions (the task's order), scaled.
+
+    The targets of the auxiliary loss (:func:`scaled_positions`).
     """
     names = task_spec(task).object_names
     positions = np.concatenate(
         [np.concatenate([np.asarray(d.object_poses[n])[:, :3] for n in names], axis=1)
          for d in demos]
     )  # fmt: skip
-    return (positions - positions.mean(axis=0)) / POSITION_TARGET_SCALE
+    return scaled_positions(positions, task)
 
 
 def build_chunk_data(demos: Sequence[Demo], stats: DatasetStats, config: PolicyConfig) -> ChunkData:

@@ -28,7 +28,7 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from demoforge.envs import TaskEnv, make_env
-from demoforge.envs.registry import task_spec
+from demoforge.envs.registry import camera_options, task_spec
 from demoforge.generate.store import BestAnnotation, RunFolder
 from demoforge.llm.config import LLMConfig
 from demoforge.policy.agent import Agent
@@ -204,15 +204,9 @@ class BuiltAgent:
     cameras: tuple[str, ...] = ("overview",)
 
     def env_options(self) -> dict[str, Any]:
-        """What the env is built with besides when it renders: image size, cameras.
-
-        Cameras are named only when other than the overview, which every task draws by
-        default (a task without ``cameras`` options has that one alone).
-        """
-        options: dict[str, Any] = {} if self.image_size is None else {"image_size": self.image_size}
-        if self.cameras != ("overview",):
-            options["cameras"] = self.cameras
-        return options
+        """What the env is built with besides when it renders: image size, cameras."""
+        size = {} if self.image_size is None else {"image_size": self.image_size}
+        return size | camera_options(self.cameras)
 
 
 PLAN_SEES = "the plan: every object's ground-truth pose in the scene's first observation"

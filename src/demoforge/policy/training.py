@@ -23,6 +23,7 @@ import torch
 from pydantic import BaseModel, ConfigDict, Field, InstanceOf, model_validator
 
 from demoforge.data.hdf5_layout import dataset_summary
+from demoforge.envs.registry import task_spec
 from demoforge.policy.checkpoint import CHECKPOINT_NAME, save_checkpoint
 from demoforge.policy.config import PolicyConfig
 from demoforge.policy.curves import EpochStats, write_curve
@@ -40,6 +41,7 @@ from demoforge.policy.deps import require_pyplot
 from demoforge.policy.errors import PolicyError
 from demoforge.policy.families import DEFAULT_FAMILY, build_network, policy_family
 from demoforge.policy.image_encoder import random_shift
+from demoforge.policy.mlp.model import ChunkMLP
 from demoforge.policy.network import PolicyNetwork
 from demoforge.policy.trained import TrainedPolicy
 
@@ -49,6 +51,8 @@ at 100 demos it lifted IL alone from 44 to 80 % (benchmarks/results/il-ablation.
 DEFAULT_IMAGE_SHIFT = 4
 """[px] A policy that reads images sees each training image moved by up to this many pixels
 each way (:func:`~demoforge.policy.image_encoder.random_shift`; DrQ's 4 at 84 px)."""
+PRETRAIN_STEPS = 2000
+"""Steps of the image encoder's pretraining on drawn scenes (``pretrain_scenes``)."""
 WARMUP_FRACTION = 0.02  # of all optimiser steps: linear warm-up, then cosine decay
 FINAL_LR_FRACTION = 0.1
 
@@ -73,7 +77,10 @@ class TrainConfig(BaseModel):
     added to the normalised training states; ``lr_schedule``: ``cosine`` (linear warm-up,
     then cosine decay to a tenth) or ``constant``; ``threads``: torch's CPU threads
     (``None``: torch's default). One by default: on a shared CPU a second thread makes every
-    step wait for a core (measured 13x slower on a busy 2-core machine).
+    step wait for a core (measured 13x slower on a busy 2-core machine). ``pretrain_scenes``:
+    before it sees a demo, a vision policy's image encoder learns where every object is in
+    that many scenes the task's env samples and draws, for ``pretrain_steps`` steps
+    (:mod:`~demoforge.policy.pretrain`; 0: none).
     """
 
     model_config = ConfigDict(frozen=True, extra="forbid", arbitrary_types_allowed=True)
@@ -93,6 +100,8 @@ class TrainConfig(BaseModel):
     eef_shift: float = Field(default=DEFAULT_EEF_SHIFT, ge=0.0, allow_inf_nan=False)
     image_shift: int = Field(default=DEFAULT_IMAGE_SHIFT, ge=0)
     keep_idle: bool = False
+    pretrain_scenes: int = Field(default=0, ge=0)
+    pretrain_steps: int = Field(default=PRETRAIN_STEPS, ge=1)
     threads: int | None = Field(default=1, ge=1)
     policy: InstanceOf[PolicyConfig] = Field(default_factory=_default_policy)
     force: bool = False
@@ -101,6 +110,8 @@ class TrainConfig(BaseModel):
     def _one_length(self) -> TrainConfig:
         if self.epochs is not None and self.steps is not None:
             raise ValueError("give epochs or steps, not both")
+        if self.pretrain_scenes and not self.policy.use_images:
+            raise ValueError("pretrain_scenes pretrains an image encoder: the policy reads none")
         return self
 
     def epochs_for(self, steps_per_epoch: int) -> int:
@@ -213,8 +224,18 @@ def train_policy(config: TrainConfig, on_epoch: EpochHook | None = None) -> Trai
     layout = observation_layout(summary.env_name, policy, demos)
     stats = fit_statistics(demos, layout, policy)
     data = build_chunk_data(demos, stats, policy)
-    object_dim = data.object_positions.shape[1] if data.object_positions is not None else 0
+    learns_positions = policy.object_position_loss > 0.0 or config.pretrain_scenes > 0
+    object_dim = 3 * len(task_spec(summary.env_name).object_names) if learns_positions else 0
     model = build_network(policy, layout.state_dim, stats.codec.dim, generator, object_dim)
+    pretrained: list[float] = []
+    if config.pretrain_scenes:
+        from demoforge.policy.pretrain import draw_scenes, pretrain_encoder
+
+        assert isinstance(model, ChunkMLP) and layout.image_shape is not None
+        scenes = draw_scenes(summary.env_name, policy.camera, layout.image_shape,
+                             policy.image_size, config.pretrain_scenes, config.seed)  # fmt: skip
+        pretrained = pretrain_encoder(model, scenes, config.pretrain_steps, config.batch_size,
+                                      config.lr, config.image_shift, generator)  # fmt: skip
     optimizer = torch.optim.AdamW(
         model.parameters(), lr=config.lr, weight_decay=config.weight_decay
     )
@@ -247,6 +268,9 @@ def train_policy(config: TrainConfig, on_epoch: EpochHook | None = None) -> Trai
         "image_shift": config.image_shift,
         "obs_noise": config.obs_noise,
         "keep_idle": config.keep_idle,
+        "pretrain_scenes": config.pretrain_scenes,
+        "pretrain_steps": config.pretrain_steps if config.pretrain_scenes else 0,
+        "pretrain_final_loss": pretrained[-1] if pretrained else None,
         "num_demos": stats.n_demos,
         "final_loss": curve[-1].loss,
         "seconds": seconds,

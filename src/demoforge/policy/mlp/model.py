@@ -102,13 +102,23 @@ class ChunkMLP(PolicyNetwork):
         chunks, features = self._chunks_and_features(batch.states, batch.images)
         l1 = masked_l1(chunks, batch.chunks, batch.pad)
         total = l1
-        if self.position_head is not None and features is not None:
+        weight = self.config.object_position_loss
+        if weight > 0.0 and self.position_head is not None and features is not None:
             if batch.object_positions is None:
-                raise ValueError("a policy with a position head trains on object positions")
-            positions = self.position_head(features)
-            aux = (positions - batch.object_positions).abs().mean()
-            total = l1 + self.config.object_position_loss * aux
+                raise ValueError("a policy with a position loss trains on object positions")
+            aux = self._position_l1(features, batch.object_positions)
+            total = l1 + weight * aux
         return LossTerms(total, l1, torch.zeros(()))
+
+    def position_loss(self, images: torch.Tensor, positions: torch.Tensor) -> torch.Tensor:
+        """The L1 of the objects' positions the position head reads from ``images`` alone."""
+        if self.image_encoder is None or self.position_head is None:
+            raise ValueError("this network has no image encoder with a position head")
+        return self._position_l1(self.image_encoder(images), positions)
+
+    def _position_l1(self, features: torch.Tensor, positions: torch.Tensor) -> torch.Tensor:
+        assert self.position_head is not None
+        return (self.position_head(features) - positions).abs().mean()
 
     def predict(self, states: torch.Tensor, images: torch.Tensor | None = None) -> torch.Tensor:
         """The chunks for ``states``."""
