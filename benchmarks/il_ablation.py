@@ -247,6 +247,10 @@ VARIANTS: dict[str, Variant] = {
         "image features", "vision-default with 32 spatial-softmax keypoints of a 21 x 21 map",
         "vision", KEYPOINTS,
     ),
+    "vision-keypoints-pretrained": Variant(
+        "image features", "vision-pretrained with vision-keypoints' features", "vision",
+        {**KEYPOINTS, "object_position_loss": 1.0}, {"pretrain_scenes": 10_000},
+    ),
 }  # fmt: skip
 
 
@@ -279,6 +283,7 @@ def ensure_cell(name: str, seed: int, run: Path, results: Path, work: Path) -> d
         result = train_policy(_train_config(VARIANTS[trained_as], run, out, seed))
         train_record = {
             "seconds": result.seconds,
+            "pretrain_seconds": result.pretrain_seconds,
             "samples_per_s": result.samples_per_s,
             "epochs": result.epochs,
             "frames": result.n_frames,
@@ -321,7 +326,8 @@ def markdown(results: Path, command: str) -> str:
         "robot's own state, no object poses; the others see every object's ground-truth "
         "pose), from `vision-default`. Success [%]: the trials' mean ± std, and each trial's in "
         "brackets. Training time as measured, one CPU thread, beside another job on the "
-        "second core; a variant of evaluation only has none of its own.",
+        "second core, an encoder's pretraining included where it was recorded; a variant of "
+        "evaluation only has none of its own.",
         "",
         "| variant | factor | what changes | trials | IL success | train min | samples/s |",
         "|---|---|---|---:|---:|---:|---:|",
@@ -333,7 +339,8 @@ def markdown(results: Path, command: str) -> str:
         rates = [100 * r["success_rate"] for r in records]
         trials = ", ".join(f"{x:.0f}" for x in rates)
         trained = [r["train"] for r in records if r["train"] and variant.evaluates is None]
-        minutes = f"{np.mean([t['seconds'] for t in trained]) / 60:.1f}" if trained else "-"
+        seconds = [t["seconds"] + t.get("pretrain_seconds", 0.0) for t in trained]
+        minutes = f"{np.mean(seconds) / 60:.1f}" if trained else "-"
         speed = f"{np.mean([t['samples_per_s'] for t in trained]):.0f}" if trained else "-"
         lines.append(
             f"| {name} | {variant.factor} | {variant.what} | {len(records)} | "

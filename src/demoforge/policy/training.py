@@ -128,7 +128,8 @@ class TrainConfig(BaseModel):
 class TrainResult:
     """Where the outputs are and how training went (``samples_per_s``: training throughput).
 
-    ``sees``: what the policy is given at every step, in words.
+    ``sees``: what the policy is given at every step, in words; ``pretrain_seconds``: the
+    image encoder's pretraining, drawing its scenes included (``seconds`` is after it).
     """
 
     out: Path
@@ -140,6 +141,7 @@ class TrainResult:
     seconds: float
     samples_per_s: float
     sees: str
+    pretrain_seconds: float = 0.0
 
 
 EpochHook = Callable[[EpochStats, int], None]
@@ -228,6 +230,7 @@ def train_policy(config: TrainConfig, on_epoch: EpochHook | None = None) -> Trai
     object_dim = 3 * len(task_spec(summary.env_name).object_names) if learns_positions else 0
     model = build_network(policy, layout.state_dim, stats.codec.dim, generator, object_dim)
     pretrained: list[float] = []
+    pretrain_start = time.perf_counter()
     if config.pretrain_scenes:
         from demoforge.policy.pretrain import draw_scenes, pretrain_encoder
 
@@ -271,6 +274,7 @@ def train_policy(config: TrainConfig, on_epoch: EpochHook | None = None) -> Trai
         "pretrain_scenes": config.pretrain_scenes,
         "pretrain_steps": config.pretrain_steps if config.pretrain_scenes else 0,
         "pretrain_final_loss": pretrained[-1] if pretrained else None,
+        "pretrain_seconds": start - pretrain_start,
         "num_demos": stats.n_demos,
         "final_loss": curve[-1].loss,
         "seconds": seconds,
@@ -289,4 +293,5 @@ def train_policy(config: TrainConfig, on_epoch: EpochHook | None = None) -> Trai
         seconds,
         stats.n_frames * epochs / seconds if seconds > 0 else float("inf"),
         layout.sees(),
+        start - pretrain_start,
     )
