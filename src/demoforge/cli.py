@@ -1139,6 +1139,14 @@ def train(
             "object's position (images only; the policy never reads the poses; 0 turns it off).",
         ),
     ] = None,
+    position_inputs: Annotated[
+        bool | None,
+        typer.Option(
+            "--position-inputs/--no-position-inputs",
+            help="Images only: the policy also reads the object positions its position head "
+            "estimates from the image (needs --position-loss or --pretrain-scenes).",
+        ),
+    ] = None,
     pretrain_scenes: Annotated[
         int,
         typer.Option(
@@ -1165,8 +1173,8 @@ def train(
     from demoforge.policy.training import TrainConfig, train_policy
 
     given_settings = (("use_images", images), ("camera", camera), ("image_size", image_size),
-                      ("chunk_size", chunk_size),
-                      ("object_position_loss", position_loss))  # fmt: skip
+                      ("chunk_size", chunk_size), ("object_position_loss", position_loss),
+                      ("position_inputs", position_inputs))  # fmt: skip
     settings: dict[str, Any] = {k: v for k, v in given_settings if v is not None}
     if kl_weight is not None:
         if family.name != "act":

@@ -292,7 +292,7 @@ def test_the_position_head_learns_where_a_spot_is() -> None:
 def test_the_position_loss_needs_images_and_a_head() -> None:
     with pytest.raises(ValueError, match="object_position_loss trains the image features"):
         MLPConfig(object_position_loss=1.0)
-    with pytest.raises(ValueError, match="ACT has no auxiliary position head"):
+    with pytest.raises(ValueError, match="ACT has no position head"):
         ACTConfig(use_images=True, object_position_loss=1.0)
     with pytest.raises(ValueError, match="finite and >= 0"):
         VisionConfig(object_position_loss=-1.0)
@@ -339,3 +339,25 @@ def test_pretraining_teaches_the_encoder_from_drawn_scenes(
     assert result.curve[-1].loss == result.curve[-1].l1  # no position loss on the demos
     with pytest.raises(ValueError, match="the policy reads none"):
         TrainConfig(data=stack_images, out=tmp_path, pretrain_scenes=4)
+
+
+def test_a_policy_reading_its_position_estimate_keeps_the_head(
+    stack_images: Path, tmp_path: Path
+) -> None:
+    config = dataclasses.replace(TINY, object_position_loss=1.0, position_inputs=True)
+    result = train_policy(TrainConfig(data=stack_images, out=tmp_path, epochs=1, policy=config))
+    state = torch.load(result.checkpoint, weights_only=True)["state_dict"]
+    assert any(k.startswith("position_head") for k in state)
+    policy = load_checkpoint(tmp_path, "stack")
+    assert policy.model.position_in is not None and policy.layout.object_names == ()
+    env = make_env("stack", render_every_step=True, image_size=(IMAGE_SIZE, IMAGE_SIZE))
+    try:
+        obs = env.reset(7)
+    finally:
+        env.close()
+    moved = dataclasses.replace(obs, object_poses=_moved(obs.object_poses, 0.05))
+    assert np.array_equal(policy.predict(moved), policy.predict(obs))  # pixels, not poses
+    with pytest.raises(ValueError, match="a position head nothing trains"):
+        TrainConfig(
+            data=stack_images, out=tmp_path, policy=dataclasses.replace(TINY, position_inputs=True)
+        )

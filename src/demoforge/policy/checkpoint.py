@@ -18,7 +18,7 @@ from typing import Any
 import torch
 
 from demoforge.data.atomic import write_file_atomic
-from demoforge.policy.dataset import DatasetStats
+from demoforge.policy.dataset import DatasetStats, position_dim
 from demoforge.policy.errors import CheckpointError, PolicyError
 from demoforge.policy.families import build_network, config_from_dict, family_of
 from demoforge.policy.features import ActionCodec, ObsLayout
@@ -115,7 +115,10 @@ def load_checkpoint(path: str | os.PathLike[str], task: str | None = None) -> Tr
     try:
         config = config_from_dict(str(payload["family"]), payload["config"])
         stats = _stats_from(payload["stats"])
-        model = build_network(config, stats.layout.state_dim, stats.codec.dim, torch.Generator())
+        object_dim = position_dim(stats.layout.task) if config.position_inputs else 0
+        model = build_network(
+            config, stats.layout.state_dim, stats.codec.dim, torch.Generator(), object_dim
+        )
         model.load_state_dict(payload["state_dict"])
     except (KeyError, TypeError, ValueError, RuntimeError, PolicyError) as exc:
         reason = str(exc).strip().splitlines()[0]

@@ -93,6 +93,7 @@ class PolicyConfig:
     image_size: int = 64
     image_channels: int = 32
     object_position_loss: float = 0.0
+    position_inputs: bool = False
 
     def __post_init__(self) -> None:
         name = type(self).__name__
@@ -120,6 +121,8 @@ class PolicyConfig:
             raise ValueError(
                 f"{name}.object_position_loss trains the image features: it needs use_images"
             )
+        if self.position_inputs and not self.use_images:
+            raise ValueError(f"{name}.position_inputs are read from images: it needs use_images")
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready form (stored in checkpoints)."""

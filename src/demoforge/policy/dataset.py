@@ -237,6 +237,11 @@ data's spread: a block resting on the table barely moves in z, and its spread wo
 the physics' sub-millimetre jitter into the loss."""
 
 
+def position_dim(task: str) -> int:
+    """Values of ``task``'s position targets: every object's position (3 each)."""
+    return 3 * len(task_spec(task).object_names)
+
+
 def scaled_positions(positions: ArrayLike, task: str) -> NDArray[np.float64]:
     """Object positions ``(..., 3 n)`` [m] as position targets.
 

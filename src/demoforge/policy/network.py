@@ -34,7 +34,8 @@ class PolicyNetwork(nn.Module, ABC):
 
     config: PolicyConfig
     training_only: tuple[str, ...] = ()
-    """Submodules that only training uses: a checkpoint leaves their weights out."""
+    """Submodules that only training uses: a checkpoint leaves their weights out (a network
+    whose checkpoint keeps its position head is built with ``object_dim`` when read)."""
 
     def deployed_state_dict(self) -> dict[str, torch.Tensor]:
         """The weights a checkpoint keeps: all but those of :attr:`training_only`."""

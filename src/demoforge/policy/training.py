@@ -23,7 +23,6 @@ import torch
 from pydantic import BaseModel, ConfigDict, Field, InstanceOf, model_validator
 
 from demoforge.data.hdf5_layout import dataset_summary
-from demoforge.envs.registry import task_spec
 from demoforge.policy.checkpoint import CHECKPOINT_NAME, save_checkpoint
 from demoforge.policy.config import PolicyConfig
 from demoforge.policy.curves import EpochStats, write_curve
@@ -35,6 +34,7 @@ from demoforge.policy.dataset import (
     load_training_demos,
     missing_images,
     observation_layout,
+    position_dim,
     without_idle_steps,
 )
 from demoforge.policy.deps import require_pyplot
@@ -112,6 +112,13 @@ class TrainConfig(BaseModel):
             raise ValueError("give epochs or steps, not both")
         if self.pretrain_scenes and not self.policy.use_images:
             raise ValueError("pretrain_scenes pretrains an image encoder: the policy reads none")
+        if self.policy.position_inputs and not (
+            self.pretrain_scenes or self.policy.object_position_loss > 0.0
+        ):
+            raise ValueError(
+                "position_inputs read a position head nothing trains: give pretrain_scenes or "
+                "an object_position_loss"
+            )
         return self
 
     def epochs_for(self, steps_per_epoch: int) -> int:
@@ -227,7 +234,8 @@ def train_policy(config: TrainConfig, on_epoch: EpochHook | None = None) -> Trai
     stats = fit_statistics(demos, layout, policy)
     data = build_chunk_data(demos, stats, policy)
     learns_positions = policy.object_position_loss > 0.0 or config.pretrain_scenes > 0
-    object_dim = 3 * len(task_spec(summary.env_name).object_names) if learns_positions else 0
+    learns_positions |= policy.position_inputs
+    object_dim = position_dim(summary.env_name) if learns_positions else 0
     model = build_network(policy, layout.state_dim, stats.codec.dim, generator, object_dim)
     pretrained: list[float] = []
     pretrain_start = time.perf_counter()

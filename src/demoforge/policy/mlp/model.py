@@ -42,7 +42,6 @@ class ChunkMLP(PolicyNetwork):
     """A residual MLP for states ``(B, D)``, optional images ``(B, 3, S, S)``."""
 
     config: MLPConfig
-    training_only = ("position_head",)
 
     def __init__(
         self,
@@ -70,10 +69,17 @@ class ChunkMLP(PolicyNetwork):
             nn.LayerNorm(width), nn.Linear(width, config.chunk_size * action_dim)
         )
         self.position_head: nn.Module | None = None
+        self.position_in: nn.Module | None = None
         if object_dim:
             if self.image_encoder is None:
                 raise ValueError("an auxiliary position head reads image features: use_images")
             self.position_head = nn.Sequential(nn.LayerNorm(width), nn.Linear(width, object_dim))
+            if config.position_inputs:
+                self.position_in = nn.Linear(object_dim, width)
+        elif config.position_inputs:
+            raise ValueError("position_inputs need a position head: pass object_dim")
+        # the head is part of the policy that runs only when the policy reads its estimate
+        self.training_only = () if config.position_inputs else ("position_head",)
         reset_common_(self, generator)
 
     def _chunks_and_features(
@@ -86,6 +92,8 @@ class ChunkMLP(PolicyNetwork):
                 raise ValueError("this policy reads images; pass images (B, 3, S, S)")
             features = self.image_encoder(images)
             x = x + features
+            if self.position_in is not None and self.position_head is not None:
+                x = x + self.position_in(self.position_head(features).detach())
         out = self.head(self.blocks(x))
         return out.view(states.shape[0], self.config.chunk_size, self.action_dim), features
 
