@@ -17,7 +17,11 @@ which found chunks of 20 better; the third from the default, first with 300 epoc
 (``vision-...``) screens the vision policy's recipe, which sees the overview camera's images
 (drawn once into ``WORK/stack/run-overview-SIZE/`` by ``demoforge render``) and the robot's
 own state, no object poses: its training length, image features, resolution, shift and
-chunks. A vision policy trains at 0.6-2k samples/s against the state policy's 19k: a 100-demo
+chunks. The fifth (``vision-...`` too, on round 4's base, ``ROUND_4_VISION``) screens what
+it learns from besides the actions: an auxiliary loss on the objects' positions, an encoder
+pretrained on 10,000 scenes the simulator draws, keypoints at full length, another camera,
+and the EE shift. ``vision-keypoints-pretrained`` became the default. A vision policy trains
+at 0.6-2k samples/s against the state policy's 19k: a 100-demo
 screen at 6000 steps is 13 to 15 minutes of training and one of evaluation, 30 epochs 3 to
 12 minutes (keypoints the slowest); six variants about 1.5 hours of one core.
 
@@ -85,6 +89,10 @@ ACT_STEPS = {"steps": 8000, "batch_size": 64}
 E30 = {"epochs": 30}
 """Round 4 (vision) screens at 30 epochs: a vision policy trains 8 to 15x slower."""
 KEYPOINTS = {"image_features": "keypoints"}
+ROUND_4_VISION = ({"image_features": "flat", "object_position_loss": 0.0}, {"pretrain_scenes": 0})
+"""The vision policy's recipe through round 4 (policy fields, training fields), the base of
+every ``vision-...`` variant: round 5 made keypoints, pretraining and the position loss the
+default (``vision-keypoints-pretrained``)."""
 
 VARIANTS: dict[str, Variant] = {
     "default": Variant(
@@ -198,8 +206,8 @@ VARIANTS: dict[str, Variant] = {
         "4 px shift, 30 epochs", "vision", {"image_features": "flat"}, E30,
     ),
     "vision-default": Variant(
-        "recipe", "`demoforge train --policy vision`'s default: vision-flat-e30 for 6000 "
-        "steps (112 epochs at 100 demos)", "vision",
+        "recipe", "round 4's recipe (`demoforge train --policy vision`'s default until "
+        "round 5): vision-flat-e30 for 6000 steps (112 epochs at 100 demos)", "vision",
     ),
     "vision-keypoints-e30": Variant(
         "image features", "vision-flat-e30 with 32 spatial-softmax keypoints of a 21 x 21 map",
@@ -248,7 +256,8 @@ VARIANTS: dict[str, Variant] = {
         "vision", KEYPOINTS,
     ),
     "vision-keypoints-pretrained": Variant(
-        "image features", "vision-pretrained with vision-keypoints' features", "vision",
+        "image features", "vision-pretrained with vision-keypoints' features: "
+        "`demoforge train --policy vision`'s default since round 5", "vision",
         {**KEYPOINTS, "object_position_loss": 1.0}, {"pretrain_scenes": 10_000},
     ),
 }  # fmt: skip
@@ -256,7 +265,8 @@ VARIANTS: dict[str, Variant] = {
 
 def _train_config(variant: Variant, run: Path, out: Path, seed: int) -> TrainConfig:
     """The variant's training; a policy that reads images trains on the run drawn with them."""
-    policy = policy_family(variant.family).config(**variant.policy)
+    base_policy, base_train = ROUND_4_VISION if variant.family == "vision" else ({}, {})
+    policy = policy_family(variant.family).config(**(base_policy | variant.policy))
     return TrainConfig(
         data=training_data(run, policy),
         out=out,
@@ -264,7 +274,7 @@ def _train_config(variant: Variant, run: Path, out: Path, seed: int) -> TrainCon
         seed=seed,
         policy=policy,
         force=True,
-        **variant.train,
+        **(base_train | variant.train),
     )
 
 
@@ -324,7 +334,9 @@ def markdown(results: Path, command: str) -> str:
         "variants `...-no-shift`), `chunk-10` (round 2, variants `...-k10`) or the default "
         "(round 3); round 4, the vision policy (variants `vision-...`: camera images and the "
         "robot's own state, no object poses; the others see every object's ground-truth "
-        "pose), from `vision-default`. Success [%]: the trials' mean ± std, and each trial's in "
+        "pose), from `vision-default`; round 5, from the same base, what the vision policy "
+        "learns from besides the actions (its default since: `vision-keypoints-pretrained`). "
+        "Success [%]: the trials' mean ± std, and each trial's in "
         "brackets. Training time as measured, one CPU thread, beside another job on the "
         "second core, an encoder's pretraining included where it was recorded; a variant of "
         "evaluation only has none of its own.",

@@ -1139,6 +1139,14 @@ def train(
             "object's position (images only; the policy never reads the poses; 0 turns it off).",
         ),
     ] = None,
+    image_features: Annotated[
+        str | None,
+        typer.Option(
+            "--image-features",
+            help="How an image becomes features: flat (the conv map, flattened) or keypoints "
+            "(spatial-softmax keypoints).",
+        ),
+    ] = None,
     position_inputs: Annotated[
         bool | None,
         typer.Option(
@@ -1148,14 +1156,15 @@ def train(
         ),
     ] = None,
     pretrain_scenes: Annotated[
-        int,
+        int | None,
         typer.Option(
             "--pretrain-scenes",
             min=0,
             help="Images only: first teach the image encoder where every object is in this "
-            "many scenes the task's simulator samples and draws (no demos; 0: none).",
+            "many scenes the task's simulator samples and draws (no demos; default: vision "
+            "10000, 0 for images read by mlp or act; 0: none).",
         ),
-    ] = 0,
+    ] = None,
     threads: Annotated[
         int, typer.Option("--threads", min=1, help="torch CPU threads (1 is best on a busy CPU).")
     ] = 1,
@@ -1174,7 +1183,8 @@ def train(
 
     given_settings = (("use_images", images), ("camera", camera), ("image_size", image_size),
                       ("chunk_size", chunk_size), ("object_position_loss", position_loss),
-                      ("position_inputs", position_inputs))  # fmt: skip
+                      ("position_inputs", position_inputs),
+                      ("image_features", image_features))  # fmt: skip
     settings: dict[str, Any] = {k: v for k, v in given_settings if v is not None}
     if kl_weight is not None:
         if family.name != "act":

@@ -166,5 +166,14 @@ def test_epochs_come_from_the_step_budget(stack_run: Path, tmp_path: Path) -> No
         assert default.epochs_for(1000) == policy.default_epochs  # long data: the epochs
         assert default.epochs_for(1) == policy.min_steps  # short data: the fewest steps
     assert VisionConfig().default_epochs < MLPConfig().default_epochs
+    # the vision policy's encoder is pretrained unless a run says otherwise; the state's has none
+    assert TrainConfig(data=data, out=tmp_path, policy=VisionConfig()).scenes_to_pretrain == 10_000
+    assert TrainConfig(data=data, out=tmp_path).scenes_to_pretrain == 0
+    assert (
+        TrainConfig(
+            data=data, out=tmp_path, policy=VisionConfig(), pretrain_scenes=0
+        ).scenes_to_pretrain
+        == 0
+    )
     with pytest.raises(ValueError, match="give epochs or steps, not both"):
         TrainConfig(data=data, out=tmp_path, epochs=2, steps=3)

@@ -50,7 +50,9 @@ SEES = (
 @pytest.fixture(scope="module")
 def vision_policy(stack_images: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
     out = tmp_path_factory.mktemp("vision") / "policy"
-    result = train_policy(TrainConfig(data=stack_images, out=out, epochs=1, policy=TINY))
+    result = train_policy(
+        TrainConfig(data=stack_images, out=out, epochs=1, policy=TINY, pretrain_scenes=0)
+    )
     assert result.sees == SEES
     return out
 
@@ -239,7 +241,9 @@ def test_the_position_loss_trains_a_head_no_checkpoint_keeps(
     stack_images: Path, tmp_path: Path
 ) -> None:
     config = dataclasses.replace(TINY, object_position_loss=1.0)
-    result = train_policy(TrainConfig(data=stack_images, out=tmp_path, epochs=1, policy=config))
+    result = train_policy(
+        TrainConfig(data=stack_images, out=tmp_path, epochs=1, policy=config, pretrain_scenes=0)
+    )
     assert result.curve[-1].loss > result.curve[-1].l1  # the auxiliary term is in the loss
     payload = torch.load(result.checkpoint, weights_only=True)
     assert payload["state_dict"] and not any(
@@ -308,7 +312,9 @@ def test_a_policy_of_the_workspace_camera_is_evaluated_with_it(
     render_dataset(stack_images, data, "workspace", size=(IMAGE_SIZE, IMAGE_SIZE))
     config = dataclasses.replace(TINY, camera="workspace")
     out = tmp_path / "policy"
-    result = train_policy(TrainConfig(data=data, out=out, epochs=1, policy=config))
+    result = train_policy(
+        TrainConfig(data=data, out=out, epochs=1, policy=config, pretrain_scenes=0)
+    )
     assert result.sees.startswith(f"camera 'workspace' images ({IMAGE_SIZE}x{IMAGE_SIZE} px)")
     report = evaluate(
         EvaluateConfig(task="stack", agent=AgentKind.IL, episodes=1, policy=out, max_steps=3)
@@ -331,7 +337,8 @@ def test_pretraining_teaches_the_encoder_from_drawn_scenes(
     np.testing.assert_array_equal(
         scenes.images[0].numpy(), prepare_images(first.images["overview"][None], IMAGE_SIZE)[0]
     )
-    config = TrainConfig(data=stack_images, out=tmp_path, epochs=1, policy=TINY,
+    no_loss = dataclasses.replace(TINY, object_position_loss=0.0)
+    config = TrainConfig(data=stack_images, out=tmp_path, epochs=1, policy=no_loss,
                          pretrain_scenes=4, pretrain_steps=2)  # fmt: skip
     result = train_policy(config)
     training = load_checkpoint(tmp_path).training
@@ -345,7 +352,9 @@ def test_a_policy_reading_its_position_estimate_keeps_the_head(
     stack_images: Path, tmp_path: Path
 ) -> None:
     config = dataclasses.replace(TINY, object_position_loss=1.0, position_inputs=True)
-    result = train_policy(TrainConfig(data=stack_images, out=tmp_path, epochs=1, policy=config))
+    result = train_policy(
+        TrainConfig(data=stack_images, out=tmp_path, epochs=1, policy=config, pretrain_scenes=0)
+    )
     state = torch.load(result.checkpoint, weights_only=True)["state_dict"]
     assert any(k.startswith("position_head") for k in state)
     policy = load_checkpoint(tmp_path, "stack")
@@ -358,6 +367,5 @@ def test_a_policy_reading_its_position_estimate_keeps_the_head(
     moved = dataclasses.replace(obs, object_poses=_moved(obs.object_poses, 0.05))
     assert np.array_equal(policy.predict(moved), policy.predict(obs))  # pixels, not poses
     with pytest.raises(ValueError, match="a position head nothing trains"):
-        TrainConfig(
-            data=stack_images, out=tmp_path, policy=dataclasses.replace(TINY, position_inputs=True)
-        )
+        untrained = dataclasses.replace(TINY, position_inputs=True, object_position_loss=0.0)
+        TrainConfig(data=stack_images, out=tmp_path, policy=untrained, pretrain_scenes=0)

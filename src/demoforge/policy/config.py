@@ -80,6 +80,9 @@ class PolicyConfig:
     (benchmarks/results/il-ablation.md)."""
     min_steps: ClassVar[int] = 6000
     """The fewest optimiser steps of such a run, so that a small dataset is fitted too."""
+    default_pretrain_scenes: ClassVar[int] = 0
+    """Scenes the image encoder is pretrained on when a run does not say
+    (``TrainConfig.pretrain_scenes``)."""
 
     chunk_size: int = 20
     rotation: RotationRepr = RotationRepr.ROT6D

@@ -80,7 +80,8 @@ class TrainConfig(BaseModel):
     step wait for a core (measured 13x slower on a busy 2-core machine). ``pretrain_scenes``:
     before it sees a demo, a vision policy's image encoder learns where every object is in
     that many scenes the task's env samples and draws, for ``pretrain_steps`` steps
-    (:mod:`~demoforge.policy.pretrain`; 0: none).
+    (:mod:`~demoforge.policy.pretrain`; 0: none; ``None``: the family's
+    ``default_pretrain_scenes``, 10,000 for the vision policy, 0 for the others).
     """
 
     model_config = ConfigDict(frozen=True, extra="forbid", arbitrary_types_allowed=True)
@@ -100,7 +101,7 @@ class TrainConfig(BaseModel):
     eef_shift: float = Field(default=DEFAULT_EEF_SHIFT, ge=0.0, allow_inf_nan=False)
     image_shift: int = Field(default=DEFAULT_IMAGE_SHIFT, ge=0)
     keep_idle: bool = False
-    pretrain_scenes: int = Field(default=0, ge=0)
+    pretrain_scenes: int | None = Field(default=None, ge=0)
     pretrain_steps: int = Field(default=PRETRAIN_STEPS, ge=1)
     threads: int | None = Field(default=1, ge=1)
     policy: InstanceOf[PolicyConfig] = Field(default_factory=_default_policy)
@@ -113,13 +114,20 @@ class TrainConfig(BaseModel):
         if self.pretrain_scenes and not self.policy.use_images:
             raise ValueError("pretrain_scenes pretrains an image encoder: the policy reads none")
         if self.policy.position_inputs and not (
-            self.pretrain_scenes or self.policy.object_position_loss > 0.0
+            self.scenes_to_pretrain or self.policy.object_position_loss > 0.0
         ):
             raise ValueError(
                 "position_inputs read a position head nothing trains: give pretrain_scenes or "
                 "an object_position_loss"
             )
         return self
+
+    @property
+    def scenes_to_pretrain(self) -> int:
+        """``pretrain_scenes``, or the family's default where it is not given."""
+        if self.pretrain_scenes is not None:
+            return self.pretrain_scenes
+        return self.policy.default_pretrain_scenes if self.policy.use_images else 0
 
     def epochs_for(self, steps_per_epoch: int) -> int:
         """Passes over data of ``steps_per_epoch`` minibatches this run takes."""
@@ -233,18 +241,18 @@ def train_policy(config: TrainConfig, on_epoch: EpochHook | None = None) -> Trai
     layout = observation_layout(summary.env_name, policy, demos)
     stats = fit_statistics(demos, layout, policy)
     data = build_chunk_data(demos, stats, policy)
-    learns_positions = policy.object_position_loss > 0.0 or config.pretrain_scenes > 0
+    learns_positions = policy.object_position_loss > 0.0 or config.scenes_to_pretrain > 0
     learns_positions |= policy.position_inputs
     object_dim = position_dim(summary.env_name) if learns_positions else 0
     model = build_network(policy, layout.state_dim, stats.codec.dim, generator, object_dim)
     pretrained: list[float] = []
     pretrain_start = time.perf_counter()
-    if config.pretrain_scenes:
+    if config.scenes_to_pretrain:
         from demoforge.policy.pretrain import draw_scenes, pretrain_encoder
 
         assert isinstance(model, ChunkMLP) and layout.image_shape is not None
         scenes = draw_scenes(summary.env_name, policy.camera, layout.image_shape,
-                             policy.image_size, config.pretrain_scenes, config.seed)  # fmt: skip
+                             policy.image_size, config.scenes_to_pretrain, config.seed)  # fmt: skip
         pretrained = pretrain_encoder(model, scenes, config.pretrain_steps, config.batch_size,
                                       config.lr, config.image_shift, generator)  # fmt: skip
     optimizer = torch.optim.AdamW(
@@ -279,8 +287,8 @@ def train_policy(config: TrainConfig, on_epoch: EpochHook | None = None) -> Trai
         "image_shift": config.image_shift,
         "obs_noise": config.obs_noise,
         "keep_idle": config.keep_idle,
-        "pretrain_scenes": config.pretrain_scenes,
-        "pretrain_steps": config.pretrain_steps if config.pretrain_scenes else 0,
+        "pretrain_scenes": config.scenes_to_pretrain,
+        "pretrain_steps": config.pretrain_steps if config.scenes_to_pretrain else 0,
         "pretrain_final_loss": pretrained[-1] if pretrained else None,
         "pretrain_seconds": start - pretrain_start,
         "num_demos": stats.n_demos,
