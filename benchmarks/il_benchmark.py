@@ -378,8 +378,13 @@ def markdown(
         "(`policy(qpos, curr_image)`); object poses only for a scene's first observation "
         "(§III-A).",
         "",
-        *(["Like for like with the paper: the vision columns. The state policy's columns "
-           "are on easier terms: it sees every object's true pose at every step.", ""]
+        *(["Like for like with the paper: the vision columns, in what the policy sees. Its "
+           "training differs: its image encoder is first taught where every object is in "
+           f"{policy_family('vision').config.default_pretrain_scenes:,} scenes the simulator "
+           "draws, and keeps learning the objects' positions from the demos' frames (targets "
+           "of an auxiliary loss, never inputs); ACT's published code starts its ResNet-18 "
+           "from ImageNet weights, which this machine cannot download. The state policy's "
+           "columns are on easier terms: it sees every object's true pose at every step.", ""]
           if vision else
           ["Not like for like: this policy sees every object's true pose at every step; "
            "the paper's sees a camera and the robot's own state.", ""]
