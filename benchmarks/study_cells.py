@@ -285,6 +285,8 @@ def _policy_record(out: Path, study: Study) -> dict[str, Any]:
         "frames": frames,
         "epochs": epochs,
         "final_loss": float(policy.training["final_loss"]),
+        # the image encoder's pretraining on drawn scenes, before the epochs (0: none)
+        "pretrain_seconds": float(policy.training.get("pretrain_seconds", 0.0)),
     }
 
 
@@ -412,13 +414,16 @@ def ensemble_rule_text(config: EnsembleConfig | None = None) -> str:
 
 
 def training_cost_table(policies: Iterable[tuple[str, list[dict[str, Any]]]]) -> list[str]:
-    """The table of what each cell's policies cost: ``(label, their records)`` a row."""
+    """The table of what each cell's policies cost: ``(label, their records)`` a row.
+
+    Minutes are the whole training, an image encoder's pretraining included.
+    """
     lines = [
         "| policy | trained | frames | epochs | mean minutes | max minutes | mean samples/s |",
         "|---|---:|---:|---:|---:|---:|---:|",
     ]
     for label, records in policies:
-        minutes = [r["seconds"] / 60 for r in records]
+        minutes = [(r["seconds"] + r.get("pretrain_seconds", 0.0)) / 60 for r in records]
         lines.append(
             f"| {label} | {len(records)} | {records[0]['frames']} | {records[0]['epochs']} "
             f"| {np.mean(minutes):.1f} | {max(minutes):.1f} | "

@@ -41,7 +41,9 @@ RECIPES: dict[str, dict[str, Any]] = {
         "keep_idle": True,
         "eef_shift": 0.0,
     },
-    "vision (default)": {"policy": FAMILIES["vision"].config()},
+    # its encoder's pretraining on drawn scenes is a fixed cost a policy, not a rate: il.md's
+    # training-cost table has it in each vision policy's minutes
+    "vision (default)": {"policy": FAMILIES["vision"].config(), "pretrain_scenes": 0},
 }
 IMAGE_SIZE = FAMILIES["vision"].config().image_size  # [px]
 

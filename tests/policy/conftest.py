@@ -5,6 +5,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -87,3 +88,18 @@ def synthetic_demo(
         if image_size is None
         else {"overview": rng.integers(0, 256, (steps, image_size, image_size, 3), np.uint8)},
     )
+
+
+def train_steps(model: Any, batch: Any, generator: Any, steps: int, lr: float) -> list[Any]:
+    """``steps`` Adam steps of ``model`` on one ``batch``: every step's loss terms, detached."""
+    import torch
+
+    optimizer = torch.optim.Adam(model.parameters(), lr=lr)
+    history = []
+    for _ in range(steps):
+        terms = model.loss(batch, generator)
+        optimizer.zero_grad()
+        terms.total.backward()
+        optimizer.step()
+        history.append(type(terms)(*(t.detach() for t in terms)))
+    return history

@@ -32,7 +32,7 @@ from demoforge.policy.mlp.config import MLPConfig  # noqa: E402
 from demoforge.policy.trained import TrainedPolicy  # noqa: E402
 from demoforge.policy.vision.config import VisionConfig  # noqa: E402
 
-from .conftest import synthetic_demo  # noqa: E402
+from .conftest import synthetic_demo, train_steps  # noqa: E402
 
 TINY: dict[str, PolicyConfig] = {
     "act": ACTConfig(
@@ -76,15 +76,8 @@ def test_family_trains_down_and_round_trips_through_a_checkpoint(name: str, tmp_
     data = build_chunk_data(demos, stats, config)
     g = torch.Generator().manual_seed(0)
     model = build_network(config, layout.state_dim, stats.codec.dim, g)
-    optimizer = torch.optim.AdamW(model.parameters(), lr=3e-3)
     batch = data.batch(torch.arange(len(data)))
-    losses = []
-    for _ in range(60):
-        terms = model.loss(batch, g)
-        optimizer.zero_grad()
-        terms.total.backward()
-        optimizer.step()
-        losses.append(float(terms.l1.detach()))
+    losses = [float(t.l1) for t in train_steps(model, batch, g, 60, 3e-3)]
     assert losses[-1] < 0.5 * losses[0]
     policy = TrainedPolicy(model.eval(), config, stats, "stack")
     save_checkpoint(tmp_path / "policy.pt", policy)

@@ -36,7 +36,7 @@ from demoforge.policy.trained import TrainedPolicy  # noqa: E402
 from demoforge.policy.training import TrainConfig, train_policy  # noqa: E402
 from demoforge.policy.vision.config import VisionConfig  # noqa: E402
 
-from .conftest import IMAGE_SIZE  # noqa: E402
+from .conftest import IMAGE_SIZE, train_steps  # noqa: E402
 
 TINY = VisionConfig(
     chunk_size=5, hidden=32, n_blocks=1, image_size=IMAGE_SIZE, image_channels=8
@@ -282,14 +282,7 @@ def test_the_position_head_learns_where_a_spot_is() -> None:
     no_pad = torch.zeros(256, 2, dtype=torch.bool)
     targets = (corners.float() - 5.5) / 3.5
     batch = Batch(torch.zeros(256, 10), torch.zeros(256, 2, 10), no_pad, images, targets)
-    optimizer = torch.optim.Adam(model.parameters(), lr=3e-3)
-    losses = []
-    for _ in range(150):
-        terms = model.loss(batch, generator)
-        optimizer.zero_grad()
-        terms.total.backward()
-        optimizer.step()
-        losses.append(float((terms.total - terms.l1).detach()))
+    losses = [float(t.total - t.l1) for t in train_steps(model, batch, generator, 150, 3e-3)]
     assert losses[-1] < 0.25 * losses[0]
 
 
