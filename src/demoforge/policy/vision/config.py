@@ -31,7 +31,8 @@ class VisionConfig(MLPConfig):
     beyond (benchmarks/results/il-ablation.md: at 100 demos 30 epochs learnt nothing)."""
 
     default_pretrain_scenes: ClassVar[int] = 10_000
-    """Drawn in about a minute and learnt in 2000 steps: a few minutes of a training run."""
+    """Drawn and learnt (2000 steps) in 7.6 minutes beside another job on a 2-core machine, of
+    a 25-minute run on stack-flipped at 200 demos."""
 
     object_poses: bool = False
     object_offsets: bool = False
