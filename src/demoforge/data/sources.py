@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterable, Iterator
+from collections.abc import Callable, Generator, Iterable
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
@@ -41,8 +41,14 @@ def record_expert_demo(
     return recorder.finish("scripted-expert")
 
 
-def record_expert_demos(task: str, num: int, seed: int, arm: str | None = None) -> Iterator[Demo]:
-    """``num`` scripted demos of ``task`` in the scenes of seeds ``seed .. seed+num-1``."""
+def record_expert_demos(
+    task: str, num: int, seed: int, arm: str | None = None
+) -> Generator[Demo, None, None]:
+    """``num`` scripted demos of ``task`` in the scenes of seeds ``seed .. seed+num-1``.
+
+    Its env closes when the generator does: close it (``contextlib.closing``) where the
+    consumer may stop early.
+    """
     env = make_env(task, arm=arm)
     try:
         for i in range(num):

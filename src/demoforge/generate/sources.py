@@ -6,6 +6,7 @@ expert, an imported trajectory with its scene, or a recorded RGB-D episode (perc
 
 from __future__ import annotations
 
+import contextlib
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -106,8 +107,10 @@ def record_source(
         if on_demo is not None:
             on_demo(demo)
 
-    demos = sources.record_expert_demos(r.task, r.num, r.seed, r.arm)
-    written = sources.write_source_dataset(r.out, r.task, demos, r.seed, count, r.arm)
+    # closed here, not when collected: on a Ctrl-C its env disconnects from pybullet now,
+    # while the interpreter still has pybullet to disconnect from
+    with contextlib.closing(sources.record_expert_demos(r.task, r.num, r.seed, r.arm)) as demos:
+        written = sources.write_source_dataset(r.out, r.task, demos, r.seed, count, r.arm)
     return RecordedSource("expert", written, successes[0])
 
 

@@ -492,7 +492,7 @@ def _table_picture(
     import pybullet as p
     from pybullet_utils.bullet_client import BulletClient
 
-    with c_output_silenced():
+    with c_output_silenced(), ctrl_c_deferred():  # a half-made client complains when collected
         client = BulletClient(connection_mode=p.DIRECT)
     try:
         _add_drawn_table(client, alpha=1.0)
