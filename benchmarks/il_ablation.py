@@ -51,7 +51,7 @@ from study_cells import (
     log,
     save_record,
     study_run,
-    training_data,
+    training_config,
 )
 
 from demoforge.policy.evaluate import AgentKind, EvaluateConfig, evaluate
@@ -267,15 +267,7 @@ def _train_config(variant: Variant, run: Path, out: Path, seed: int) -> TrainCon
     """The variant's training; a policy that reads images trains on the run drawn with them."""
     base_policy, base_train = ROUND_4_VISION if variant.family == "vision" else ({}, {})
     policy = policy_family(variant.family).config(**(base_policy | variant.policy))
-    return TrainConfig(
-        data=training_data(run, policy),
-        out=out,
-        num_demos=SIZE,
-        seed=seed,
-        policy=policy,
-        force=True,
-        **(base_train | variant.train),
-    )
+    return training_config(run, policy, out, SIZE, seed, **(base_train | variant.train))
 
 
 def ensure_cell(name: str, seed: int, run: Path, results: Path, work: Path) -> dict[str, Any]:

@@ -209,6 +209,17 @@ def training_data(run: Path, policy: PolicyConfig) -> Path:
     return run / "demos.hdf5"
 
 
+def training_config(
+    run: Path, policy: PolicyConfig, out: Path, size: int, seed: int, **fields: Any
+) -> TrainConfig:
+    """A study's training of ``policy`` on ``run``'s first ``size`` demos into ``out``
+    (replaced), on the data it reads (:func:`training_data`); ``fields``: other settings."""
+    return TrainConfig(
+        data=training_data(run, policy), out=out, num_demos=size, seed=seed, policy=policy,
+        force=True, **fields,
+    )  # fmt: skip
+
+
 def check_digest(demos: Path, count: int, record: Path) -> None:
     """Record the digest of ``demos``' first ``count`` demos, or check it against the record.
 
@@ -254,16 +265,7 @@ def ensure_policy(
     if study.steps is not None:
         fields["steps"] = study.steps
     policy = policy_family(study.family).config()
-    config = TrainConfig(
-        data=training_data(run, policy),
-        out=out,
-        num_demos=size,
-        seed=seed,
-        policy=policy,
-        force=True,
-        **fields,
-    )
-    train_policy(config)
+    train_policy(training_config(run, policy, out, size, seed, **fields))
     return save_record(path, _policy_record(out, study))
 
 
