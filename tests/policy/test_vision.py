@@ -293,6 +293,9 @@ def test_the_position_loss_needs_images_and_a_head() -> None:
         ACTConfig(use_images=True, object_position_loss=1.0)
     with pytest.raises(ValueError, match="finite and >= 0"):
         VisionConfig(object_position_loss=-1.0)
+    with pytest.raises(ValueError, match="which --policy act has not"):
+        TrainConfig(data=Path("d.hdf5"), out=Path("o"), policy=ACTConfig(use_images=True),
+                    pretrain_scenes=10)  # fmt: skip
 
 
 def test_a_policy_of_the_workspace_camera_is_evaluated_with_it(

@@ -83,6 +83,9 @@ class PolicyConfig:
     default_pretrain_scenes: ClassVar[int] = 0
     """Scenes the image encoder is pretrained on when a run does not say
     (``TrainConfig.pretrain_scenes``)."""
+    has_position_head: ClassVar[bool] = False
+    """Whether the family's network can grow a position head, which the position loss, the
+    position inputs and the encoder's pretraining train."""
 
     chunk_size: int = 20
     rotation: RotationRepr = RotationRepr.ROT6D
@@ -126,6 +129,12 @@ class PolicyConfig:
             )
         if self.position_inputs and not self.use_images:
             raise ValueError(f"{name}.position_inputs are read from images: it needs use_images")
+        if (self.object_position_loss > 0.0 or self.position_inputs) and not self.has_position_head:
+            raise ValueError(
+                f"{name}.object_position_loss must be 0 and position_inputs off: "
+                f"{name.removesuffix('Config')} has no position head (the mlp and vision "
+                "policies do)"
+            )
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready form (stored in checkpoints)."""

@@ -113,6 +113,11 @@ class TrainConfig(BaseModel):
             raise ValueError("give epochs or steps, not both")
         if self.pretrain_scenes and not self.policy.use_images:
             raise ValueError("pretrain_scenes pretrains an image encoder: the policy reads none")
+        if self.pretrain_scenes and not self.policy.has_position_head:
+            raise ValueError(
+                f"pretrain_scenes trains a position head, which --policy {self.policy.family} "
+                "has not (the mlp and vision policies have)"
+            )
         if self.policy.position_inputs and not (
             self.scenes_to_pretrain or self.policy.object_position_loss > 0.0
         ):

@@ -79,8 +79,9 @@ CAMERAS: dict[str, CameraConfig] = {
     # the overview's, and the arm comes down from its top edge rather than across the table
     "workspace": CameraConfig(target=(0.0, 0.0, 0.08), distance=0.85, yaw=0.0, fov=42.0),
 }
-"""The block tasks' named cameras: ``overview`` (what a person, or G, is shown) and
-``workspace`` (what a vision policy reads: benchmarks/results/il-ablation.md)."""
+"""The block tasks' named cameras: ``overview`` (what a person, G and the vision policy are
+shown) and ``workspace`` (a closer view; the vision policy did worse on it:
+benchmarks/results/il-ablation.md)."""
 
 
 # Of every body: its id, base position, orientation (xyzw), linear and angular velocity, and

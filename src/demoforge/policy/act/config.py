@@ -52,8 +52,3 @@ class ACTConfig(PolicyConfig):
                 f"ACTConfig.n_heads ({self.n_heads})"
             )
         check_finite_nonnegative(self, "kl_weight")
-        if self.object_position_loss > 0.0 or self.position_inputs:
-            raise ValueError(
-                "ACTConfig.object_position_loss must be 0 and position_inputs off: ACT has no "
-                "position head (the mlp and vision policies do)"
-            )

@@ -29,6 +29,7 @@ class MLPConfig(PolicyConfig):
     """
 
     family: ClassVar[str] = "mlp"
+    has_position_head: ClassVar[bool] = True
     positive_ints: ClassVar[tuple[str, ...]] = (
         *PolicyConfig.positive_ints,
         "hidden",
