@@ -13,26 +13,28 @@ where the policy heads. The paper gives no values.
 
 The grid's first round changes one setting at a time around the point a probe on other
 scenes (evaluation seed 301) suggested (:data:`PROBE`); its second combines changes around
-the first round's best (:data:`SECOND`). Each point runs the ensemble of the IL
-study's stack policies (``benchmarks/il_benchmark.py``: the default recipe at 25 and 200
-demos, training seed 0; trained when missing) with the stack run's best annotation in three
-conditions: ``stack``, ``stack-walking`` and ``stack`` with a 5 cm disturbance
-(``evaluate --disturb 0.05``), ``--episodes`` episodes each, on evaluation seed 300: apart
-from the IL study's (0-2), the IL ablation's (100-102) and the probe's (301). IL alone and
-the plan alone (FF) on the same scenes are the records the earlier tuning made (same
-policies, scenes and code paths: remade, they match episode for episode). The point that
-falls least short of the better of FF and IL alone, cell by cell (then: the best mean),
-becomes :class:`~demoforge.policy.ensemble.EnsembleConfig`'s default. The earlier rule's
-records (the similarity rule this one replaced) stand in the table as they were made.
+the first round's best (:data:`SECOND`); its third judges grasps on the plan's final
+approach alone and hands over only on steady disagreement (:data:`THIRD`). Each point runs
+the ensemble of the IL study's stack policies (``benchmarks/il_benchmark.py``: the default
+recipe at 25 and 200 demos, training seed 0; trained when missing) with the stack run's best
+annotation in three conditions: ``stack``, ``stack-walking`` and ``stack`` with a 5 cm
+disturbance (``evaluate --disturb 0.05``), ``--episodes`` episodes each, on evaluation seed
+300: apart from the IL study's (0-2), the IL ablation's (100-102) and the probes' (301, 302). IL
+alone and the plan alone (FF) on the same scenes are the records the earlier tuning made
+(same policies, scenes and code paths: remade, they match episode for episode). The point
+that falls least short of the better of FF and IL alone, cell by cell (then: the best mean;
+then the longer window), becomes :class:`~demoforge.policy.ensemble.EnsembleConfig`'s
+default. The earlier rule's records (the similarity rule this one replaced) stand in the
+table as they were made.
 
 Per episode each record keeps the switches (step, to whom, plan index, why), the steps under
 each agent, the trust check, and the table joins the plan alone's outcome on the same scene.
 
-Plan (measured on this machine: an ensemble episode takes 0.5 s of one core): 18 points x 3
-conditions x 2 policies x 30 episodes = 3,240 episodes, about 27 core-minutes (the first
-round's 12 points took 21); start it once per free core to share it (each record is claimed
-while it is made). Each record is kept in ``--results`` as it is made and skipped when it
-is there.
+Plan (measured on this machine: an ensemble episode takes 0.5 s of one core): 22 points x 3
+conditions x 2 policies x 30 episodes = 3,960 episodes, about 33 core-minutes (the first
+round's 12 points took 21; the third round's 4 points about 6); start it once per free core
+to share it (each record is claimed while it is made). Each record is kept in ``--results``
+as it is made and skipped when it is there.
 """
 
 from __future__ import annotations
@@ -70,7 +72,7 @@ EVAL_SEED = 300
 CONDITIONS = ("stack", "stack-walking", "stack, disturbed")
 PROBE = EnsembleConfig(
     grasp_distance=0.025, heading_distance=0.04, window=5, rejoin_distance=0.02,
-    trust_distance=0.01,
+    trust_distance=0.01, approach=None, steadiness=None,
 )  # fmt: skip
 FIRST = [
     PROBE,
@@ -96,7 +98,24 @@ SECOND = [
 """The second round, from the first's best (trust 0.5 cm): a tighter grasp test and rejoin,
 which the first round's stack-walking and disturbed cells at 200 demos favoured, alone and
 together, and a rejoin that must see the policy confirm a plan grasp ahead."""
-GRID = FIRST + SECOND
+BEST_SECOND = replace(BEST_FIRST, grasp_distance=0.02, rejoin_distance=0.01)
+THIRD = [
+    replace(BEST_SECOND, heading_distance=None, approach=20, steadiness=0.003, **changes)
+    for changes in (
+        {"window": 3, "grasp_distance": 0.01},
+        {"window": 3, "grasp_distance": 0.0075},
+        {"window": 3, "grasp_distance": 0.005},
+        {"window": 5, "grasp_distance": 0.0075},
+    )
+]
+"""The third round, from the second's best: grasps judged on the plan's final approach alone
+(20 steps), a handover only on disagreeing headings that point at one place (within 3 mm of
+their mean), no chunk-end test, and tighter grasp tests with a shorter window. A probe on
+other scenes (evaluation seed 302, 100 stack-walking episodes) traced the second round's
+failures to handovers where the policy, on the plan's route between the blocks, placed grasps
+5 to 20 cm from any block, and to plan grasps 1.4 to 2 cm off a walked block that the 2 cm
+grasp test let pass."""
+GRID = FIRST + SECOND + THIRD
 EARLIER = "h-0.3_w10_l10_r0.5_z20"
 """The records of the rule this one replaced (similarity below -0.3 for 10 steps, rejoin
 above 0.5), as the earlier tuning made them: shown, never made again."""
@@ -108,12 +127,15 @@ Key = tuple[str, str, int]
 
 def point_name(config: EnsembleConfig) -> str:
     """A point's name: g grasp, h heading, r rejoin distance [cm], w window, t trust [cm];
-    c: the rejoin confirms a plan grasp ahead."""
+    c: the rejoin confirms a plan grasp ahead; a approach [steps], s steadiness [cm]."""
     c = config
     trust = "off" if c.trust_distance is None else f"{100 * c.trust_distance:g}"
-    return (f"g{100 * c.grasp_distance:g}_h{100 * c.heading_distance:g}_w{c.window}"
+    heading = "off" if c.heading_distance is None else f"{100 * c.heading_distance:g}"
+    return (f"g{100 * c.grasp_distance:g}_h{heading}_w{c.window}"
             f"_r{100 * c.rejoin_distance:g}_t{trust}"
-            + ("_c" if c.rejoin_confirms_grasp else ""))  # fmt: skip
+            + ("_c" if c.rejoin_confirms_grasp else "")
+            + ("" if c.approach is None else f"_a{c.approach}")
+            + ("" if c.steadiness is None else f"_s{100 * c.steadiness:g}"))  # fmt: skip
 
 
 POINTS = {point_name(p): p for p in GRID}
@@ -203,9 +225,10 @@ class Grid:
             gaps.append(min(0.0, ours - max(ff, il)))
         return float(np.mean(gaps))
 
-    def score(self, agent: str) -> tuple[float, float]:
-        """What the grid maximises: the shortfall first, then the mean success."""
-        return self.shortfall(agent), self.success(agent)
+    def score(self, agent: str) -> tuple[float, float, int]:
+        """What the grid maximises: the shortfall first, then the mean success, then the
+        window (of two points that tie, the one that waits longer before it hands over)."""
+        return self.shortfall(agent), self.success(agent), POINTS[agent].window
 
     def plan_alone(self, condition: str) -> dict[int, bool]:
         """Whether the plan alone succeeds on each scene of ``condition``."""
@@ -252,10 +275,15 @@ def markdown(grid: Grid, agents: list[str], command: str) -> str:
         "check); the others at their defaults (lookahead 60, lookback 20, rejoin horizon 20, "
         "cooldown 5, trust lead 10). Shortfall: the mean over the cells of how far the "
         "ensemble falls below the better of FF and IL alone (a cell above counts 0); the "
-        "points are ranked by it, then by their mean. The first round changes one setting at a "
-        f"time from {point_name(PROBE)}, the second combines changes around the first's best, "
+        "points are ranked by it, then by their mean, then by the longer window. The first "
+        f"round changes one setting at a time from {point_name(PROBE)}, the second combines "
+        "changes around the first's best, "
         f"{point_name(BEST_FIRST)}; c: the rejoin needs the policy's grasp to confirm a plan "
-        f"grasp ahead. The default: {default}. Last row: "
+        f"grasp ahead. The third, from the second's best ({point_name(BEST_SECOND)}), judges "
+        "grasps only on the plan's final approach (a: steps before a plan grasp), hands over "
+        "only when the window's disagreeing headings lie within s [cm] of their mean, and "
+        "has no chunk-end test (h off). "
+        f"The default: {default}. Last row: "
         f"the rule this one replaced ({EARLIER}: the similarity of the two actions below -0.3 "
         "for 10 steps, over a 10-goal lookahead), its records as the earlier tuning made them.",
         "",

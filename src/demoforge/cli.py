@@ -1296,7 +1296,25 @@ def evaluate(
         typer.Option(
             "--heading-distance",
             help="Ensemble: the end of the policy's chunk agrees with one of the plan's next "
-            "goals this close (m), while the plan's fingers are open.",
+            "goals this close (m), while the plan's fingers are open (default: EnsembleConfig's;"
+            " none there: chunk ends are not judged).",
+        ),
+    ] = None,
+    approach: Annotated[
+        int | None,
+        typer.Option(
+            "--approach",
+            min=0,
+            help="Ensemble: the policy's grasps are judged only this many steps or fewer "
+            "before a plan grasp.",
+        ),
+    ] = None,
+    steadiness: Annotated[
+        float | None,
+        typer.Option(
+            "--steadiness",
+            help="Ensemble: a handover needs the window's disagreeing headings within this "
+            "of their mean (m).",
         ),
     ] = None,
     window: Annotated[
@@ -1365,8 +1383,8 @@ def evaluate(
 
     temporal_config = _config(TemporalConfig, kind=temporal)
     given = {"grasp_distance": grasp_distance, "heading_distance": heading_distance,
-             "window": window, "lookahead": lookahead,
-             "rejoin_distance": rejoin_distance}  # fmt: skip
+             "window": window, "lookahead": lookahead, "approach": approach,
+             "steadiness": steadiness, "rejoin_distance": rejoin_distance}  # fmt: skip
     ensemble_config = _config(EnsembleConfig, **{k: v for k, v in given.items() if v is not None})
     steps = {} if disturb_steps is None else {"steps": _parse_step_range(disturb_steps)}
     disturb_config = None if disturb is None else _config(DisturbConfig, disturb, **steps)

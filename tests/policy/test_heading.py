@@ -70,6 +70,27 @@ def test_judge_grasps_against_the_plans_grasps_in_its_window() -> None:
     assert judge(near, plan, 36, config).verdict is Verdict.DISAGREE  # 6: past the lookback
 
 
+def test_judge_grasps_only_on_the_final_approach_when_asked() -> None:
+    plan = goals(list(range(40)), [-1] * 30 + [1] * 10)  # the plan grasps at index 30
+    config = HeadingConfig(lookahead=20, lookback=5, approach=8)
+    far = Heading(np.array([0.30, 0.03, 0.2]), True)
+    # 18 steps before the grasp: inside the lookahead, outside the approach
+    assert judge(far, plan, 12, config).verdict is Verdict.UNKNOWN
+    judged = judge(far, plan, 22, config)  # 8 steps before it
+    assert judged.verdict is Verdict.DISAGREE and judged.distance == pytest.approx(0.03)
+    assert judge(far, plan, 34, config).verdict is Verdict.DISAGREE  # the lookback still holds
+    assert judge(far, plan, 36, config).verdict is Verdict.UNKNOWN
+
+
+def test_judge_tells_nothing_of_chunk_ends_without_a_heading_distance() -> None:
+    plan = goals(list(range(40)), [-1] * 30 + [1] * 10)
+    off_route = Heading(np.array([0.18, 0.05, 0.2]), False)
+    config = HeadingConfig(heading_distance=None, lookahead=10)
+    assert judge(off_route, plan, 10, config).verdict is Verdict.UNKNOWN
+    with pytest.raises(ValueError, match="HeadingConfig.approach must be a non-negative integer"):
+        HeadingConfig(approach=-1)
+
+
 def test_judge_chunk_ends_only_while_both_hands_are_open() -> None:
     plan = goals(list(range(40)), [-1] * 30 + [1] * 10)
     config = HeadingConfig(heading_distance=0.04, lookahead=10)

@@ -5,12 +5,15 @@ chunk of goals it predicts from this observation alone (:meth:`Agent.fresh_chunk
 judges where that chunk is heading against where the plan goes
 (:mod:`demoforge.policy.heading`): the policy's next grasp against the plan's grasps, or,
 with none in the chunk and the plan's fingers open, the chunk's end against the plan's next
-goals. A plan that has run out while the task is unsolved disagrees by definition. When
-``window`` judged steps in a row disagree (a step that tells nothing neither counts nor
-breaks the run), the plan has gone wrong: the IL agent takes over. While on IL, each step
-looks for the first plan index, from where control left the plan up to ``rejoin_horizon``
-steps past where the plan's own clock would be now, whose goal is within
-``rejoin_distance`` of the policy's goal (same gripper state) and from where the plan goes
+goals. With ``approach`` set, grasps are judged only on the plan's final approach to one,
+and with ``steadiness`` set, the disagreeing headings of a handover's window must point at
+one place: the policy's view of the plan's own states, off the routes it was trained on, was
+measured to wander there. A plan that has run out while the task is unsolved disagrees by
+definition. When ``window`` judged steps in a row disagree (a step that tells nothing
+neither counts nor breaks the run), the plan has gone wrong: the IL agent takes over.
+While on IL, each step looks for the first plan index, from where control left the plan up
+to ``rejoin_horizon`` steps past where the plan's own clock would be now, whose goal is
+within ``rejoin_distance`` of the policy's goal (same gripper state) and from where the plan goes
 where the policy heads (:func:`~demoforge.policy.heading.first_rejoin`); the plan resumes
 there. At least ``cooldown`` steps separate two switches. A scene the plan cannot be made
 for is run on IL alone.
@@ -62,7 +65,7 @@ class EnsembleConfig:
     Attributes:
         grasp_distance: the policy's next grasp agrees with a plan grasp this close [m].
         heading_distance: the end of the policy's chunk agrees with a plan goal this close
-            [m] (while the plan's fingers are open).
+            [m] (while the plan's fingers are open); ``None``: chunk ends are not judged.
         window: disagreeing steps in a row that make the agent hand over to IL.
         lookahead: plan goals past the current index the policy's heading is compared with.
         lookback: plan grasps before the current index a policy grasp may match (it may lag).
@@ -75,10 +78,16 @@ class EnsembleConfig:
         trust_distance: the policy's heading counts in an episode only if it places the
             plan's first grasp this close [m] (see the module doc); ``None``: always.
         trust_lead: plan steps before its first grasp the hand is put for that question.
+        approach: the policy's grasps are judged only on the plan's final approach to a
+            grasp, this many steps or fewer before it (:class:`HeadingConfig`); ``None``:
+            wherever a plan grasp lies within the lookahead.
+        steadiness: a handover also needs the window's disagreeing headings to lie within
+            this of their mean [m]: a policy that sees a block where the plan does not
+            points at one place, while one that is lost wanders; ``None``: no such test.
     """
 
-    grasp_distance: float = 0.02
-    heading_distance: float = 0.04
+    grasp_distance: float = 0.0075
+    heading_distance: float | None = None
     window: int = 5
     lookahead: int = 60
     lookback: int = 20
@@ -88,11 +97,14 @@ class EnsembleConfig:
     cooldown: int = 5
     trust_distance: float | None = 0.005
     trust_lead: int = 10
+    approach: int | None = 20
+    steadiness: float | None = 0.003
 
     def __post_init__(self) -> None:
-        for name in ("grasp_distance", "heading_distance", "rejoin_distance", "trust_distance"):
+        optional = ("heading_distance", "trust_distance", "steadiness")
+        for name in ("grasp_distance", "rejoin_distance", *optional):
             value = getattr(self, name)
-            if value is None and name == "trust_distance":
+            if value is None and name in optional:
                 continue
             if isinstance(value, bool) or not (
                 isinstance(value, int | float) and math.isfinite(value) and value > 0
@@ -104,8 +116,10 @@ class EnsembleConfig:
                 f"got {self.rejoin_confirms_grasp!r}"
             )
         for name, least in (("window", 1), ("cooldown", 1), ("lookahead", 0), ("lookback", 0),
-                            ("rejoin_horizon", 0), ("trust_lead", 0)):  # fmt: skip
+                            ("rejoin_horizon", 0), ("trust_lead", 0), ("approach", 0)):  # fmt: skip
             value = getattr(self, name)
+            if value is None and name == "approach":
+                continue
             if isinstance(value, bool) or not (isinstance(value, int) and value >= least):
                 kind = "a positive integer" if least else "a non-negative integer"
                 raise ValueError(f"EnsembleConfig.{name} must be {kind}, got {value!r}")
@@ -114,7 +128,11 @@ class EnsembleConfig:
     def heading(self) -> HeadingConfig:
         """The heading test's part of these settings."""
         return HeadingConfig(
-            self.grasp_distance, self.heading_distance, self.lookahead, self.lookback
+            self.grasp_distance,
+            self.heading_distance,
+            self.lookahead,
+            self.lookback,
+            self.approach,
         )
 
 
@@ -181,6 +199,7 @@ class EnsembleAgent(Agent):
         self.step_count = 0
         self.last_switch = -self.config.cooldown
         self.disagreement = 0
+        self.disagreeing: list[NDArray[np.float64]] = []
         self.switches: list[Switch] = []
         self.il_steps = 0
         self.plan_error: str | None = None
@@ -248,6 +267,15 @@ class EnsembleAgent(Agent):
         shown = distance if math.isfinite(distance) else None
         self.switches.append(Switch(self.step_count, to, self.index, shown, reason))
         self.mode, self.last_switch, self.disagreement = to, self.step_count, 0
+        self.disagreeing = []
+
+    def _steady(self, ended: bool) -> bool:
+        """Whether the window's disagreeing headings lie within ``steadiness`` of their mean."""
+        limit = self.config.steadiness
+        if ended or limit is None:
+            return True
+        last = np.array(self.disagreeing[-self.config.window :])
+        return bool(np.linalg.norm(last - last.mean(axis=0), axis=1).max() <= limit)
 
     def _follow_plan(self, chunk: NDArray[np.float64]) -> NDArray[np.float64]:
         assert self.plan is not None
@@ -257,15 +285,21 @@ class EnsembleAgent(Agent):
         elif not self.trust.trusted:
             verdict, distance = Verdict.UNKNOWN, math.nan
         else:
-            judged = judge(
-                chunk_heading(chunk), self.plan.goals, self.index, self._heading, self._grasps
-            )
+            heading = chunk_heading(chunk)
+            judged = judge(heading, self.plan.goals, self.index, self._heading, self._grasps)
             verdict, distance = judged.verdict, judged.distance
+            if verdict is Verdict.DISAGREE:
+                keep = self.config.window - 1  # the window's headings are all _steady needs
+                self.disagreeing = [
+                    *self.disagreeing[len(self.disagreeing) - keep :],
+                    heading.position,
+                ]
         if verdict is Verdict.DISAGREE:
             self.disagreement += 1
         elif verdict is Verdict.AGREE:
             self.disagreement = 0
-        if self.disagreement >= self.config.window and self._can_switch():
+            self.disagreeing = []
+        if self.disagreement >= self.config.window and self._can_switch() and self._steady(ended):
             self.left_at = self.step_count
             self._switch(Mode.IL, distance, Reason.PLAN_ENDED if ended else Reason.DISAGREEMENT)
             self.il.take_control()  # its stale blend goes; from now on it blends its own

@@ -12,10 +12,15 @@ The heading is judged against the plan's goals ``(T, 8)`` from plan index ``i``:
 
 - a grasp agrees when it lies within ``grasp_distance`` of one of the plan's own grasps (the
   goals where its command turns closed) at indices ``i - lookback .. i + lookahead``; with
-  no plan grasp there, it disagrees;
+  no plan grasp there, it disagrees. With ``approach`` set, a grasp is judged only on a
+  plan grasp's final approach, against the plan grasps at ``i - lookback .. i + approach``,
+  and tells nothing elsewhere: on its way between two blocks the hand is where the plan
+  puts it, on a route of the plan's, and there a policy trained on other routes was
+  measured to place grasps 5 to 20 cm from any block;
 - a chunk end, while both the plan's current command and the chunk's first are open (the
   hand is on its way to a grasp, or away from one), agrees when it lies within
-  ``heading_distance`` of one of the plan's goals ``i .. i + lookahead``;
+  ``heading_distance`` of one of the plan's goals ``i .. i + lookahead`` (no
+  ``heading_distance``: chunk ends tell nothing);
 - a chunk end while either holds the fingers closed tells nothing (:attr:`Verdict.UNKNOWN`):
   there the policy, trained without the plan's idle steps, is far ahead along a carrying
   route of its own, measured 5 to 10 cm off the plan's in scenes where the plan succeeds.
@@ -43,26 +48,34 @@ class HeadingConfig:
 
     Attributes:
         grasp_distance: the policy's next grasp agrees with a plan grasp this close [m].
-        heading_distance: a chunk end agrees with a plan goal this close [m].
+        heading_distance: a chunk end agrees with a plan goal this close [m]; ``None``: chunk
+            ends are not judged.
         lookahead: plan goals past the current index the heading is compared with [steps].
         lookback: plan grasps before the current index a policy grasp may match [steps]
             (the policy may also lag the plan).
+        approach: grasps are judged only this many steps or fewer before a plan grasp
+            [steps]; ``None``: wherever a plan grasp lies within the lookahead.
     """
 
     grasp_distance: float = 0.025
-    heading_distance: float = 0.04
+    heading_distance: float | None = 0.04
     lookahead: int = 60
     lookback: int = 20
+    approach: int | None = None
 
     def __post_init__(self) -> None:
         for name in ("grasp_distance", "heading_distance"):
             value = getattr(self, name)
+            if value is None and name == "heading_distance":
+                continue
             if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
                 raise ValueError(
                     f"{type(self).__name__}.{name} must be positive [m], got {value!r}"
                 )
-        for name in ("lookahead", "lookback"):
+        for name in ("lookahead", "lookback", "approach"):
             value = getattr(self, name)
+            if value is None and name == "approach":
+                continue
             if isinstance(value, bool) or not (isinstance(value, int) and value >= 0):
                 raise ValueError(
                     f"{type(self).__name__}.{name} must be a non-negative integer, got {value!r}"
@@ -133,10 +146,13 @@ def judge(
         raise ValueError(f"plan index {index} is outside the plan's {len(g)} goals")
     if heading.grasp:
         grasps = plan_grasps(g) if grasps is None else grasps
-        near = grasps[(grasps >= index - config.lookback) & (grasps <= index + config.lookahead)]
+        ahead = config.lookahead if config.approach is None else config.approach
+        near = grasps[(grasps >= index - config.lookback) & (grasps <= index + ahead)]
+        if config.approach is not None and len(near) == 0:
+            return Judgement(Verdict.UNKNOWN, math.nan)
         distance = _nearest(g[near, :3], heading.position)
         agree = distance <= config.grasp_distance
-    elif g[index, 7] <= 0 and not heading.holding:
+    elif config.heading_distance is not None and g[index, 7] <= 0 and not heading.holding:
         distance = _nearest(g[index : index + config.lookahead + 1, :3], heading.position)
         agree = distance <= config.heading_distance
     else:
