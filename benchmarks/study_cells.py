@@ -408,10 +408,14 @@ def claim(name: str, study: Study, skipped: list[str]) -> Iterator[bool]:
 def ensemble_rule_text(config: EnsembleConfig | None = None) -> str:
     """The ensemble's switch rule (default: :class:`EnsembleConfig`'s), as the tables name it."""
     c = config or EnsembleConfig()
-    trust = "off" if c.trust_distance is None else f"{100 * c.trust_distance:g} cm"
+    def cm(value: float | None) -> str:
+        return "off" if value is None else f"{100 * value:g} cm"
+
+    approach = "anywhere" if c.approach is None else f"{c.approach} steps before a plan grasp"
     return (
-        f"grasp {100 * c.grasp_distance:g} cm, heading {100 * c.heading_distance:g} cm, "
-        f"window {c.window}, rejoin {100 * c.rejoin_distance:g} cm, trust {trust}"
+        f"grasp {cm(c.grasp_distance)} (judged {approach}), heading {cm(c.heading_distance)}, "
+        f"window {c.window}, steadiness {cm(c.steadiness)}, rejoin {cm(c.rejoin_distance)}, "
+        f"trust {cm(c.trust_distance)}"
     )
 
 
