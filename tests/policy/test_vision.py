@@ -269,6 +269,26 @@ def test_position_targets_are_every_objects_position_from_the_workspace_centre(
     np.testing.assert_allclose(targets * POSITION_TARGET_SCALE + np.tile(centre, 3), raw)
 
 
+def test_position_targets_follow_the_blocks_roles_in_a_flipped_scene(
+    stack_images: Path,
+) -> None:
+    """On stack-flipped the bottom block's position comes first, whatever its colour."""
+    demo = next(iter(iter_demos(stack_images)))
+    scene = dataclasses.replace(demo.scene, params={**demo.scene.params, "flipped": True})
+    flipped = dataclasses.replace(demo, scene=scene)
+    as_is = position_targets([demo], "stack-flipped")
+    swapped = position_targets([flipped], "stack-flipped")
+    np.testing.assert_allclose(swapped[:, :3], as_is[:, 3:6])  # green first: the bottom block
+    np.testing.assert_allclose(swapped[:, 3:6], as_is[:, :3])
+    np.testing.assert_allclose(swapped[:, 6:], as_is[:, 6:])  # the goal keeps its place
+    assert task_spec("stack-flipped").objects_by_role({"flipped": True})[:2] == (
+        "green_block", "blue_block",
+    )  # fmt: skip
+    assert task_spec("pick-place").objects_by_role({"flipped": True}) == (
+        "green_block", "goal_region",
+    )  # fmt: skip
+
+
 def test_the_position_head_learns_where_a_spot_is() -> None:
     """From the image features alone, the head finds a spot's place: what the loss teaches."""
     generator = torch.Generator().manual_seed(0)

@@ -3,8 +3,9 @@
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
+from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import Protocol, runtime_checkable
+from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -57,7 +58,8 @@ class TaskSpec:
     source from a trajectory or a robot). ``hand_spec``: the hand annotation the MimicGen
     and One ACT Play baselines need (``None``: those baselines cannot run on it).
     ``control_period`` [s]: the time one action lasts (the block tasks' 25 Hz; the robosuite
-    tasks' 20 Hz, MimicGen's).
+    tasks' 20 Hz, MimicGen's). ``role_swap``: two objects that trade roles in a scene whose
+    params say ``flipped`` (the stack tasks' bottom and top block; ``None``: roles are fixed).
     """
 
     name: str
@@ -74,6 +76,18 @@ class TaskSpec:
     hand_spec: ExpertSpec | None = None
     arms: tuple[str, ...] = ("Panda",)
     control_period: float = 0.04
+    role_swap: tuple[str, str] | None = None
+
+    def objects_by_role(self, params: Mapping[str, Any]) -> tuple[str, ...]:
+        """``object_names`` in their roles in a scene with ``params``.
+
+        The task's own order, with ``role_swap``'s two exchanged in a flipped scene.
+        """
+        if self.role_swap is None or not params.get("flipped", False):
+            return self.object_names
+        first, second = self.role_swap
+        trade = {first: second, second: first}
+        return tuple(trade.get(name, name) for name in self.object_names)
 
     def check_arm(self, arm: str | None) -> str:
         """``arm`` if the task runs on it (``None``: its own arm); else an ``UnknownArmError``."""

@@ -81,6 +81,7 @@ _STACK = TaskSpec(
     cameras=_BLOCK_CAMERAS,
     expert=_BLOCK_EXPERT,
     hand_spec=STACK,  # written for the usual order: a hand spec cannot see a flip
+    role_swap=("blue_block", "green_block"),  # stack-flipped's bottom and top
 )
 TASKS: dict[str, TaskSpec] = {
     spec.name: spec

@@ -254,13 +254,16 @@ def scaled_positions(positions: ArrayLike, task: str) -> NDArray[np.float64]:
 
 
 def position_targets(demos: Sequence[Demo], task: str) -> NDArray[np.float64]:
-    """``(N, 3 n)``: every step's object world positions (the task's order), scaled.
+    """``(N, 3 n)``: every step's object world positions, scaled.
 
-    The targets of the auxiliary loss (:func:`scaled_positions`).
+    The targets of the auxiliary loss (:func:`scaled_positions`), in the objects' roles in
+    each demo's scene (:meth:`TaskSpec.objects_by_role`): on stack-flipped the bottom block
+    comes first whatever its colour, so the encoder must read the ghosts' colours to place it.
     """
-    names = task_spec(task).object_names
+    spec = task_spec(task)
     positions = np.concatenate(
-        [np.concatenate([np.asarray(d.object_poses[n])[:, :3] for n in names], axis=1)
+        [np.concatenate([np.asarray(d.object_poses[n])[:, :3]
+                         for n in spec.objects_by_role(d.scene.params)], axis=1)
          for d in demos]
     )  # fmt: skip
     return scaled_positions(positions, task)

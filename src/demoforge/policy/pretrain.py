@@ -53,13 +53,14 @@ def draw_scenes(
     height, width = frame_shape
     env = make_env(task, render_on_reset=True, image_size=(width, height),
                    **camera_options((camera,)))  # fmt: skip
-    names = task_spec(task).object_names
+    spec = task_spec(task)
     frames: list[NDArray[np.uint8]] = []
     positions: list[NDArray[np.float64]] = []
     try:
         for scene_seed in scene_seeds(seed, n):
             obs = env.reset(scene_seed)
             frames.append(np.asarray(obs.images[camera]))
+            names = spec.objects_by_role(env.scene.params)  # as the demos' targets
             positions.append(np.concatenate([obs.object_poses[k].position for k in names]))
     finally:
         env.close()

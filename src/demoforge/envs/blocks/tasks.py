@@ -115,9 +115,8 @@ class StackEnv(BlockWorld):
 
     def order(self) -> tuple[str, str]:
         """(bottom block, top block) for the current scene."""
-        if bool(self.scene.params.get("flipped", False)):
-            return "green_block", "blue_block"
-        return "blue_block", "green_block"
+        bottom, top, _ = self.spec.objects_by_role(self.scene.params)
+        return bottom, top
 
     def _apply_scene(self, scene: Scene) -> None:
         self._scene = scene
