@@ -30,9 +30,9 @@ table as they were made.
 Per episode each record keeps the switches (step, to whom, plan index, why), the steps under
 each agent, the trust check, and the table joins the plan alone's outcome on the same scene.
 
-Plan (measured on this machine: an ensemble episode takes 0.5 s of one core): 22 points x 3
-conditions x 2 policies x 30 episodes = 3,960 episodes, about 33 core-minutes (the first
-round's 12 points took 21; the third round's 4 points about 6); start it once per free core
+Plan (measured on this machine: an ensemble episode takes 0.5 s of one core): 24 points x 3
+conditions x 2 policies x 30 episodes = 4,320 episodes, about 36 core-minutes (the first
+round's 12 points took 21; the third round's first 4 points about 6); start it once per free core
 to share it (each record is claimed while it is made). Each record is kept in ``--results``
 as it is made and skipped when it is there.
 """
@@ -100,12 +100,16 @@ which the first round's stack-walking and disturbed cells at 200 demos favoured,
 together, and a rejoin that must see the policy confirm a plan grasp ahead."""
 BEST_SECOND = replace(BEST_FIRST, grasp_distance=0.02, rejoin_distance=0.01)
 THIRD = [
-    replace(BEST_SECOND, heading_distance=None, approach=20, steadiness=0.003, **changes)
+    replace(
+        BEST_SECOND, **({"heading_distance": None, "approach": 20, "steadiness": 0.003} | changes)
+    )
     for changes in (
         {"window": 3, "grasp_distance": 0.01},
         {"window": 3, "grasp_distance": 0.0075},
         {"window": 3, "grasp_distance": 0.005},
         {"window": 5, "grasp_distance": 0.0075},
+        {"window": 5, "grasp_distance": 0.0075, "heading_distance": 0.04},
+        {"window": 3, "grasp_distance": 0.01, "heading_distance": 0.04},
     )
 ]
 """The third round, from the second's best: grasps judged on the plan's final approach alone
@@ -114,7 +118,10 @@ their mean), no chunk-end test, and tighter grasp tests with a shorter window. A
 other scenes (evaluation seed 302, 100 stack-walking episodes) traced the second round's
 failures to handovers where the policy, on the plan's route between the blocks, placed grasps
 5 to 20 cm from any block, and to plan grasps 1.4 to 2 cm off a walked block that the 2 cm
-grasp test let pass."""
+grasp test let pass. Its last two points keep the chunk-end test (4 cm): added after il.md,
+remade with the point chosen without them, showed the ensemble on disturbed stack at 200
+demos 10.7 points below the second round's rule (62.0 % against 72.7), and a probe on seed
+302 gave the chunk-end test back that loss (75 % against 69, stack-walking 80 against 81)."""
 GRID = FIRST + SECOND + THIRD
 EARLIER = "h-0.3_w10_l10_r0.5_z20"
 """The records of the rule this one replaced (similarity below -0.3 for 10 steps, rejoin

@@ -26,9 +26,9 @@ DOWN = np.array([1.0, 0.0, 0.0, 0.0])
 CM = 0.01
 K = 10
 OPEN, CLOSED = -1.0, 1.0
-CHUNK_ENDS = EnsembleConfig(heading_distance=0.04, approach=None, steadiness=None)
-"""The chunk-end test on (the default has none): for streams whose policy heads off sideways
-or on along the line, with no grasp in view."""
+MOVING_HEADINGS = EnsembleConfig(approach=None, steadiness=None)
+"""Without the steadiness test (and grasps judged anywhere): for streams whose heading moves
+with the hand, a policy heading off sideways or on along the line with no grasp in view."""
 
 
 def _goal(x_cm: float, gripper: float = OPEN, y_cm: float = 0.0) -> NDArray[np.float64]:
@@ -132,11 +132,13 @@ def test_a_policy_ahead_of_the_plan_in_time_agrees() -> None:
     # The plan stands 15 steps at 10 cm (a grasp) while the policy already moves on at 2 cm
     # a goal, 20 cm ahead at its chunk's end: on the plan's own later route, so timing.
     xs = list(range(11)) + [10] * 15 + list(range(11, 60))
-    agent = EnsembleAgent(moving_on(2.0, 59.0), ScriptedPlan(xs), CHUNK_ENDS)
+    agent = EnsembleAgent(moving_on(2.0, 59.0), ScriptedPlan(xs), MOVING_HEADINGS)
     run(agent, xs[:-1])
     assert agent.switches == []
     # compared with the plan's next goals only a little way ahead, the same stream switches
-    short = EnsembleAgent(moving_on(2.0, 59.0), ScriptedPlan(xs), replace(CHUNK_ENDS, lookahead=5))
+    short = EnsembleAgent(
+        moving_on(2.0, 59.0), ScriptedPlan(xs), replace(MOVING_HEADINGS, lookahead=5)
+    )
     run(short, xs[:-1])
     # (the policy's 20 cm lead is past the plan's next 5 goals from the start: window 5)
     assert [(s.step, s.reason) for s in short.switches[:1]] == [(4, Reason.DISAGREEMENT)]
@@ -145,7 +147,7 @@ def test_a_policy_ahead_of_the_plan_in_time_agrees() -> None:
 def test_a_plan_standing_still_while_the_policy_moves_on_switches() -> None:
     xs = list(range(21)) + [20] * 40  # the plan stops at 20 cm for good
     il = moving_on(0.5)  # its chunk ends 5 cm on
-    agent = EnsembleAgent(il, ScriptedPlan(xs), replace(CHUNK_ENDS, window=4))
+    agent = EnsembleAgent(il, ScriptedPlan(xs), replace(MOVING_HEADINGS, window=4))
     executed = run(agent, xs[:-1])
     first = agent.switches[0]
     assert first.to is Mode.IL and first.reason is Reason.DISAGREEMENT
@@ -312,7 +314,7 @@ def test_rejoin_takes_the_first_qualifying_point_near_the_plans_index() -> None:
     # is the first that qualifies; later ones fit better (index 11, 0.5 cm; on the way back
     # and out again, goals at 12.5 cm exactly), and are not taken.
     xs = list(range(31)) + [29.5 - i for i in range(30)] + [0.5 + i for i in range(30)]
-    config = replace(CHUNK_ENDS, window=5, rejoin_horizon=100, rejoin_distance=0.02)
+    config = replace(MOVING_HEADINGS, window=5, rejoin_horizon=100, rejoin_distance=0.02)
     agent = EnsembleAgent(_leave_at_5_then(_along_x), ScriptedPlan(xs), config)
     run(agent, list(range(5)) + [11.5] * 10)
     to_il, back = agent.switches[:2]
@@ -325,7 +327,7 @@ def test_rejoin_takes_the_first_qualifying_point_near_the_plans_index() -> None:
 def test_rejoin_never_jumps_past_the_horizon() -> None:
     # The policy is 20 cm on from where control left the plan (4 cm): the points it fits
     # (goals near 25.5 cm) lie past the plan's clock plus the horizon until step 19.
-    config = replace(CHUNK_ENDS, window=5, rejoin_horizon=4, rejoin_distance=0.02)
+    config = replace(MOVING_HEADINGS, window=5, rejoin_horizon=4, rejoin_distance=0.02)
     agent = EnsembleAgent(_leave_at_5_then(_along_x), straight(), config)
     run(agent, list(range(5)) + [24.5] * 20)
     back = agent.switches[1]
@@ -340,7 +342,7 @@ def test_rejoin_never_jumps_past_the_horizon() -> None:
 def test_no_point_the_policy_heads_for_stays_on_il() -> None:
     up = ScriptedIL(lambda t, obs: np.stack([_goal(_x_cm(obs), OPEN, 3.0 * (k + 1))
                                              for k in range(K)]))  # fmt: skip
-    agent = EnsembleAgent(up, straight(), replace(CHUNK_ENDS, window=2, cooldown=1))
+    agent = EnsembleAgent(up, straight(), replace(MOVING_HEADINGS, window=2, cooldown=1))
     run(agent, [0] * 20)
     assert [s.to for s in agent.switches] == [Mode.IL]
     assert agent.mode is Mode.IL
@@ -351,7 +353,7 @@ def test_a_rejoin_needs_the_policys_gripper_state() -> None:
     closed = _leave_at_5_then(
         lambda t, obs: np.stack([_goal(_x_cm(obs) + k + 1, CLOSED) for k in range(K)])
     )
-    agent = EnsembleAgent(closed, straight(), replace(CHUNK_ENDS, window=5))
+    agent = EnsembleAgent(closed, straight(), replace(MOVING_HEADINGS, window=5))
     run(agent, list(range(5)) + [12.0] * 10)
     assert [s.to for s in agent.switches] == [Mode.IL]
 
@@ -366,7 +368,7 @@ def test_a_policy_without_a_chunk_is_judged_by_its_action() -> None:
         def act(self, obs: Observation) -> NDArray[np.float64]:
             return _goal(_x_cm(obs), OPEN, 10.0)  # 10 cm off to the side
 
-    agent = EnsembleAgent(OneGoal(), straight(), replace(CHUNK_ENDS, window=3))
+    agent = EnsembleAgent(OneGoal(), straight(), replace(MOVING_HEADINGS, window=3))
     run(agent, list(range(10)))
     assert [(s.step, s.reason) for s in agent.switches] == [(2, Reason.DISAGREEMENT)]
 

@@ -87,7 +87,7 @@ class EnsembleConfig:
     """
 
     grasp_distance: float = 0.0075
-    heading_distance: float | None = None
+    heading_distance: float | None = 0.04
     window: int = 5
     lookahead: int = 60
     lookback: int = 20
