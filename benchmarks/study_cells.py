@@ -408,6 +408,7 @@ def claim(name: str, study: Study, skipped: list[str]) -> Iterator[bool]:
 def ensemble_rule_text(config: EnsembleConfig | None = None) -> str:
     """The ensemble's switch rule (default: :class:`EnsembleConfig`'s), as the tables name it."""
     c = config or EnsembleConfig()
+
     def cm(value: float | None) -> str:
         return "off" if value is None else f"{100 * value:g} cm"
 
