@@ -789,8 +789,8 @@ def generate(
 
         with _ctrl_c_says(
             lambda: (
-                f"interrupted after {saved[0]} of {counted(num_demos, 'demo')}; "
-                "rerun with --resume to continue"
+                f"interrupted after {_kept_demos(output, saved[0])} of "
+                f"{counted(num_demos, 'demo')}; rerun with --resume to continue"
             )
         ):
             result = run_generation(config, resume=resume, on_progress=show)
@@ -799,6 +799,16 @@ def generate(
     _report_generation(result)
     if not result.complete:
         raise typer.Exit(1)
+
+
+def _kept_demos(output: Path, shown: int) -> int:
+    """The demos a run has kept: its ``stats.json`` count, which the progress bar may trail."""
+    from demoforge.generate.store import RunFolder
+
+    try:
+        return max(shown, int(RunFolder(output).stats().get("successes", 0)))
+    except (DemoforgeError, OSError, TypeError, ValueError):
+        return shown
 
 
 def _report_generation(result: Any) -> None:

@@ -15,6 +15,7 @@ from clitools import assert_one_error_line, run_cli  # noqa: E402
 from demoforge.core import Pose  # noqa: E402
 from demoforge.data.hdf5_layout import iter_demos  # noqa: E402
 from demoforge.envs import make_env  # noqa: E402
+from demoforge.envs import registry as envs_registry  # noqa: E402
 from demoforge.envs.registry import register_task, task_spec  # noqa: E402
 from demoforge.plugins import load_object  # noqa: E402
 from demoforge.policy.act.config import ACTConfig  # noqa: E402
@@ -153,7 +154,10 @@ def wide_camera_stack(**kwargs: Any) -> Any:
     return load_object(task_spec("stack").entry_point, "stack")(image_size=(48, 48), **kwargs)
 
 
-def test_a_camera_of_another_resolution_is_one_line(vision_policy: Path) -> None:
+def test_a_camera_of_another_resolution_is_one_line(
+    vision_policy: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.setattr(envs_registry, "TASKS", dict(envs_registry.TASKS))  # gone after it
     spec = dataclasses.replace(
         task_spec("stack"), name="stack-48px", entry_point=f"{__name__}:wide_camera_stack"
     )
