@@ -143,12 +143,9 @@ def _shared(env_file: str) -> list[Row]:
             "robosuite's default OSC_POSE (controllers/config/default/parts), which MimicGen's "
             "tasks load",
             _osc_gains,
-            "kp 300, chosen on the old 25 Hz tasks (at 150 the tool lagged 5 cm behind a 0.3 m/s "
-            "goal); and ours takes absolute goals, where MimicGen's takes deltas capped at "
-            "5 cm and 0.5 rad a step. On these tasks 150 generates at or above 300 on each of "
-            "the paper's Table I distributions (panda-stiffness.md: coffee 100.0 against 96.2 "
-            "%, mug-cleanup 32.9 against 20.7, kitchen-d1 56.8 against 52.1): 150 is to "
-            "replace it, with every robosuite record remade",
+            "the same gains; ours takes absolute goals, where MimicGen's takes deltas capped "
+            "at 5 cm and 0.5 rad a step (kp 150 replaced our earlier 300: it generates at or "
+            "above 300 on each of the paper's Table I distributions, panda-stiffness.md)",
         ),
         Row(
             "robot start noise: gaussian, magnitude (shared)",

@@ -29,10 +29,11 @@ from demoforge.core import Pose
 
 ARMS = ("Panda", "Sawyer", "IIWA", "UR5e", "Kinova3", "Jaco")  # the first is the default
 PANDA_PAD_DEPTH = -0.0036  # [m] Panda's pad centres along its grip site's z (a test measures it)
-# OSC_POSE stiffness kp per arm. The Panda's: robosuite's default 150 lags 5 cm behind a
-# 0.3 m/s goal. The others: the best of 300, 1000 and 2000 on coffee and mug-cleanup in
-# benchmarks/results/arm-gains.md (Jaco: none worked, so the Panda's stays).
-OSC_STIFFNESS = {"Panda": 300.0, "Sawyer": 2000.0, "IIWA": 2000.0, "UR5e": 1000.0,
+# OSC_POSE stiffness kp per arm. The Panda's: robosuite's default 150, as MimicGen's tasks run
+# it; it generates at or above 300 on each of Table I's distributions (panda-stiffness.md).
+# The others: the best of 300, 1000 and 2000 on coffee and mug-cleanup in
+# benchmarks/results/arm-gains.md (Jaco: none worked, so it keeps the 300 it was tried at).
+OSC_STIFFNESS = {"Panda": 150.0, "Sawyer": 2000.0, "IIWA": 2000.0, "UR5e": 1000.0,
                  "Kinova3": 1000.0, "Jaco": 300.0}  # fmt: skip
 SLIDING = ("PandaGripper",)  # grippers whose opening is their two finger joints' gap
 
