@@ -414,8 +414,8 @@ def ensemble_rule_text(config: EnsembleConfig | None = None) -> str:
 
     approach = "anywhere" if c.approach is None else f"{c.approach} steps before a plan grasp"
     return (
-        f"grasp {cm(c.grasp_distance)} (judged {approach}), heading {cm(c.heading_distance)}, "
-        f"window {c.window}, steadiness {cm(c.steadiness)}, rejoin {cm(c.rejoin_distance)}, "
+        f"grasp {cm(c.grasp_distance)} judged {approach}; heading {cm(c.heading_distance)}; "
+        f"window {c.window}; steadiness {cm(c.steadiness)}; rejoin {cm(c.rejoin_distance)}; "
         f"trust {cm(c.trust_distance)}"
     )
 

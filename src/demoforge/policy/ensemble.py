@@ -34,6 +34,7 @@ agreement; benchmarks/results/ensemble-tuning.md).
 from __future__ import annotations
 
 import math
+from collections import deque
 from dataclasses import asdict, dataclass
 from enum import StrEnum
 from typing import Any
@@ -51,6 +52,8 @@ from demoforge.policy.heading import (
     first_rejoin,
     judge,
     plan_grasps,
+    require_distance,
+    require_steps,
 )
 
 
@@ -101,28 +104,19 @@ class EnsembleConfig:
     steadiness: float | None = 0.003
 
     def __post_init__(self) -> None:
-        optional = ("heading_distance", "trust_distance", "steadiness")
-        for name in ("grasp_distance", "rejoin_distance", *optional):
-            value = getattr(self, name)
-            if value is None and name in optional:
-                continue
-            if isinstance(value, bool) or not (
-                isinstance(value, int | float) and math.isfinite(value) and value > 0
-            ):
-                raise ValueError(f"EnsembleConfig.{name} must be positive [m], got {value!r}")
+        for name in ("grasp_distance", "rejoin_distance"):
+            require_distance(self, name)
+        for name in ("heading_distance", "trust_distance", "steadiness"):
+            require_distance(self, name, optional=True)
         if not isinstance(self.rejoin_confirms_grasp, bool):
             raise ValueError(
                 "EnsembleConfig.rejoin_confirms_grasp must be True or False, "
                 f"got {self.rejoin_confirms_grasp!r}"
             )
         for name, least in (("window", 1), ("cooldown", 1), ("lookahead", 0), ("lookback", 0),
-                            ("rejoin_horizon", 0), ("trust_lead", 0), ("approach", 0)):  # fmt: skip
-            value = getattr(self, name)
-            if value is None and name == "approach":
-                continue
-            if isinstance(value, bool) or not (isinstance(value, int) and value >= least):
-                kind = "a positive integer" if least else "a non-negative integer"
-                raise ValueError(f"EnsembleConfig.{name} must be {kind}, got {value!r}")
+                            ("rejoin_horizon", 0), ("trust_lead", 0)):  # fmt: skip
+            require_steps(self, name, least)
+        require_steps(self, "approach", optional=True)
 
     @property
     def heading(self) -> HeadingConfig:
@@ -199,7 +193,8 @@ class EnsembleAgent(Agent):
         self.step_count = 0
         self.last_switch = -self.config.cooldown
         self.disagreement = 0
-        self.disagreeing: list[NDArray[np.float64]] = []
+        # the headings of the last disagreeing steps, as many as a handover's window
+        self.disagreeing: deque[NDArray[np.float64]] = deque(maxlen=self.config.window)
         self.switches: list[Switch] = []
         self.il_steps = 0
         self.plan_error: str | None = None
@@ -267,14 +262,14 @@ class EnsembleAgent(Agent):
         shown = distance if math.isfinite(distance) else None
         self.switches.append(Switch(self.step_count, to, self.index, shown, reason))
         self.mode, self.last_switch, self.disagreement = to, self.step_count, 0
-        self.disagreeing = []
+        self.disagreeing.clear()
 
     def _steady(self, ended: bool) -> bool:
         """Whether the window's disagreeing headings lie within ``steadiness`` of their mean."""
         limit = self.config.steadiness
         if ended or limit is None:
             return True
-        last = np.array(self.disagreeing[-self.config.window :])
+        last = np.array(self.disagreeing)
         return bool(np.linalg.norm(last - last.mean(axis=0), axis=1).max() <= limit)
 
     def _follow_plan(self, chunk: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -289,16 +284,12 @@ class EnsembleAgent(Agent):
             judged = judge(heading, self.plan.goals, self.index, self._heading, self._grasps)
             verdict, distance = judged.verdict, judged.distance
             if verdict is Verdict.DISAGREE:
-                keep = self.config.window - 1  # the window's headings are all _steady needs
-                self.disagreeing = [
-                    *self.disagreeing[len(self.disagreeing) - keep :],
-                    heading.position,
-                ]
+                self.disagreeing.append(heading.position)
         if verdict is Verdict.DISAGREE:
             self.disagreement += 1
         elif verdict is Verdict.AGREE:
             self.disagreement = 0
-            self.disagreeing = []
+            self.disagreeing.clear()
         if self.disagreement >= self.config.window and self._can_switch() and self._steady(ended):
             self.left_at = self.step_count
             self._switch(Mode.IL, distance, Reason.PLAN_ENDED if ended else Reason.DISAGREEMENT)

@@ -64,22 +64,32 @@ class HeadingConfig:
     approach: int | None = None
 
     def __post_init__(self) -> None:
-        for name in ("grasp_distance", "heading_distance"):
-            value = getattr(self, name)
-            if value is None and name == "heading_distance":
-                continue
-            if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
-                raise ValueError(
-                    f"{type(self).__name__}.{name} must be positive [m], got {value!r}"
-                )
-        for name in ("lookahead", "lookback", "approach"):
-            value = getattr(self, name)
-            if value is None and name == "approach":
-                continue
-            if isinstance(value, bool) or not (isinstance(value, int) and value >= 0):
-                raise ValueError(
-                    f"{type(self).__name__}.{name} must be a non-negative integer, got {value!r}"
-                )
+        require_distance(self, "grasp_distance")
+        require_distance(self, "heading_distance", optional=True)
+        for name in ("lookahead", "lookback"):
+            require_steps(self, name)
+        require_steps(self, "approach", optional=True)
+
+
+def require_distance(owner: object, name: str, *, optional: bool = False) -> None:
+    """``owner.name`` is a finite distance above 0 [m] (or ``None``, where ``optional``)."""
+    value = getattr(owner, name)
+    if value is None and optional:
+        return
+    if isinstance(value, bool) or not (
+        isinstance(value, int | float) and math.isfinite(value) and value > 0
+    ):
+        raise ValueError(f"{type(owner).__name__}.{name} must be positive [m], got {value!r}")
+
+
+def require_steps(owner: object, name: str, least: int = 0, *, optional: bool = False) -> None:
+    """``owner.name`` is an integer of at least ``least`` (or ``None``, where ``optional``)."""
+    value = getattr(owner, name)
+    if value is None and optional:
+        return
+    if isinstance(value, bool) or not (isinstance(value, int) and value >= least):
+        kind = "a positive integer" if least else "a non-negative integer"
+        raise ValueError(f"{type(owner).__name__}.{name} must be {kind}, got {value!r}")
 
 
 @dataclass(frozen=True)
