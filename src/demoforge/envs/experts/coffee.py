@@ -41,6 +41,7 @@ CLOSE_STEPS = 8  # control steps the gripper needs to close
 FINGER_BACK = 0.014  # [m] grip site behind the lid's free edge (finger half-depth + margin)
 FINGER_DROP = 0.03  # [m] fingertips below the lid's free edge while pushing it
 PUSH_ANGLES = (LID_OPEN, 1.95, 1.8, 1.65, 1.5, 1.35)  # [rad] lid angles pushed through
+PUSH_HOLD_STEPS = 6  # control steps held at the last push before going over the lid
 PRESS_AT = 0.06  # [m] where along the shut lid the fingers press, from the hinge
 PRESS_DEPTH = 0.003  # [m] how far the fingertips press into the shut lid
 LID_LENGTH = 2 * LID_HALF[1]
@@ -166,6 +167,8 @@ def coffee_plan(scene: Scene) -> list[Segment]:
         Segment(on_machine(pushes[0] + [0.0, -0.03, 0.05])),
         Segment(None, gripper=closed, hold_steps=CLOSE_STEPS),
         *[Segment(on_machine(p), gripper=closed) for p in pushes],
+        # the hand trails its goal (OSC kp 150): it reaches the last push, past vertical, here
+        Segment(None, gripper=closed, hold_steps=PUSH_HOLD_STEPS),
         Segment(on_machine(over), gripper=closed),
         Segment(on_machine(press), gripper=closed),
         Segment(None, gripper=closed),
