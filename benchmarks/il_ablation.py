@@ -89,6 +89,7 @@ ACT_STEPS = {"steps": 8000, "batch_size": 64}
 E30 = {"epochs": 30}
 """Round 4 (vision) screens at 30 epochs: a vision policy trains 8 to 15x slower."""
 KEYPOINTS = {"image_features": "keypoints"}
+PRESENCE_MLP_HEAD = {"keypoint_presence": True, "position_head": "mlp"}
 ROUND_4_VISION = ({"image_features": "flat", "object_position_loss": 0.0}, {"pretrain_scenes": 0})
 """The vision policy's recipe through round 4 (policy fields, training fields), the base of
 every ``vision-...`` variant: round 5 made keypoints, pretraining and the position loss the
@@ -259,6 +260,13 @@ VARIANTS: dict[str, Variant] = {
         "image features", "vision-pretrained with vision-keypoints' features: "
         "`demoforge train --policy vision`'s default since round 5", "vision",
         {**KEYPOINTS, "object_position_loss": 1.0}, {"pretrain_scenes": 10_000},
+    ),
+    # round 6: what tells the vision policy which block is which (stack-flipped's order)
+    "vision-presence-mlp-head": Variant(
+        "image features", "vision-keypoints-pretrained, each keypoint's map also giving its "
+        "largest logit (what is there, beside where), and a position head with one hidden "
+        "layer", "vision", {**KEYPOINTS, **PRESENCE_MLP_HEAD, "object_position_loss": 1.0},
+        {"pretrain_scenes": 10_000},
     ),
 }  # fmt: skip
 

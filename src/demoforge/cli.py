@@ -11,7 +11,7 @@ import functools
 import json
 import signal
 import sys
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterator, Mapping
 from pathlib import Path
 from typing import Annotated, Any
 
@@ -215,6 +215,26 @@ def _config(make: Callable[..., Any], /, *args: Any, **fields: Any) -> Any:
         raise
     except ValueError as exc:  # pydantic's ValidationError is one
         raise invalid_settings(exc) from None
+
+
+_POLICY_FLAGS = {"use_images": "--images", "object_position_loss": "--position-loss"}
+"""The train flags not named after their config field."""
+
+
+def _require_family_settings(family: str, settings: Mapping[str, Any]) -> None:
+    """A setting the family's config lacks is one line naming the families that have it."""
+    import dataclasses
+
+    from demoforge.policy.families import FAMILIES
+
+    def has(name: str, setting: str) -> bool:
+        return setting in {f.name for f in dataclasses.fields(FAMILIES[name].config)}
+
+    for setting in settings:
+        if not has(family, setting):
+            owners = " and ".join(f"--policy {n}" for n in FAMILIES if has(n, setting))
+            flag = _POLICY_FLAGS.get(setting, "--" + setting.replace("_", "-"))
+            raise DemoforgeError(f"{flag} is a setting of {owners}, not {family}")
 
 
 LLMModel = Annotated[
@@ -1157,6 +1177,22 @@ def train(
             "(spatial-softmax keypoints).",
         ),
     ] = None,
+    keypoint_presence: Annotated[
+        bool | None,
+        typer.Option(
+            "--keypoint-presence/--no-keypoint-presence",
+            help="Keypoints only: each keypoint's map also gives how strongly it finds what it "
+            "looks for, beside where (default: vision on, mlp off).",
+        ),
+    ] = None,
+    position_head: Annotated[
+        str | None,
+        typer.Option(
+            "--position-head",
+            help="The position loss's head: linear, or mlp (one hidden layer; it can tell which "
+            "block is which by what else the image shows; default: vision mlp, mlp linear).",
+        ),
+    ] = None,
     position_inputs: Annotated[
         bool | None,
         typer.Option(
@@ -1194,12 +1230,13 @@ def train(
     given_settings = (("use_images", images), ("camera", camera), ("image_size", image_size),
                       ("chunk_size", chunk_size), ("object_position_loss", position_loss),
                       ("position_inputs", position_inputs),
-                      ("image_features", image_features))  # fmt: skip
-    settings: dict[str, Any] = {k: v for k, v in given_settings if v is not None}
-    if kl_weight is not None:
-        if family.name != "act":
-            raise DemoforgeError(f"--kl-weight is a setting of --policy act, not {family.name}")
-        settings["kl_weight"] = kl_weight
+                      ("image_features", image_features),
+                      ("keypoint_presence", keypoint_presence),
+                      ("position_head", position_head))  # fmt: skip
+    settings: dict[str, Any] = {
+        k: v for k, v in (*given_settings, ("kl_weight", kl_weight)) if v is not None
+    }
+    _require_family_settings(family.name, settings)
     policy = _config(family.config, **settings)
     given = (("epochs", epochs), ("steps", steps), ("eef_shift", eef_shift),
              ("image_shift", image_shift))  # fmt: skip

@@ -106,6 +106,11 @@ def test_bad_settings_are_one_line(cli_policy: Path, stack_run: Path) -> None:
     )  # fmt: skip
     assert_one_error_line(
         run_cli("train", "--data", stack_run / "demos.hdf5", "--out", cli_policy.parent / "x",
+            "--policy", "act", "--position-head", "mlp"),
+        "--position-head is a setting of --policy mlp and --policy vision, not act",
+    )  # fmt: skip
+    assert_one_error_line(
+        run_cli("train", "--data", stack_run / "demos.hdf5", "--out", cli_policy.parent / "x",
             "--policy", "vision", "--no-images"),
         "VisionConfig sees camera images and the robot's own state only",
     )  # fmt: skip

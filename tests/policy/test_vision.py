@@ -241,6 +241,46 @@ def test_keypoint_features_follow_a_moving_spot() -> None:
     assert not torch.allclose(points[0], points[1], atol=1e-3)
 
 
+class _FixedMaps(torch.nn.Module):
+    """Stands in for the convolutions: the same keypoint maps whatever the image."""
+
+    def __init__(self, maps: torch.Tensor) -> None:
+        super().__init__()
+        self.maps = maps
+
+    def forward(self, images: torch.Tensor) -> torch.Tensor:
+        return self.maps.expand(images.shape[0], -1, -1, -1)
+
+
+def test_keypoint_presence_adds_each_maps_largest_logit() -> None:
+    """Beside each map's expected (x, y), how strongly its channel finds what it looks for."""
+    maps = torch.zeros(1, 2, 5, 5)
+    maps[0, 0, 2, 2] = 3.0  # a faint thing at the centre
+    maps[0, 1, 2, 2] = 9.0  # a strong one at the same place
+    encoder = KeypointImageFeatures(image_size=8, channels=8, width=6, keypoints=2, presence=True)
+    encoder.convs = _FixedMaps(maps)
+    encoder.project, encoder.norm = torch.nn.Identity(), torch.nn.Identity()
+    features = encoder(torch.zeros(1, 3, 8, 8, dtype=torch.uint8))[0]
+    np.testing.assert_allclose(features[:4].detach().numpy(), 0.0, atol=1e-6)  # both centred
+    np.testing.assert_allclose(features[4:].detach().numpy(), [3.0, 9.0])  # told apart
+    plain = KeypointImageFeatures(image_size=8, channels=8, width=6, keypoints=2)
+    assert plain.project.in_features == 4 and encoder.presence and not plain.presence
+
+
+def test_presence_and_the_position_head_are_checked() -> None:
+    with pytest.raises(ValueError, match="keypoint_presence needs image_features='keypoints'"):
+        MLPConfig(use_images=True, keypoint_presence=True)
+    with pytest.raises(ValueError, match="position_head must be linear or mlp"):
+        VisionConfig(position_head="deep")  # type: ignore[arg-type]
+    generator = torch.Generator().manual_seed(0)
+    config = VisionConfig(chunk_size=2, hidden=32, n_blocks=1, image_size=16, image_channels=8,
+                          position_head="mlp")  # fmt: skip
+    head = ChunkMLP(config, 10, 10, generator, object_dim=6).position_head
+    assert head is not None and [type(m).__name__ for m in head] == [
+        "LayerNorm", "Linear", "GELU", "Linear",
+    ]  # fmt: skip
+
+
 def test_the_position_loss_trains_a_head_no_checkpoint_keeps(
     stack_images: Path, tmp_path: Path
 ) -> None:

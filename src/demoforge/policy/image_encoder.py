@@ -125,9 +125,14 @@ class KeypointImageFeatures(nn.Module):
     ``keypoints`` channels of a 1x1 convolution over it becomes a softmax over the map, and its
     feature the expected ``(x, y)`` in ``[-1, 1]``: sub-pixel positions, which a policy that
     must grasp what it sees in a small image needs more than what a flattened map keeps.
+    With ``presence``, each map's largest logit comes too: how strongly its channel finds
+    what it looks for, which a position alone does not say (on stack-flipped, the order of
+    the blocks shows only in which colour of the goal's stack is on top).
     """
 
-    def __init__(self, image_size: int, channels: int, width: int, keypoints: int) -> None:
+    def __init__(
+        self, image_size: int, channels: int, width: int, keypoints: int, presence: bool = False
+    ) -> None:
         super().__init__()
         half = max(channels // 2, 8)
         widths_strides = ((3, half, 2), (half, channels, 2), (channels, channels, 1))
@@ -138,13 +143,16 @@ class KeypointImageFeatures(nn.Module):
         self.convs = nn.Sequential(*layers)
         self.image_size = image_size
         self.log_temperature = nn.Parameter(torch.zeros(()))
-        self.project = nn.Linear(2 * keypoints, width)
+        self.presence = presence
+        self.project = nn.Linear((3 if presence else 2) * keypoints, width)
         self.norm = nn.LayerNorm(width)
 
     def forward(self, images: torch.Tensor) -> torch.Tensor:
         """One feature vector per image."""
         logits = self.convs(normalised(images, self.image_size))
         points = spatial_soft_argmax(logits, self.log_temperature.exp())
+        if self.presence:
+            points = torch.cat([points, logits.flatten(2).amax(-1)], dim=-1)
         result: torch.Tensor = self.norm(self.project(points))
         return result
 

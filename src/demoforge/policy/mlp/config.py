@@ -8,6 +8,7 @@ from typing import ClassVar, Literal
 from demoforge.policy.config import ActionFrame, PolicyConfig
 
 ImageFeatures = Literal["flat", "keypoints"]
+PositionHead = Literal["linear", "mlp"]
 
 
 @dataclass(frozen=True)
@@ -26,6 +27,12 @@ class MLPConfig(PolicyConfig):
             spatial-softmax keypoints of a map four times finer
             (:class:`~demoforge.policy.image_encoder.KeypointImageFeatures`).
         keypoints: keypoints of ``image_features="keypoints"``.
+        keypoint_presence: with keypoints, each keypoint's map also gives its largest logit:
+            what is there, beside where.
+        position_head: the auxiliary position head (with ``object_position_loss``):
+            ``linear``, or ``mlp`` (one hidden GELU layer of ``hidden`` units), which can
+            pick one object's position by what else the image shows (stack-flipped's bottom
+            block is blue or green by the goal's colours; a linear head cannot choose).
     """
 
     family: ClassVar[str] = "mlp"
@@ -45,11 +52,23 @@ class MLPConfig(PolicyConfig):
     n_blocks: int = 3
     image_features: ImageFeatures = "flat"
     keypoints: int = 32
+    keypoint_presence: bool = False
+    position_head: PositionHead = "linear"
 
     def __post_init__(self) -> None:
         super().__post_init__()
+        name = type(self).__name__
         if self.image_features not in ("flat", "keypoints"):
             raise ValueError(
-                f"{type(self).__name__}.image_features must be flat or keypoints, got "
-                f"{self.image_features!r}"
+                f"{name}.image_features must be flat or keypoints, got {self.image_features!r}"
             )
+        if self.position_head not in ("linear", "mlp"):
+            raise ValueError(
+                f"{name}.position_head must be linear or mlp, got {self.position_head!r}"
+            )
+        if not isinstance(self.keypoint_presence, bool):
+            raise ValueError(
+                f"{name}.keypoint_presence must be True or False, got {self.keypoint_presence!r}"
+            )
+        if self.keypoint_presence and self.image_features != "keypoints":
+            raise ValueError(f"{name}.keypoint_presence needs image_features='keypoints'")

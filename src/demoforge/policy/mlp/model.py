@@ -6,8 +6,9 @@ An image enters as the whole flattened feature map of a small conv stack
 (:class:`~demoforge.policy.image_encoder.ConvImageFeatures`) or as spatial-softmax keypoints
 (:class:`~demoforge.policy.image_encoder.KeypointImageFeatures`): both keep where in the image
 each thing is, what a policy that sees objects only in images must read. With an auxiliary
-position loss, a linear head regresses every object's position from those features during
-training (``PolicyConfig.object_position_loss``); it is not part of the policy that runs.
+position loss, a head regresses every object's position from those features during
+training (``PolicyConfig.object_position_loss``; ``MLPConfig.position_head`` may give it a
+hidden layer); it is not part of the policy that runs.
 """
 
 from __future__ import annotations
@@ -57,7 +58,11 @@ class ChunkMLP(PolicyNetwork):
         self.image_encoder: nn.Module | None = None
         if config.use_images and config.image_features == "keypoints":
             self.image_encoder = KeypointImageFeatures(
-                config.image_size, config.image_channels, width, config.keypoints
+                config.image_size,
+                config.image_channels,
+                width,
+                config.keypoints,
+                config.keypoint_presence,
             )
         elif config.use_images:
             self.image_encoder = ConvImageFeatures(config.image_size, config.image_channels, width)
@@ -73,7 +78,10 @@ class ChunkMLP(PolicyNetwork):
         if object_dim:
             if self.image_encoder is None:
                 raise ValueError("an auxiliary position head reads image features: use_images")
-            self.position_head = nn.Sequential(nn.LayerNorm(width), nn.Linear(width, object_dim))
+            layers: list[nn.Module] = [nn.LayerNorm(width)]
+            if config.position_head == "mlp":
+                layers += [nn.Linear(width, width), nn.GELU()]
+            self.position_head = nn.Sequential(*layers, nn.Linear(width, object_dim))
             if config.position_inputs:
                 self.position_in = nn.Linear(object_dim, width)
         elif config.position_inputs:
