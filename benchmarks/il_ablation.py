@@ -20,7 +20,12 @@ own state, no object poses: its training length, image features, resolution, shi
 chunks. The fifth (``vision-...`` too, on round 4's base, ``ROUND_4_VISION``) screens what
 it learns from besides the actions: an auxiliary loss on the objects' positions, an encoder
 pretrained on 10,000 scenes the simulator draws, keypoints at full length, another camera,
-and the EE shift. ``vision-keypoints-pretrained`` became the default. A vision policy trains
+and the EE shift. ``vision-keypoints-pretrained`` became the default. The sixth
+(``vision-presence-mlp-head``) adds what tells the blocks apart on stack-flipped, whose
+order only the goal's colours show: each keypoint map's largest logit beside its (x, y), and a
+position head with a hidden layer; it became the default (78 % here against 80; on
+stack-flipped at 200 demos, il.md's first trial, 72 % where round 4's recipe made 6 % on the
+same scenes, ``il-study-vision-round-4/``). A vision policy trains
 at 0.6-2k samples/s against the state policy's 19k: a 100-demo
 screen at 6000 steps is 13 to 15 minutes of training and one of evaluation, 30 epochs 3 to
 12 minutes (keypoints the slowest); six variants about 1.5 hours of one core.
@@ -90,10 +95,15 @@ E30 = {"epochs": 30}
 """Round 4 (vision) screens at 30 epochs: a vision policy trains 8 to 15x slower."""
 KEYPOINTS = {"image_features": "keypoints"}
 PRESENCE_MLP_HEAD = {"keypoint_presence": True, "position_head": "mlp"}
-ROUND_4_VISION = ({"image_features": "flat", "object_position_loss": 0.0}, {"pretrain_scenes": 0})
+ROUND_4_VISION = (
+    {"image_features": "flat", "object_position_loss": 0.0, "keypoint_presence": False,
+     "position_head": "linear"},
+    {"pretrain_scenes": 0},
+)  # fmt: skip
 """The vision policy's recipe through round 4 (policy fields, training fields), the base of
 every ``vision-...`` variant: round 5 made keypoints, pretraining and the position loss the
-default (``vision-keypoints-pretrained``)."""
+default (``vision-keypoints-pretrained``), round 6 keypoint presence and a position head with a
+hidden layer (``vision-presence-mlp-head``)."""
 
 VARIANTS: dict[str, Variant] = {
     "default": Variant(
@@ -258,14 +268,15 @@ VARIANTS: dict[str, Variant] = {
     ),
     "vision-keypoints-pretrained": Variant(
         "image features", "vision-pretrained with vision-keypoints' features: "
-        "`demoforge train --policy vision`'s default since round 5", "vision",
+        "`demoforge train --policy vision`'s default in round 5", "vision",
         {**KEYPOINTS, "object_position_loss": 1.0}, {"pretrain_scenes": 10_000},
     ),
     # round 6: what tells the vision policy which block is which (stack-flipped's order)
     "vision-presence-mlp-head": Variant(
         "image features", "vision-keypoints-pretrained, each keypoint's map also giving its "
         "largest logit (what is there, beside where), and a position head with one hidden "
-        "layer", "vision", {**KEYPOINTS, **PRESENCE_MLP_HEAD, "object_position_loss": 1.0},
+        "layer: `demoforge train --policy vision`'s default since round 6", "vision",
+        {**KEYPOINTS, **PRESENCE_MLP_HEAD, "object_position_loss": 1.0},
         {"pretrain_scenes": 10_000},
     ),
 }  # fmt: skip
@@ -335,7 +346,9 @@ def markdown(results: Path, command: str) -> str:
         "(round 3); round 4, the vision policy (variants `vision-...`: camera images and the "
         "robot's own state, no object poses; the others see every object's ground-truth "
         "pose), from `vision-default`; round 5, from the same base, what the vision policy "
-        "learns from besides the actions (its default since: `vision-keypoints-pretrained`). "
+        "learns from besides the actions (`vision-keypoints-pretrained` became its default); "
+        "round 6, what tells stack-flipped's blocks apart (`vision-presence-mlp-head`, its "
+        "default since). "
         "Success [%]: the trials' mean ± std, and each trial's in "
         "brackets. Training time as measured, one CPU thread, beside another job on the "
         "second core, an encoder's pretraining included where it was recorded; a variant of "

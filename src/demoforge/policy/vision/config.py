@@ -5,7 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import ClassVar
 
-from demoforge.policy.mlp.config import ImageFeatures, MLPConfig
+from demoforge.policy.mlp.config import ImageFeatures, MLPConfig, PositionHead
 
 
 @dataclass(frozen=True)
@@ -22,6 +22,10 @@ class VisionConfig(MLPConfig):
     in 10,000 scenes the simulator draws, and keeps learning to find them in the demos'
     frames (``object_position_loss``): on stack at 100 demos 80 % against 52 % with keypoints
     alone and 40 % with flat features alone (benchmarks/results/il-ablation.md, round 5).
+    Each keypoint also gives how strongly its map finds what it looks for
+    (``keypoint_presence``), and the position head has a hidden layer (``position_head``):
+    so the features can say which block is which, which on stack-flipped only the goal's
+    colours show (round 6).
     """
 
     family: ClassVar[str] = "vision"
@@ -40,6 +44,8 @@ class VisionConfig(MLPConfig):
     use_images: bool = True
     image_size: int = 84
     image_features: ImageFeatures = "keypoints"
+    keypoint_presence: bool = True
+    position_head: PositionHead = "mlp"
     object_position_loss: float = 1.0
 
     def __post_init__(self) -> None:
