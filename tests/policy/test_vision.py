@@ -267,6 +267,15 @@ def test_keypoint_presence_adds_each_maps_largest_logit() -> None:
     assert plain.project.in_features == 4 and encoder.presence and not plain.presence
 
 
+def test_an_older_checkpoints_config_keeps_the_network_it_was_trained_with() -> None:
+    """A config saved before keypoint presence and the hidden head existed loads without them."""
+    older = {k: v for k, v in VisionConfig().to_dict().items()
+             if k not in ("keypoint_presence", "position_head")}  # fmt: skip
+    config = VisionConfig.from_dict(older)
+    assert config.keypoint_presence is False and config.position_head == "linear"
+    assert VisionConfig.from_dict(VisionConfig().to_dict()) == VisionConfig()  # today's: as saved
+
+
 def test_presence_and_the_position_head_are_checked() -> None:
     with pytest.raises(ValueError, match="keypoint_presence needs image_features='keypoints'"):
         MLPConfig(use_images=True, keypoint_presence=True)

@@ -84,6 +84,9 @@ class PolicyConfig:
     """Scenes the image encoder is pretrained on when a run does not say
     (``TrainConfig.pretrain_scenes``)."""
     has_position_head: ClassVar[bool] = False
+    absent_means: ClassVar[dict[str, Any]] = {}
+    """Fields added after checkpoints were made, and the value an older checkpoint's config,
+    which lacks them, was trained with (:meth:`from_dict`)."""
     """Whether the family's network can grow a position head, which the position loss, the
     position inputs and the encoder's pretraining train."""
 
@@ -145,14 +148,18 @@ class PolicyConfig:
 
     @classmethod
     def from_dict(cls, values: Mapping[str, Any]) -> Self:
-        """Inverse of :meth:`to_dict`; an unknown key is an error naming the known ones."""
+        """Inverse of :meth:`to_dict`; an unknown key is an error naming the known ones.
+
+        A field of :attr:`absent_means` that ``values`` lacks (an older checkpoint's) takes
+        the value that checkpoint was made with, not today's default.
+        """
         known = {f.name for f in fields(cls)}
         unknown = sorted(set(values) - known)
         if unknown:
             raise ValueError(
                 f"unknown {cls.__name__} fields {unknown}; known fields: {', '.join(sorted(known))}"
             )
-        return cls(**dict(values))
+        return cls(**{**cls.absent_means, **values})
 
 
 def check_finite_nonnegative(config: PolicyConfig, field_name: str) -> None:

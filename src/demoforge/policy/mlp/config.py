@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import ClassVar, Literal
+from typing import Any, ClassVar, Literal
 
 from demoforge.policy.config import ActionFrame, PolicyConfig
 
@@ -37,6 +37,10 @@ class MLPConfig(PolicyConfig):
 
     family: ClassVar[str] = "mlp"
     has_position_head: ClassVar[bool] = True
+    absent_means: ClassVar[dict[str, Any]] = {
+        "keypoint_presence": False,
+        "position_head": "linear",
+    }  # the networks before these settings
     positive_ints: ClassVar[tuple[str, ...]] = (
         *PolicyConfig.positive_ints,
         "hidden",
