@@ -84,11 +84,11 @@ class PolicyConfig:
     """Scenes the image encoder is pretrained on when a run does not say
     (``TrainConfig.pretrain_scenes``)."""
     has_position_head: ClassVar[bool] = False
+    """Whether the family's network can grow a position head, which the position loss, the
+    position inputs and the encoder's pretraining train."""
     absent_means: ClassVar[dict[str, Any]] = {}
     """Fields added after checkpoints were made, and the value an older checkpoint's config,
     which lacks them, was trained with (:meth:`from_dict`)."""
-    """Whether the family's network can grow a position head, which the position loss, the
-    position inputs and the encoder's pretraining train."""
 
     chunk_size: int = 20
     rotation: RotationRepr = RotationRepr.ROT6D

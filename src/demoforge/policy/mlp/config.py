@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any, ClassVar, Literal
+from typing import Any, ClassVar, Literal, get_args
 
 from demoforge.policy.config import ActionFrame, PolicyConfig
 
@@ -62,14 +62,15 @@ class MLPConfig(PolicyConfig):
     def __post_init__(self) -> None:
         super().__post_init__()
         name = type(self).__name__
-        if self.image_features not in ("flat", "keypoints"):
-            raise ValueError(
-                f"{name}.image_features must be flat or keypoints, got {self.image_features!r}"
-            )
-        if self.position_head not in ("linear", "mlp"):
-            raise ValueError(
-                f"{name}.position_head must be linear or mlp, got {self.position_head!r}"
-            )
+        for field_name, kind in (
+            ("image_features", ImageFeatures),
+            ("position_head", PositionHead),
+        ):
+            value, choices = getattr(self, field_name), get_args(kind)
+            if value not in choices:
+                raise ValueError(
+                    f"{name}.{field_name} must be {' or '.join(choices)}, got {value!r}"
+                )
         if not isinstance(self.keypoint_presence, bool):
             raise ValueError(
                 f"{name}.keypoint_presence must be True or False, got {self.keypoint_presence!r}"
