@@ -7,17 +7,18 @@ heads where the plan will not go (``demoforge.policy.heading``): its next grasp 
 ``grasp_distance`` from the plan's grasps, or its chunk's end, on the way to a grasp,
 farther than ``heading_distance`` from the plan's next goals, for ``window`` steps; or when
 the plan has run out unsolved; and only in an episode where the policy placed the plan's
-first grasp within ``trust_distance`` when asked at the start. It rejoins at the first plan
-point whose goal is within ``rejoin_distance`` of the policy's and from where the plan goes
-where the policy heads. The paper gives no values.
+first grasp within ``trust_distance`` when asked at the start. With ``rejoin`` on, it
+rejoins at the first plan point whose goal is within ``rejoin_distance`` of the policy's and
+from where the plan goes where the policy heads. The paper gives no values.
 
 The grid's first round changes one setting at a time around the point a probe on other
 scenes (evaluation seed 301) suggested (:data:`PROBE`); its second combines changes around
 the first round's best (:data:`SECOND`); its third judges grasps on the plan's final
-approach alone and hands over only on steady disagreement (:data:`THIRD`). Each point runs
-the ensemble of the IL study's stack policies (``benchmarks/il_benchmark.py``: the default
-recipe at 25 and 200 demos, training seed 0; trained when missing) with the stack run's best
-annotation in three conditions: ``stack``, ``stack-walking`` and ``stack`` with a 5 cm
+approach alone and hands over only on steady disagreement (:data:`THIRD`); its fourth
+shortens the window and lets the policy keep control once it has it (:data:`FOURTH`). Each
+point runs the ensemble of the IL study's stack policies (``benchmarks/il_benchmark.py``: the
+default recipe at 25 and 200 demos, training seed 0; trained when missing) with the stack
+run's best annotation in three conditions: ``stack``, ``stack-walking`` and ``stack`` with a 5 cm
 disturbance (``evaluate --disturb 0.05``), ``--episodes`` episodes each, on evaluation seed
 300: apart from the IL study's (0-2), the IL ablation's (100-102) and the probes' (301, 302). IL
 alone and the plan alone (FF) on the same scenes are the records the earlier tuning made
@@ -30,8 +31,8 @@ table as they were made.
 Per episode each record keeps the switches (step, to whom, plan index, why), the steps under
 each agent, the trust check, and the table joins the plan alone's outcome on the same scene.
 
-Plan (measured on this machine: an ensemble episode takes 0.5 s of one core): 24 points x 3
-conditions x 2 policies x 30 episodes = 4,320 episodes, about 36 core-minutes (the first
+Plan (measured on this machine: an ensemble episode takes 0.5 s of one core): 30 points x 3
+conditions x 2 policies x 30 episodes = 5,400 episodes, about 45 core-minutes (the first
 round's 12 points took 21; the third round's first 4 points about 6); start it once per free core
 to share it (each record is claimed while it is made). Each record is kept in ``--results``
 as it is made and skipped when it is there.
@@ -71,7 +72,7 @@ TRAIN_SEED = 0
 EVAL_SEED = 300
 CONDITIONS = ("stack", "stack-walking", "stack, disturbed")
 PROBE = EnsembleConfig(
-    grasp_distance=0.025, heading_distance=0.04, window=5, rejoin_distance=0.02,
+    grasp_distance=0.025, heading_distance=0.04, window=5, rejoin=True, rejoin_distance=0.02,
     trust_distance=0.01, approach=None, steadiness=None,
 )  # fmt: skip
 FIRST = [
@@ -121,8 +122,30 @@ failures to handovers where the policy, on the plan's route between the blocks, 
 grasp test let pass. Its last two points keep the chunk-end test (4 cm): added after il.md,
 remade with the point chosen without them, showed the ensemble on disturbed stack at 200
 demos 10.7 points below the second round's rule (62.0 % against 72.7), and a probe on seed
-302 gave the chunk-end test back that loss (75 % against 69, stack-walking 80 against 81)."""
-GRID = FIRST + SECOND + THIRD
+302 gave the chunk-end test back that loss (75 % against 69, stack-walking 80 against 81).
+Its records were made again after a fix to the steadiness test: it had judged the last two or
+three disagreeing headings, where it means the window's (a list trimmed by a negative index)."""
+BEST_THIRD = THIRD[4]
+FOURTH = [
+    replace(BEST_THIRD, **changes)
+    for changes in (
+        {"window": 3},
+        {"window": 2},
+        {"rejoin": False},
+        {"window": 3, "rejoin": False},
+        {"window": 2, "rejoin": False},
+        {"window": 1, "rejoin": False},
+    )
+]
+"""The fourth round, from the third's best: shorter windows, and a policy that keeps control
+once it has it (no rejoin). Forced handovers on other scenes (evaluation seed 0, the
+200-demo policy, 50 stack-walking episodes: FF up to plan index k, IL from there) measured
+the policy far better from its own start than from the plan's states once the plan has
+grasped a walked block (96 % from index 0, 80 % from 40 to 95, 56 % from the second grasp
+at 119), while on stack, where no block walks, it made 94-98 % from any of them: a handover
+is worth most early, and a plan rejoined in a world it was not placed in leads the hand on to
+its stale next grasp, where the policy must take over again, later."""
+GRID = FIRST + SECOND + THIRD + FOURTH
 EARLIER = "h-0.3_w10_l10_r0.5_z20"
 """The records of the rule this one replaced (similarity below -0.3 for 10 steps, rejoin
 above 0.5), as the earlier tuning made them: shown, never made again."""
@@ -134,7 +157,8 @@ Key = tuple[str, str, int]
 
 def point_name(config: EnsembleConfig) -> str:
     """A point's name: g grasp, h heading, r rejoin distance [cm], w window, t trust [cm];
-    c: the rejoin confirms a plan grasp ahead; a approach [steps], s steadiness [cm]."""
+    c: the rejoin confirms a plan grasp ahead; a approach [steps], s steadiness [cm];
+    stay: no rejoin (the policy keeps control once it has it)."""
     c = config
     trust = "off" if c.trust_distance is None else f"{100 * c.trust_distance:g}"
     heading = "off" if c.heading_distance is None else f"{100 * c.heading_distance:g}"
@@ -142,7 +166,8 @@ def point_name(config: EnsembleConfig) -> str:
             f"_r{100 * c.rejoin_distance:g}_t{trust}"
             + ("_c" if c.rejoin_confirms_grasp else "")
             + ("" if c.approach is None else f"_a{c.approach}")
-            + ("" if c.steadiness is None else f"_s{100 * c.steadiness:g}"))  # fmt: skip
+            + ("" if c.steadiness is None else f"_s{100 * c.steadiness:g}")
+            + ("" if c.rejoin else "_stay"))  # fmt: skip
 
 
 POINTS = {point_name(p): p for p in GRID}
@@ -289,7 +314,10 @@ def markdown(grid: Grid, agents: list[str], command: str) -> str:
         f"grasp ahead. The third, from the second's best ({point_name(BEST_SECOND)}), judges "
         "grasps only on the plan's final approach (a: steps before a plan grasp), hands over "
         "only when the window's disagreeing headings lie within s [cm] of their mean, and "
-        "has no chunk-end test (h off). "
+        "has no chunk-end test (h off); its records were made again after a fix to the "
+        "steadiness test, which had judged the last two or three headings, not the window's. "
+        f"The fourth, from the third's best ({point_name(BEST_THIRD)}), shortens the window "
+        "and lets the policy keep control once it has it (stay: no rejoin). "
         f"The default: {default}. Last row: "
         f"the rule this one replaced ({EARLIER}: the similarity of the two actions below -0.3 "
         "for 10 steps, over a 10-goal lookahead), its records as the earlier tuning made them.",

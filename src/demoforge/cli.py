@@ -1376,11 +1376,20 @@ def evaluate(
             help="Ensemble: plan goals ahead the policy's heading is compared with.",
         ),
     ] = None,
+    rejoin: Annotated[
+        bool | None,
+        typer.Option(
+            "--rejoin/--no-rejoin",
+            help="Ensemble: go back to the plan from IL where it fits again (the paper's "
+            "re-attachment; default off: the policy keeps control once it has it).",
+        ),
+    ] = None,
     rejoin_distance: Annotated[
         float | None,
         typer.Option(
             "--rejoin-distance",
-            help="Ensemble: a plan goal this close to the policy's goal (m) may be rejoined.",
+            help="Ensemble, --rejoin: a plan goal this close to the policy's goal (m) may be "
+            "rejoined.",
         ),
     ] = None,
     disturb: Annotated[
@@ -1431,7 +1440,8 @@ def evaluate(
     temporal_config = _config(TemporalConfig, kind=temporal)
     given = {"grasp_distance": grasp_distance, "heading_distance": heading_distance,
              "window": window, "lookahead": lookahead, "approach": approach,
-             "steadiness": steadiness, "rejoin_distance": rejoin_distance}  # fmt: skip
+             "steadiness": steadiness, "rejoin": rejoin,
+             "rejoin_distance": rejoin_distance}  # fmt: skip
     ensemble_config = _config(EnsembleConfig, **{k: v for k, v in given.items() if v is not None})
     steps = {} if disturb_steps is None else {"steps": _parse_step_range(disturb_steps)}
     disturb_config = None if disturb is None else _config(DisturbConfig, disturb, **steps)

@@ -26,9 +26,10 @@ DOWN = np.array([1.0, 0.0, 0.0, 0.0])
 CM = 0.01
 K = 10
 OPEN, CLOSED = -1.0, 1.0
-MOVING_HEADINGS = EnsembleConfig(approach=None, steadiness=None)
-"""Without the steadiness test (and grasps judged anywhere): for streams whose heading moves
-with the hand, a policy heading off sideways or on along the line with no grasp in view."""
+MOVING_HEADINGS = EnsembleConfig(window=5, approach=None, steadiness=None)
+"""Without the steadiness test (and grasps judged anywhere), over a window of 5: for streams
+whose heading moves with the hand, a policy heading off sideways or on along the line with no
+grasp in view."""
 
 
 def _goal(x_cm: float, gripper: float = OPEN, y_cm: float = 0.0) -> NDArray[np.float64]:
@@ -314,7 +315,9 @@ def test_rejoin_takes_the_first_qualifying_point_near_the_plans_index() -> None:
     # is the first that qualifies; later ones fit better (index 11, 0.5 cm; on the way back
     # and out again, goals at 12.5 cm exactly), and are not taken.
     xs = list(range(31)) + [29.5 - i for i in range(30)] + [0.5 + i for i in range(30)]
-    config = replace(MOVING_HEADINGS, window=5, rejoin_horizon=100, rejoin_distance=0.02)
+    config = replace(
+        MOVING_HEADINGS, window=5, rejoin=True, rejoin_horizon=100, rejoin_distance=0.02
+    )
     agent = EnsembleAgent(_leave_at_5_then(_along_x), ScriptedPlan(xs), config)
     run(agent, list(range(5)) + [11.5] * 10)
     to_il, back = agent.switches[:2]
@@ -324,10 +327,22 @@ def test_rejoin_takes_the_first_qualifying_point_near_the_plans_index() -> None:
     assert back.distance == pytest.approx(0.015)
 
 
+def test_by_default_the_policy_keeps_control_once_it_has_it() -> None:
+    # the stream above, whose index 10 qualifies for a rejoin from step 9 on: without
+    # ``rejoin`` the policy's goals are executed to the end
+    xs = list(range(31)) + [29.5 - i for i in range(30)] + [0.5 + i for i in range(30)]
+    config = replace(MOVING_HEADINGS, window=5, rejoin_horizon=100, rejoin_distance=0.02)
+    agent = EnsembleAgent(_leave_at_5_then(_along_x), ScriptedPlan(xs), config)
+    executed = run(agent, list(range(5)) + [11.5] * 10)
+    assert [(s.step, s.to) for s in agent.switches] == [(4, Mode.IL)]
+    assert np.allclose(executed[5:], _goal(12.5))  # the policy's own goal, 1 cm on
+    assert agent.episode_log()["il_steps"] == 11
+
+
 def test_rejoin_never_jumps_past_the_horizon() -> None:
     # The policy is 20 cm on from where control left the plan (4 cm): the points it fits
     # (goals near 25.5 cm) lie past the plan's clock plus the horizon until step 19.
-    config = replace(MOVING_HEADINGS, window=5, rejoin_horizon=4, rejoin_distance=0.02)
+    config = replace(MOVING_HEADINGS, window=5, rejoin=True, rejoin_horizon=4, rejoin_distance=0.02)
     agent = EnsembleAgent(_leave_at_5_then(_along_x), straight(), config)
     run(agent, list(range(5)) + [24.5] * 20)
     back = agent.switches[1]
@@ -342,7 +357,8 @@ def test_rejoin_never_jumps_past_the_horizon() -> None:
 def test_no_point_the_policy_heads_for_stays_on_il() -> None:
     up = ScriptedIL(lambda t, obs: np.stack([_goal(_x_cm(obs), OPEN, 3.0 * (k + 1))
                                              for k in range(K)]))  # fmt: skip
-    agent = EnsembleAgent(up, straight(), replace(MOVING_HEADINGS, window=2, cooldown=1))
+    config = replace(MOVING_HEADINGS, window=2, rejoin=True, cooldown=1)
+    agent = EnsembleAgent(up, straight(), config)
     run(agent, [0] * 20)
     assert [s.to for s in agent.switches] == [Mode.IL]
     assert agent.mode is Mode.IL
@@ -353,7 +369,7 @@ def test_a_rejoin_needs_the_policys_gripper_state() -> None:
     closed = _leave_at_5_then(
         lambda t, obs: np.stack([_goal(_x_cm(obs) + k + 1, CLOSED) for k in range(K)])
     )
-    agent = EnsembleAgent(closed, straight(), replace(MOVING_HEADINGS, window=5))
+    agent = EnsembleAgent(closed, straight(), replace(MOVING_HEADINGS, window=5, rejoin=True))
     run(agent, list(range(5)) + [12.0] * 10)
     assert [s.to for s in agent.switches] == [Mode.IL]
 
@@ -401,6 +417,8 @@ def test_ensemble_config_validation() -> None:
         EnsembleConfig(heading_distance=float("nan"))
     with pytest.raises(ValueError, match=r"rejoin_distance must be positive \[m\], got -0.01"):
         EnsembleConfig(rejoin_distance=-0.01)
+    with pytest.raises(ValueError, match=r"rejoin must be True or False, got 1"):
+        EnsembleConfig(rejoin=1)  # type: ignore[arg-type]
     with pytest.raises(ValueError, match="window must be a positive integer, got 0"):
         EnsembleConfig(window=0)
     with pytest.raises(ValueError, match="lookahead must be a non-negative integer, got -1"):

@@ -11,12 +11,15 @@ one place: the policy's view of the plan's own states, off the routes it was tra
 measured to wander there. A plan that has run out while the task is unsolved disagrees by
 definition. When ``window`` judged steps in a row disagree (a step that tells nothing
 neither counts nor breaks the run), the plan has gone wrong: the IL agent takes over.
-While on IL, each step looks for the first plan index, from where control left the plan up
-to ``rejoin_horizon`` steps past where the plan's own clock would be now, whose goal is
-within ``rejoin_distance`` of the policy's goal (same gripper state) and from where the plan goes
-where the policy heads (:func:`~demoforge.policy.heading.first_rejoin`); the plan resumes
-there. At least ``cooldown`` steps separate two switches. A scene the plan cannot be made
-for is run on IL alone.
+With ``rejoin`` on, while on IL each step looks for the first plan index, from where control
+left the plan up to ``rejoin_horizon`` steps past where the plan's own clock would be now,
+whose goal is within ``rejoin_distance`` of the policy's goal (same gripper state) and from
+where the plan goes where the policy heads (:func:`~demoforge.policy.heading.first_rejoin`);
+the plan resumes there. At least ``cooldown`` steps separate two switches. By default the
+policy keeps control once it has it: the plan's later key poses were placed in the world the
+policy has just shown to be gone (a block that walked, or was moved), and the tuning measured
+rejoining to cost on stack-walking and to gain nothing on disturbed stack. A scene the plan
+cannot be made for is run on IL alone.
 
 Whether to trust the policy's heading at all is asked once an episode, at its start: where
 would the policy make the plan's first grasp if the hand were where the plan puts it
@@ -72,6 +75,8 @@ class EnsembleConfig:
         window: disagreeing steps in a row that make the agent hand over to IL.
         lookahead: plan goals past the current index the policy's heading is compared with.
         lookback: plan grasps before the current index a policy grasp may match (it may lag).
+        rejoin: whether the agent goes back to the plan from IL (the paper's re-attachment);
+            off: the policy keeps control to the episode's end (see the module doc).
         rejoin_distance: a rejoin point's goal lies this close to the policy's goal [m].
         rejoin_horizon: how far past the plan's clock (the index where control left the plan
             plus the steps since) a rejoin point may lie [steps].
@@ -91,9 +96,10 @@ class EnsembleConfig:
 
     grasp_distance: float = 0.0075
     heading_distance: float | None = 0.04
-    window: int = 5
+    window: int = 2
     lookahead: int = 60
     lookback: int = 20
+    rejoin: bool = False
     rejoin_distance: float = 0.01
     rejoin_horizon: int = 20
     rejoin_confirms_grasp: bool = False
@@ -108,11 +114,11 @@ class EnsembleConfig:
             require_distance(self, name)
         for name in ("heading_distance", "trust_distance", "steadiness"):
             require_distance(self, name, optional=True)
-        if not isinstance(self.rejoin_confirms_grasp, bool):
-            raise ValueError(
-                "EnsembleConfig.rejoin_confirms_grasp must be True or False, "
-                f"got {self.rejoin_confirms_grasp!r}"
-            )
+        for name in ("rejoin", "rejoin_confirms_grasp"):
+            if not isinstance(getattr(self, name), bool):
+                raise ValueError(
+                    f"EnsembleConfig.{name} must be True or False, got {getattr(self, name)!r}"
+                )
         for name, least in (("window", 1), ("cooldown", 1), ("lookahead", 0), ("lookback", 0),
                             ("rejoin_horizon", 0), ("trust_lead", 0)):  # fmt: skip
             require_steps(self, name, least)
@@ -308,7 +314,7 @@ class EnsembleAgent(Agent):
         clock = start + self.step_count - self.left_at
         stop = min(len(self.plan), clock + self.config.rejoin_horizon + 1)
         rejoin = None
-        if self._can_switch() and stop > start:
+        if self.config.rejoin and self._can_switch() and stop > start:
             rejoin = first_rejoin(
                 self.plan.goals,
                 range(start, stop),
