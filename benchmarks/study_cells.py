@@ -413,9 +413,12 @@ def ensemble_rule_text(config: EnsembleConfig | None = None) -> str:
         return "off" if value is None else f"{100 * value:g} cm"
 
     approach = "anywhere" if c.approach is None else f"{c.approach} steps before a plan grasp"
+    rejoin = (
+        f"rejoin {cm(c.rejoin_distance)}" if c.rejoin else "no rejoin, the policy keeps control"
+    )
     return (
         f"grasp {cm(c.grasp_distance)} judged {approach}; heading {cm(c.heading_distance)}; "
-        f"window {c.window}; steadiness {cm(c.steadiness)}; rejoin {cm(c.rejoin_distance)}; "
+        f"window {c.window}; steadiness {cm(c.steadiness)}; {rejoin}; "
         f"trust {cm(c.trust_distance)}"
     )
 
