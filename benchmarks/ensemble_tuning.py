@@ -33,7 +33,8 @@ each agent, the trust check, and the table joins the plan alone's outcome on the
 
 Plan (measured on this machine: an ensemble episode takes 0.5 s of one core): 30 points x 3
 conditions x 2 policies x 30 episodes = 5,400 episodes, about 45 core-minutes (the first
-round's 12 points took 21; the third round's first 4 points about 6); start it once per free core
+round's 12 points took 21; the third round's 36 records, made again, and the fourth's 36
+took 16 minutes on two processes); start it once per free core
 to share it (each record is claimed while it is made). Each record is kept in ``--results``
 as it is made and skipped when it is there.
 """

@@ -179,7 +179,7 @@ class Trust:
 
 
 class EnsembleAgent(Agent):
-    """FF plan first, IL when it heads elsewhere for long, back to the plan when it fits."""
+    """FF plan first, IL when it heads elsewhere for long; with ``rejoin``, the plan again."""
 
     name = "ensemble"
 
