@@ -6,11 +6,13 @@ errors become one line on stderr and exit code 2 (Ctrl-C: 130); nothing else is 
 
 from __future__ import annotations
 
+import _thread
 import contextlib
 import functools
 import json
 import signal
 import sys
+import threading
 from collections.abc import Callable, Iterator, Mapping
 from pathlib import Path
 from typing import Annotated, Any
@@ -1529,9 +1531,26 @@ def _terminate(signum: int, frame: Any) -> None:
     raise KeyboardInterrupt  # SIGTERM (a scheduler, docker stop) ends a command as Ctrl-C does
 
 
+def _deliver_swallowed_interrupt(unraisable: Any) -> None:
+    """A ``sys.unraisablehook`` that hands a swallowed Ctrl-C back to the main thread.
+
+    A KeyboardInterrupt that lands while a finaliser or a weakref callback runs cannot
+    propagate: Python reports it as unraisable and goes on, so the command would ignore the
+    Ctrl-C. It is raised again in the main thread a moment later, from a timer thread: raised
+    at once, it would land in this hook and be swallowed again.
+    """
+    if isinstance(unraisable.exc_value, KeyboardInterrupt):
+        timer = threading.Timer(0.01, _thread.interrupt_main)
+        timer.daemon = True
+        timer.start()
+        return
+    sys.__unraisablehook__(unraisable)
+
+
 def main(args: list[str] | None = None) -> None:
     """Console-script entry point: every error is one line on stderr."""
     signal.signal(signal.SIGTERM, _terminate)
+    sys.unraisablehook = _deliver_swallowed_interrupt
     try:
         code = app(args=args, prog_name="demoforge", standalone_mode=False)
     except Interrupted as exc:

@@ -77,3 +77,30 @@ def test_ctrl_c_wrapped_by_a_c_extension_is_still_an_interruption() -> None:
             raise SystemError("returned a result with an exception set") from exc
     with pytest.raises(ValueError), _ctrl_c_says(lambda: "stopped"):
         raise ValueError("not an interruption")
+
+
+def test_ctrl_c_in_a_finaliser_still_interrupts() -> None:
+    """Python swallows a KeyboardInterrupt raised in a finaliser or a weakref callback (it
+    reports it as unraisable and goes on); the CLI's hook raises it again in the main thread."""
+    code = (
+        "import sys, time\n"
+        "from demoforge.cli import _deliver_swallowed_interrupt\n"
+        "if sys.argv[1] == 'hook':\n"
+        "    sys.unraisablehook = _deliver_swallowed_interrupt\n"
+        "class Finalised:\n"
+        "    def __del__(self):\n"
+        "        raise KeyboardInterrupt  # as if Ctrl-C came while it ran\n"
+        "try:\n"
+        "    Finalised()\n"
+        "    for _ in range(100):\n"
+        "        time.sleep(0.01)\n"
+        "except KeyboardInterrupt:\n"
+        "    print('interrupted')\n"
+        "else:\n"
+        "    print('ignored')\n"
+    )
+    for hook, seen in (("hook", "interrupted"), ("none", "ignored")):
+        result = subprocess.run(
+            [sys.executable, "-c", code, hook], capture_output=True, text=True, timeout=60
+        )
+        assert result.stdout.strip() == seen, (hook, result.stdout, result.stderr)
