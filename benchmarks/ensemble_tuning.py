@@ -139,8 +139,9 @@ FOURTH = [
     )
 ]
 """The fourth round, from the third's best: shorter windows, and a policy that keeps control
-once it has it (no rejoin). Forced handovers on other scenes (evaluation seed 0, the
-200-demo policy, 50 stack-walking episodes: FF up to plan index k, IL from there) measured
+once it has it (no rejoin). Forced handovers on other scenes (``forced_handover.py``:
+evaluation seed 0, the 200-demo policy, 50 stack-walking episodes, FF up to plan index k,
+IL from there) measured
 the policy far better from its own start than from the plan's states once the plan has
 grasped a walked block (96 % from index 0, 80 % from 40 to 95, 56 % from the second grasp
 at 119), while on stack, where no block walks, it made 94-98 % from any of them: a handover
