@@ -526,15 +526,17 @@ def switch_table(study: Study, results: dict[str, Any]) -> list[str]:
         "## When the ensemble hands over",
         "",
         "Switches per episode (to IL and back), on the scenes where the plan alone (FF, the "
-        "same scene) fails and where it succeeds; episodes in brackets.",
+        "same scene) fails and where it succeeds (episodes in brackets); the ensemble's "
+        "successes where the plan alone fails (rescued) and its failures where it succeeds "
+        "(lost); the episodes whose policy passed the trust check.",
         "",
-        "| task | demos | plan fails | plan succeeds |",
-        "|---|---:|---:|---:|",
+        "| task | demos | plan fails | plan succeeds | rescued | lost | trusted |",
+        "|---|---:|---:|---:|---:|---:|---:|",
     ]
     for task in (t for t in study.tasks if t not in EXPERT_DATA):
         for kind, label in (("sizes", task), ("disturbed", f"{task}, disturbed")):
             for size in results["cells"][task][kind]:
-                split: dict[bool, list[int]] = {False: [], True: []}
+                split: dict[bool, list[dict[str, Any]]] = {False: [], True: []}
                 found = 0
                 for seed in study.train_seeds:
                     infix = "-disturbed" if kind == "disturbed" else ""
@@ -543,13 +545,21 @@ def switch_table(study: Study, results: dict[str, Any]) -> list[str]:
                     found += record is not None
                     for e in (record or {}).get("episodes", []):
                         if "ff_success" in e and "plan_error" not in e:  # no plan: IL alone
-                            split[e["ff_success"]].append(len(e.get("switches", [])))
-                cells = (
-                    [f"{np.mean(v):.2f} ({len(v)})" if v else "-" for v in split.values()]
-                    if found == len(study.train_seeds)
-                    else ["not made yet" + (f" ({found} of {len(study.train_seeds)} trials)"
-                                            if found else "")] * 2
-                )  # fmt: skip
+                            split[e["ff_success"]].append(e)
+                if found < len(study.train_seeds):
+                    made = f" ({found} of {len(study.train_seeds)} trials)" if found else ""
+                    cells = ["not made yet" + made] * 5
+                else:
+                    fails, succeeds = split[False], split[True]
+                    episodes = fails + succeeds
+                    cells = [
+                        *(f"{np.mean([len(e.get('switches', [])) for e in v]):.2f} ({len(v)})"
+                          if v else "-" for v in (fails, succeeds)),
+                        f"{sum(e['success'] for e in fails)} of {len(fails)}",
+                        f"{sum(not e['success'] for e in succeeds)} of {len(succeeds)}",
+                        f"{sum(e.get('trust', {}).get('trusted', True) for e in episodes)} "
+                        f"of {len(episodes)}",
+                    ]  # fmt: skip
                 lines.append(f"| {label} | {size} | {' | '.join(cells)} |")
     return [*lines, ""]
 
