@@ -37,6 +37,7 @@ from study_cells import add_run_arguments, cached_record, log, save_record, stud
 from demoforge.core import Observation
 from demoforge.envs import make_env
 from demoforge.policy.agent import Agent
+from demoforge.policy.ensemble import EnsembleAgent
 from demoforge.policy.evaluate import (
     AgentKind,
     EvaluateConfig,
@@ -92,8 +93,9 @@ def make_record(task: str, k: int, study: Path, work: Path) -> dict[str, Any]:
         annotations=work / "stack" / "run",
     )  # fmt: skip
     built = build_agent(config)
-    ensemble = built.agent
-    agent = HandoverAt(ensemble.il, ensemble.ff, k)  # type: ignore[attr-defined]
+    ensemble = built.agent  # its policy and plan, with the scene seeds their data used
+    assert isinstance(ensemble, EnsembleAgent)
+    agent = HandoverAt(ensemble.il, ensemble.ff, k)
     env = make_env(task, render_every_step=False, render_on_reset=False)
     ff = outcomes(study, f"{task}-ff")
     il = outcomes(study, f"{task}-il-{SIZE}-seed{TRAIN_SEED}")
