@@ -15,7 +15,8 @@ The grid's first round changes one setting at a time around the point a probe on
 scenes (evaluation seed 301) suggested (:data:`PROBE`); its second combines changes around
 the first round's best (:data:`SECOND`); its third judges grasps on the plan's final
 approach alone and hands over only on steady disagreement (:data:`THIRD`); its fourth
-shortens the window and lets the policy keep control once it has it (:data:`FOURTH`). Each
+shortens the window and lets the policy keep control once it has it (:data:`FOURTH`); its
+fifth also hands over when an object has moved from where the plan put it (:data:`FIFTH`). Each
 point runs the ensemble of the IL study's stack policies (``benchmarks/il_benchmark.py``: the
 default recipe at 25 and 200 demos, training seed 0; trained when missing) with the stack
 run's best annotation in three conditions: ``stack``, ``stack-walking`` and ``stack`` with a 5 cm
@@ -31,10 +32,11 @@ table as they were made.
 Per episode each record keeps the switches (step, to whom, plan index, why), the steps under
 each agent, the trust check, and the table joins the plan alone's outcome on the same scene.
 
-Plan (measured on this machine: an ensemble episode takes 0.5 s of one core): 30 points x 3
-conditions x 2 policies x 30 episodes = 5,400 episodes, about 45 core-minutes (the first
+Plan (measured on this machine: an ensemble episode takes 0.5 s of one core): 37 points x 3
+conditions x 2 policies x 30 episodes = 6,660 episodes, about 60 core-minutes (the first
 round's 12 points took 21; the third round's 36 records, made again, and the fourth's 36
-took 16 minutes on two processes); start it once per free core
+took 16 minutes on two processes; the fifth's 42, about 30 s each, 8 minutes on two
+processes beside two jobs at the lowest priority); start it once per free core
 to share it (each record is claimed while it is made). Each record is kept in ``--results``
 as it is made and skipped when it is there.
 """
@@ -43,6 +45,7 @@ from __future__ import annotations
 
 import argparse
 import itertools
+import math
 import os
 import shlex
 import time
@@ -74,7 +77,7 @@ EVAL_SEED = 300
 CONDITIONS = ("stack", "stack-walking", "stack, disturbed")
 PROBE = EnsembleConfig(
     grasp_distance=0.025, heading_distance=0.04, window=5, rejoin=True, rejoin_distance=0.02,
-    trust_distance=0.01, approach=None, steadiness=None,
+    trust_distance=0.01, approach=None, steadiness=None, moved_distance=None,
 )  # fmt: skip
 FIRST = [
     PROBE,
@@ -147,7 +150,29 @@ grasped a walked block (96 % from index 0, 80 % from 40 to 95, 56 % from the sec
 at 119), while on stack, where no block walks, it made 94-98 % from any of them: a handover
 is worth most early, and a plan rejoined in a world it was not placed in leads the hand on to
 its stale next grasp, where the policy must take over again, later."""
-GRID = FIRST + SECOND + THIRD + FOURTH
+BEST_FOURTH = FOURTH[4]
+FIFTH = [
+    replace(BEST_FOURTH, **changes)
+    for changes in (
+        {"moved_distance": 0.003, "near_distance": 0.06},
+        {"moved_distance": 0.006, "near_distance": 0.06},
+        {"moved_distance": 0.01, "near_distance": 0.06},
+        {"moved_distance": 0.006, "near_distance": 0.04},
+        {"moved_distance": 0.006, "near_distance": 0.08},
+        {"moved_distance": 0.003, "near_distance": 0.08},
+        {"moved_distance": 0.01, "near_distance": 0.08},
+    )
+]
+"""The fifth round, from the fourth's best: the policy also takes over at once when an object
+the hand has not come near has moved from where the plan put it (m [cm]; n: how near the hand
+must come for the object's moves to be its own [cm]). The fourth round's records showed the
+handover coming on the plan's final approach to a walked block, where forced handovers had
+measured the policy at 80 % and less against 96 % from the start; a probe on these scenes
+(6 mm, 6 cm) moved stack-walking at 200 demos from 96.7 to 100 % and disturbed stack from 80
+to 90 %, stack and the 25-demo cells unchanged. 3 and 6 mm tie at every near distance tried
+(4, 6 and 8 cm), 1 cm gives back a stack-walking episode; of the points that tie, the
+ranking keeps the one that waits longest (6 mm, 8 cm)."""
+GRID = FIRST + SECOND + THIRD + FOURTH + FIFTH
 EARLIER = "h-0.3_w10_l10_r0.5_z20"
 """The records of the rule this one replaced (similarity below -0.3 for 10 steps, rejoin
 above 0.5), as the earlier tuning made them: shown, never made again."""
@@ -160,7 +185,7 @@ Key = tuple[str, str, int]
 def point_name(config: EnsembleConfig) -> str:
     """A point's name: g grasp, h heading, r rejoin distance [cm], w window, t trust [cm];
     c: the rejoin confirms a plan grasp ahead; a approach [steps], s steadiness [cm];
-    stay: no rejoin (the policy keeps control once it has it)."""
+    stay: no rejoin (the policy keeps control once it has it); m moved, n near [cm]."""
     c = config
     trust = "off" if c.trust_distance is None else f"{100 * c.trust_distance:g}"
     heading = "off" if c.heading_distance is None else f"{100 * c.heading_distance:g}"
@@ -169,7 +194,9 @@ def point_name(config: EnsembleConfig) -> str:
             + ("_c" if c.rejoin_confirms_grasp else "")
             + ("" if c.approach is None else f"_a{c.approach}")
             + ("" if c.steadiness is None else f"_s{100 * c.steadiness:g}")
-            + ("" if c.rejoin else "_stay"))  # fmt: skip
+            + ("" if c.rejoin else "_stay")
+            + ("" if c.moved_distance is None
+               else f"_m{100 * c.moved_distance:g}n{100 * c.near_distance:g}"))  # fmt: skip
 
 
 POINTS = {point_name(p): p for p in GRID}
@@ -259,10 +286,14 @@ class Grid:
             gaps.append(min(0.0, ours - max(ff, il)))
         return float(np.mean(gaps))
 
-    def score(self, agent: str) -> tuple[float, float, int]:
-        """What the grid maximises: the shortfall first, then the mean success, then the
-        window (of two points that tie, the one that waits longer before it hands over)."""
-        return self.shortfall(agent), self.success(agent), POINTS[agent].window
+    def score(self, agent: str) -> tuple[float, float, int, float, float]:
+        """What the grid maximises: the shortfall first, then the mean success, then of two
+        points that tie the one that waits longer before it hands over: the longer window,
+        the larger moved distance (none: no such test), the larger near distance."""
+        point = POINTS[agent]
+        moved = math.inf if point.moved_distance is None else point.moved_distance
+        return (self.shortfall(agent), self.success(agent), point.window, moved,
+                point.near_distance)  # fmt: skip
 
     def plan_alone(self, condition: str) -> dict[int, bool]:
         """Whether the plan alone succeeds on each scene of ``condition``."""
@@ -309,7 +340,8 @@ def markdown(grid: Grid, agents: list[str], command: str) -> str:
         "check); the others at their defaults (lookahead 60, lookback 20, rejoin horizon 20, "
         "cooldown 5, trust lead 10). Shortfall: the mean over the cells of how far the "
         "ensemble falls below the better of FF and IL alone (a cell above counts 0); the "
-        "points are ranked by it, then by their mean, then by the longer window. The first "
+        "points are ranked by it, then by their mean, then by the longer window, the larger "
+        "m, the larger n (the point that waits longer before it hands over). The first "
         f"round changes one setting at a time from {point_name(PROBE)}, the second combines "
         "changes around the first's best, "
         f"{point_name(BEST_FIRST)}; c: the rejoin needs the policy's grasp to confirm a plan "
@@ -320,6 +352,9 @@ def markdown(grid: Grid, agents: list[str], command: str) -> str:
         "steadiness test, which had judged the last two or three headings, not the window's. "
         f"The fourth, from the third's best ({point_name(BEST_THIRD)}), shortens the window "
         "and lets the policy keep control once it has it (stay: no rejoin). "
+        f"The fifth, from the fourth's best ({point_name(BEST_FOURTH)}), also hands over at "
+        "once when an object the hand has not come within n [cm] of has moved m [cm] from "
+        "where the plan put it (the state policy sees every object's pose). "
         f"The default: {default}. Last row: "
         f"the rule this one replaced ({EARLIER}: the similarity of the two actions below -0.3 "
         "for 10 steps, over a 10-goal lookahead), its records as the earlier tuning made them.",
@@ -351,13 +386,13 @@ def handovers(grid: Grid, agent: str) -> list[str]:
         "Per cell, on the scenes where the plan alone fails and where it succeeds (the FF "
         "record's outcome on the same scene; episodes in brackets): switches per episode (to "
         "IL and back), steps under IL and under the plan per episode, why control went to IL "
-        "(disagreement / plan ended), the episodes whose policy passed the trust check (and "
-        "how far from the plan's first grasp the policy placed it [cm]: median, 90th "
-        "percentile), and how often the ensemble succeeded where the plan alone failed, and "
-        "failed where it succeeded.",
+        "(disagreement / plan ended / object moved), the episodes whose policy passed the "
+        "trust check (and how far from the plan's first grasp the policy placed it [cm]: "
+        "median, 90th percentile), and how often the ensemble succeeded where the plan alone "
+        "failed, and failed where it succeeded.",
         "",
-        "| cell | switches, plan fails | switches, plan succeeds | IL / plan steps | "
-        "to IL: disagreement / plan ended | trusted | trust distance | rescued | lost |",
+        "| cell | switches, plan fails | switches, plan succeeds | IL / plan steps | to IL: "
+        "disagreement / plan ended / object moved | trusted | trust distance | rescued | lost |",
         "|---|---:|---:|---:|---:|---:|---:|---:|---:|",
     ]
     for condition, size in itertools.product(CONDITIONS, SIZES):
@@ -379,7 +414,8 @@ def handovers(grid: Grid, agent: str) -> list[str]:
         cells = [f"{np.mean(v):.2f} ({len(v)})" if v else "-" for v in (split[False], split[True])]
         lines.append(
             f"| {condition}, {size} demos | {' | '.join(cells)} | {il:.0f} / {ff:.0f} | "
-            f"{reasons.count('disagreement')} / {reasons.count('plan ended')} | "
+            f"{reasons.count('disagreement')} / {reasons.count('plan ended')} / "
+            f"{reasons.count('object moved')} | "
             f"{trusted} of {len(episodes)} | {spread} | {rescued} of {len(split[False])} | "
             f"{lost} of {len(split[True])} |"
         )

@@ -1378,6 +1378,16 @@ def evaluate(
             help="Ensemble: plan goals ahead the policy's heading is compared with.",
         ),
     ] = None,
+    moved_distance: Annotated[
+        float | None,
+        typer.Option(
+            "--moved-distance",
+            min=0.0,
+            help="Ensemble, beside a policy given object poses: an object the hand has not "
+            "come near that has moved this far (m) from where the plan put it hands control to "
+            "the policy at once (0: no such test).",
+        ),
+    ] = None,
     rejoin: Annotated[
         bool | None,
         typer.Option(
@@ -1444,7 +1454,10 @@ def evaluate(
              "window": window, "lookahead": lookahead, "approach": approach,
              "steadiness": steadiness, "rejoin": rejoin,
              "rejoin_distance": rejoin_distance}  # fmt: skip
-    ensemble_config = _config(EnsembleConfig, **{k: v for k, v in given.items() if v is not None})
+    given = {k: v for k, v in given.items() if v is not None}
+    if moved_distance is not None:
+        given["moved_distance"] = moved_distance or None  # 0: off
+    ensemble_config = _config(EnsembleConfig, **given)
     steps = {} if disturb_steps is None else {"steps": _parse_step_range(disturb_steps)}
     disturb_config = None if disturb is None else _config(DisturbConfig, disturb, **steps)
     config = _config(

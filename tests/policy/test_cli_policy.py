@@ -43,7 +43,7 @@ def test_train_then_evaluate_ensemble_json(cli_policy: Path, stack_run: Path) ->
     result = run_cli(
         "evaluate", "--task", "stack", "--agent", "ensemble", "--policy", cli_policy,
         "--annotations", stack_run, "--episodes", "1", "--seeds", "0,1", "--max-steps", "30",
-        "--rejoin", "--window", "3", "--json",
+        "--rejoin", "--window", "3", "--moved-distance", "0", "--json",
     )  # fmt: skip
     assert result.returncode == 0, result.stderr
     report = json.loads(result.stdout)

@@ -293,6 +293,84 @@ def test_a_policy_that_misplaces_the_plans_first_grasp_is_not_trusted() -> None:
     assert [(s.step, s.reason) for s in blind.switches[:1]] == [(2, Reason.DISAGREEMENT)]
 
 
+class SightedIL(ScriptedIL):
+    """A scripted policy that is given every object's pose (as the state policy is)."""
+
+    @property
+    def sees_object_poses(self) -> bool:
+        return True
+
+
+def _obs_among(step: int, x_cm: float, objects: dict[str, tuple[float, float]]) -> Observation:
+    """The EE at ``x_cm`` along x, and objects at ``(x, y)`` [cm] at its height."""
+    poses = {k: Pose.from_pos_quat([x * CM, y * CM, 0.2, 0, 0, 0, 1]) for k, (x, y) in
+             objects.items()}  # fmt: skip
+    return replace(_obs(step, x_cm), object_poses=poses)
+
+
+def run_among(
+    agent: EnsembleAgent, steps: int, objects: Callable[[int], dict[str, tuple[float, float]]]
+) -> None:
+    """Step the agent with the EE at ``t`` cm along x and the objects at ``objects(t)``."""
+    agent.reset(_obs_among(0, 0.0, objects(0)))
+    for t in range(steps):
+        agent.act(_obs_among(t, float(t), objects(t)))
+
+
+def walking(t: int) -> dict[str, tuple[float, float]]:
+    """A block far ahead of the hand walks 1 mm a step sideways; another stands still."""
+    return {"walker": (40.0, 0.1 * t), "still": (45.0, 5.0)}
+
+
+def test_an_object_moved_from_where_the_plan_put_it_hands_over_at_once() -> None:
+    # trusted (a policy that cannot be asked is taken at its word); the walker is 6 mm from
+    # where the first observation put it at step 6, 7 mm at step 7: past the 6.5 mm
+    il = SightedIL(_along_x)
+    agent = EnsembleAgent(il, straight(), EnsembleConfig(moved_distance=0.0065))
+    run_among(agent, 20, walking)
+    ((step, to, index, distance, reason),) = [
+        (s.step, s.to, s.plan_index, s.distance, s.reason) for s in agent.switches
+    ]
+    assert (step, to, index, reason) == (7, Mode.IL, 7, Reason.OBJECT_MOVED)
+    assert distance == pytest.approx(0.007)
+    assert il.took_control == [7]
+    # a policy given no object poses: the ensemble reads none after the first observation
+    blind = EnsembleAgent(ScriptedIL(_along_x), straight(), EnsembleConfig(moved_distance=0.006))
+    run_among(blind, 20, walking)
+    assert blind.switches == []
+    # and with the test off, the same stream stays on the plan
+    off = EnsembleAgent(SightedIL(_along_x), straight(), EnsembleConfig(moved_distance=None))
+    run_among(off, 20, walking)
+    assert off.switches == []
+
+
+def test_an_object_the_hand_has_come_near_is_the_robots_to_move() -> None:
+    # a block 4 cm beside the plan's line at 10 cm: the hand passes 4.5 cm from it at step 6,
+    # 6 cm near: from then on it is the robot's, and its move at step 12 never counts
+    def pushed(t: int) -> dict[str, tuple[float, float]]:
+        return {"block": (10.0, 4.0 if t < 12 else 7.0)}
+
+    agent = EnsembleAgent(SightedIL(_along_x), straight(), EnsembleConfig(moved_distance=0.006))
+    run_among(agent, 40, pushed)
+    assert agent.switches == []
+    # 2 cm near, the hand never comes near it, and its move counts
+    far = EnsembleAgent(
+        SightedIL(_along_x), straight(), EnsembleConfig(moved_distance=0.006, near_distance=0.02)
+    )
+    run_among(far, 40, pushed)
+    assert [(s.step, s.reason) for s in far.switches] == [(12, Reason.OBJECT_MOVED)]
+
+
+def test_an_untrusted_policy_is_not_handed_a_moved_world() -> None:
+    # it misplaces the plan's first grasp by 4 cm when asked: the plan goes on
+    plan = _grasp_plan()
+    il = SightedIL(grasping_at(20.0, 4.0).chunker, answers=True)
+    agent = EnsembleAgent(il, plan, EnsembleConfig(window=3, moved_distance=0.006))
+    run_among(agent, 30, walking)
+    assert agent.episode_log()["trust"]["trusted"] is False
+    assert agent.switches == []
+
+
 def _leave_at_5_then(after: Chunker) -> ScriptedIL:
     """Heads 10 cm off to the side on steps 0-4 (window 5: IL takes over at step 4); then."""
 
@@ -428,3 +506,7 @@ def test_ensemble_config_validation() -> None:
     with pytest.raises(ValueError, match=r"trust_distance must be positive \[m\], got 0"):
         EnsembleConfig(trust_distance=0)
     assert EnsembleConfig(trust_distance=None).trust_distance is None
+    with pytest.raises(ValueError, match=r"moved_distance must be positive \[m\], got 0"):
+        EnsembleConfig(moved_distance=0)
+    with pytest.raises(ValueError, match=r"near_distance must be positive \[m\], got None"):
+        EnsembleConfig(near_distance=None)  # type: ignore[arg-type]

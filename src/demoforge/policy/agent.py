@@ -42,6 +42,15 @@ class Agent(ABC):
     def act(self, obs: Observation) -> NDArray[np.float64]:
         """The absolute EE goal ``(8,)`` for ``obs``."""
 
+    @property
+    def sees_object_poses(self) -> bool:
+        """Whether the agent is given every object's pose at every step (none by default).
+
+        The ensemble reads the objects' poses after a scene's first observation only beside
+        a policy that is given them.
+        """
+        return False
+
     def fresh_chunk(self) -> NDArray[np.float64] | None:
         """The goals ``(K, 8)`` the agent predicts from the last observation alone, or ``None``.
 

@@ -11,6 +11,14 @@ one place: the policy's view of the plan's own states, off the routes it was tra
 measured to wander there. A plan that has run out while the task is unsolved disagrees by
 definition. When ``window`` judged steps in a row disagree (a step that tells nothing
 neither counts nor breaks the run), the plan has gone wrong: the IL agent takes over.
+Beside a policy that is given every object's pose (the state policy), the agent also
+watches the plan's world: once an object the hand has not yet come within ``near_distance``
+of lies farther than ``moved_distance`` (horizontally) from where the scene's first
+observation put it, the key poses placed there are stale and the IL agent takes over at
+once, before the plan's hand descends on a block that is no longer there (a block that
+walked, or was moved). The tuning measured that handover to be worth most early
+(benchmarks/results/forced-handover.md); the heading test alone sees a walked block only
+on the plan's final approach to it.
 With ``rejoin`` on, while on IL each step looks for the first plan index, from where control
 left the plan up to ``rejoin_horizon`` steps past where the plan's own clock would be now,
 whose goal is within ``rejoin_distance`` of the policy's goal (same gripper state) and from
@@ -92,6 +100,13 @@ class EnsembleConfig:
         steadiness: a handover also needs the window's disagreeing headings to lie within
             this of their mean [m]: a policy that sees a block where the plan does not
             points at one place, while one that is lost wanders; ``None``: no such test.
+        moved_distance: an object the hand has not come near that lies this far from where
+            the scene's first observation put it, horizontally [m], hands control to a
+            trusted policy at once (see the module doc); ``None``: no such test. Only beside
+            a policy given every object's pose (:attr:`Agent.sees_object_poses`): with one
+            that sees images, no object pose is read after the first observation.
+        near_distance: an object the hand's centre has come this close to [m] is the
+            robot's to move from then on: its moves do not count.
     """
 
     grasp_distance: float = 0.0075
@@ -108,11 +123,13 @@ class EnsembleConfig:
     trust_lead: int = 10
     approach: int | None = 20
     steadiness: float | None = 0.003
+    moved_distance: float | None = 0.006
+    near_distance: float = 0.08
 
     def __post_init__(self) -> None:
-        for name in ("grasp_distance", "rejoin_distance"):
+        for name in ("grasp_distance", "rejoin_distance", "near_distance"):
             require_distance(self, name)
-        for name in ("heading_distance", "trust_distance", "steadiness"):
+        for name in ("heading_distance", "trust_distance", "steadiness", "moved_distance"):
             require_distance(self, name, optional=True)
         for name in ("rejoin", "rejoin_confirms_grasp"):
             if not isinstance(getattr(self, name), bool):
@@ -144,10 +161,14 @@ class Mode(StrEnum):
 
 
 class Reason(StrEnum):
-    """Why control changed: the two disagreed, the plan ran out unsolved, or a rejoin."""
+    """Why control changed: disagreement, a plan run out, a moved object, or a rejoin.
+
+    An object moved: from where the plan placed its key poses, before the hand came near it.
+    """
 
     DISAGREEMENT = "disagreement"
     PLAN_ENDED = "plan ended"
+    OBJECT_MOVED = "object moved"
     REJOIN = "rejoin"
 
 
@@ -156,7 +177,8 @@ class Switch:
     """One change of control at ``step``: to ``to``, at plan index ``plan_index``, and why.
 
     ``distance`` [m] decided it: the last disagreeing step's (``None``: nothing in the plan
-    to match, or the plan had run out), or the rejoin goal's from the policy's goal.
+    to match, or the plan had run out), how far the object had moved, or the rejoin goal's
+    from the policy's goal.
     """
 
     step: int
@@ -189,6 +211,8 @@ class EnsembleAgent(Agent):
         self.il, self.ff = il, ff
         self.config = config or EnsembleConfig()
         self._heading = self.config.heading
+        # the world is watched only through a policy's eyes: poses only if it has them
+        self._watches = self.config.moved_distance is not None and il.sees_object_poses
         self._start_episode()
 
     def _start_episode(self) -> None:
@@ -206,6 +230,8 @@ class EnsembleAgent(Agent):
         self.plan_error: str | None = None
         self._grasps: NDArray[np.intp] | None = None
         self.trust = Trust(None, True)
+        self._placed: dict[str, NDArray[np.float64]] = {}  # where the plan put each object
+        self._near: set[str] = set()  # the objects the hand has come near
 
     def reset(self, first: Observation) -> None:
         """Reset both agents and plan the scene (IL alone if no plan can be made)."""
@@ -221,6 +247,8 @@ class EnsembleAgent(Agent):
         assert self.plan is not None
         self._grasps = plan_grasps(self.plan.goals)
         self.trust = self._check_trust(self.plan, self._grasps, first)
+        if self._watches:
+            self._placed = {k: p.position[:2].copy() for k, p in first.object_poses.items()}
 
     def _check_trust(
         self, plan: FeedForwardPlan, grasps: NDArray[np.intp], first: Observation
@@ -255,7 +283,7 @@ class EnsembleAgent(Agent):
         chunk = self.il.fresh_chunk()
         chunk = a_il[None] if chunk is None else chunk
         if self.mode is Mode.FF:
-            action = self._follow_plan(chunk)
+            action = self._follow_plan(chunk, self._moved(obs))
         else:
             action = self._recover(chunk, a_il)
         self.step_count += 1
@@ -278,9 +306,34 @@ class EnsembleAgent(Agent):
         last = np.array(self.disagreeing)
         return bool(np.linalg.norm(last - last.mean(axis=0), axis=1).max() <= limit)
 
-    def _follow_plan(self, chunk: NDArray[np.float64]) -> NDArray[np.float64]:
+    def _moved(self, obs: Observation) -> float:
+        """How far an untouched object has moved from where the plan put it [m].
+
+        The first object the hand has not come near that lies past ``moved_distance``; 0:
+        none has, or none is watched.
+        """
+        limit = self.config.moved_distance
+        if not self._placed or limit is None:
+            return 0.0
+        hand = obs.eef_pose.position
+        for name, placed in self._placed.items():
+            pose = obs.object_poses.get(name)
+            if pose is None or name in self._near:
+                continue
+            if np.linalg.norm(pose.position - hand) <= self.config.near_distance:
+                self._near.add(name)
+                continue
+            moved = float(np.linalg.norm(pose.position[:2] - placed))
+            if moved > limit:
+                return moved
+        return 0.0
+
+    def _follow_plan(self, chunk: NDArray[np.float64], moved: float) -> NDArray[np.float64]:
         assert self.plan is not None
         ended = self.index >= len(self.plan)
+        if moved and self.trust.trusted and self._can_switch():
+            self._placed = {}  # its world is gone: a rejoined plan is judged by headings
+            return self._hand_over(chunk, moved, Reason.OBJECT_MOVED)
         if ended:
             verdict, distance = Verdict.DISAGREE, math.inf
         elif not self.trust.trusted:
@@ -297,14 +350,20 @@ class EnsembleAgent(Agent):
             self.disagreement = 0
             self.disagreeing.clear()
         if self.disagreement >= self.config.window and self._can_switch() and self._steady(ended):
-            self.left_at = self.step_count
-            self._switch(Mode.IL, distance, Reason.PLAN_ENDED if ended else Reason.DISAGREEMENT)
-            self.il.take_control()  # its stale blend goes; from now on it blends its own
-            self.il_steps += 1
-            return chunk[0].copy()
+            reason = Reason.PLAN_ENDED if ended else Reason.DISAGREEMENT
+            return self._hand_over(chunk, distance, reason)
         goal = self.plan.goals[min(self.index, len(self.plan) - 1)]
         self.index = min(self.index + 1, len(self.plan))  # its last goal held once run out
         return goal.copy()
+
+    def _hand_over(
+        self, chunk: NDArray[np.float64], distance: float, reason: Reason
+    ) -> NDArray[np.float64]:
+        self.left_at = self.step_count
+        self._switch(Mode.IL, distance, reason)
+        self.il.take_control()  # its stale blend goes; from now on it blends its own
+        self.il_steps += 1
+        return chunk[0].copy()
 
     def _recover(
         self, chunk: NDArray[np.float64], a_il: NDArray[np.float64]

@@ -24,6 +24,11 @@ class ILAgent(Agent):
         self.ensembler = make_ensembler(self.temporal, policy.config.chunk_size)
         self._newest: NDArray[np.float64] | None = None  # the last chunk, normalised (K, A)
 
+    @property
+    def sees_object_poses(self) -> bool:
+        """Whether the policy is given every object's pose at every step."""
+        return self.policy.config.object_poses
+
     def reset(self, first: Observation) -> None:
         """Forget the previous episode's chunks."""
         self.ensembler.reset()
