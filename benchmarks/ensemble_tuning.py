@@ -16,18 +16,20 @@ scenes (evaluation seed 301) suggested (:data:`PROBE`); its second combines chan
 the first round's best (:data:`SECOND`); its third judges grasps on the plan's final
 approach alone and hands over only on steady disagreement (:data:`THIRD`); its fourth
 shortens the window and lets the policy keep control once it has it (:data:`FOURTH`); its
-fifth also hands over when an object has moved from where the plan put it (:data:`FIFTH`). Each
-point runs the ensemble of the IL study's stack policies (``benchmarks/il_benchmark.py``: the
-default recipe at 25 and 200 demos, training seed 0; trained when missing) with the stack
-run's best annotation in three conditions: ``stack``, ``stack-walking`` and ``stack`` with a 5 cm
-disturbance (``evaluate --disturb 0.05``), ``--episodes`` episodes each, on evaluation seed
-300: apart from the IL study's (0-2), the IL ablation's (100-102) and the probes' (301, 302). IL
-alone and the plan alone (FF) on the same scenes are the records the earlier tuning made
-(same policies, scenes and code paths: remade, they match episode for episode). The point
-that falls least short of the better of FF and IL alone, cell by cell (then: the best mean;
-then the longer window), becomes :class:`~demoforge.policy.ensemble.EnsembleConfig`'s
-default. The earlier rule's records (the similarity rule this one replaced) stand in the
-table as they were made.
+fifth also hands over when an object has moved from where the plan put it (:data:`FIFTH`);
+its sixth judges headings only once something has moved (:data:`SIXTH`). Each point runs the
+ensemble of the IL study's stack policies (``benchmarks/il_benchmark.py``: the default
+recipe at 25 and 200 demos, training seed 0; trained when missing) with the stack run's best
+annotation in three conditions: ``stack``, ``stack-walking`` and ``stack`` with a 5 cm
+disturbance (``evaluate --disturb 0.05``); and, from the sixth round on for every point, the
+pick-place run's policies and best annotation on ``pick-place``; ``--episodes`` episodes
+each, on evaluation seed 300: apart from the IL study's (0-2), the IL ablation's (100-102)
+and the probes' (301, 302). IL alone and the plan alone (FF) on the same scenes are the
+records the earlier tuning made (same policies, scenes and code paths: remade, they match
+episode for episode). The point that falls least short of the better of FF and IL alone,
+cell by cell (then: the best mean; then the point that waits longer before it hands over),
+becomes :class:`~demoforge.policy.ensemble.EnsembleConfig`'s default. The earlier rule's
+records (the similarity rule this one replaced) stand in the table as they were made.
 
 Per episode each record keeps the switches (step, to whom, plan index, why), the steps under
 each agent, the trust check, and the table joins the plan alone's outcome on the same scene.
@@ -74,10 +76,13 @@ from demoforge.policy.evaluate import AgentKind, EvaluateConfig, evaluate
 SIZES = (25, 200)
 TRAIN_SEED = 0
 EVAL_SEED = 300
-CONDITIONS = ("stack", "stack-walking", "stack, disturbed")
+CONDITIONS = ("stack", "stack-walking", "stack, disturbed", "pick-place")
+TRAINED_ON = {"pick-place": "pick-place"}
+"""The task whose run and policies a condition uses, where it is not stack's."""
 PROBE = EnsembleConfig(
     grasp_distance=0.025, heading_distance=0.04, window=5, rejoin=True, rejoin_distance=0.02,
     trust_distance=0.01, approach=None, steadiness=None, moved_distance=None,
+    heading_needs_motion=False,
 )  # fmt: skip
 FIRST = [
     PROBE,
@@ -172,10 +177,24 @@ measured the policy at 80 % and less against 96 % from the start; a probe on the
 to 90 %, stack and the 25-demo cells unchanged. 3 and 6 mm tie at every near distance tried
 (4, 6 and 8 cm), 1 cm gives back a stack-walking episode; of the points that tie, the
 ranking keeps the one that waits longest (6 mm, 8 cm)."""
-GRID = FIRST + SECOND + THIRD + FOURTH + FIFTH
+BEST_FIFTH = FIFTH[4]
+SIXTH = [replace(BEST_FIFTH, heading_needs_motion=True)]
+"""The sixth round, with pick-place in the grid (every point's records made on it): the
+fifth's best with the heading test counting only once an object has moved (x). il.md's
+pick-place at 25 demos had lost 10 of the 148 scenes the plan alone solves to a 25-demo
+policy that passed the trust check and headed elsewhere early on the plan's approach, with
+nothing moved; a probe on the tuning's pick-place scenes gave 100 % with it, 90 without (the
+plan 100, the policy 46.7)."""
+GRID = FIRST + SECOND + THIRD + FOURTH + FIFTH + SIXTH
 EARLIER = "h-0.3_w10_l10_r0.5_z20"
 """The records of the rule this one replaced (similarity below -0.3 for 10 steps, rejoin
-above 0.5), as the earlier tuning made them: shown, never made again."""
+above 0.5), as the earlier tuning made them, on stack's three conditions: shown, never made
+again (its mean and shortfall are over those)."""
+
+
+def conditions_of(agent: str) -> tuple[str, ...]:
+    """The conditions ``agent`` has records of: all but pick-place for the earlier rule."""
+    return CONDITIONS[:3] if agent == EARLIER else CONDITIONS
 
 
 Key = tuple[str, str, int]
@@ -185,7 +204,8 @@ Key = tuple[str, str, int]
 def point_name(config: EnsembleConfig) -> str:
     """A point's name: g grasp, h heading, r rejoin distance [cm], w window, t trust [cm];
     c: the rejoin confirms a plan grasp ahead; a approach [steps], s steadiness [cm];
-    stay: no rejoin (the policy keeps control once it has it); m moved, n near [cm]."""
+    stay: no rejoin (the policy keeps control once it has it); m moved, n near [cm]; x: the
+    heading test counts only once an object has moved."""
     c = config
     trust = "off" if c.trust_distance is None else f"{100 * c.trust_distance:g}"
     heading = "off" if c.heading_distance is None else f"{100 * c.heading_distance:g}"
@@ -196,7 +216,8 @@ def point_name(config: EnsembleConfig) -> str:
             + ("" if c.steadiness is None else f"_s{100 * c.steadiness:g}")
             + ("" if c.rejoin else "_stay")
             + ("" if c.moved_distance is None
-               else f"_m{100 * c.moved_distance:g}n{100 * c.near_distance:g}"))  # fmt: skip
+               else f"_m{100 * c.moved_distance:g}n{100 * c.near_distance:g}")
+            + ("_x" if c.heading_needs_motion else ""))  # fmt: skip
 
 
 POINTS = {point_name(p): p for p in GRID}
@@ -214,14 +235,16 @@ class Grid:
         self.study, self.results, self.episodes = study, results, episodes
         self.records: dict[Key, dict[str, Any] | None] = {}
         self.skipped: list[str] = []
-        self._run: Path | None = None  # made (or found) only when a record must be made
+        self._runs: dict[str, Path] = {}  # made (or found) only when a record must be made
 
-    def _inputs(self, size: int) -> tuple[Path, Path]:
-        """The stack run and the policy of ``size`` demos, made when missing."""
-        if self._run is None:
-            self._run = study_run("stack", self.study.results, self.study.work)
-        policy = ensure_policy("stack", self._run, size, TRAIN_SEED, self.study, checkpoint=True)
-        return self._run, self.study.work / policy["policy"]
+    def _inputs(self, condition: str, size: int) -> tuple[Path, Path]:
+        """The condition's run and its policy of ``size`` demos, made when missing."""
+        task = TRAINED_ON.get(condition, "stack")
+        if task not in self._runs:
+            self._runs[task] = study_run(task, self.study.results, self.study.work)
+        run = self._runs[task]
+        policy = ensure_policy(task, run, size, TRAIN_SEED, self.study, checkpoint=True)
+        return run, self.study.work / policy["policy"]
 
     def record(self, agent: str, condition: str, size: int) -> dict[str, Any] | None:
         """One agent in one condition with one policy (None: another process makes it)."""
@@ -246,7 +269,7 @@ class Grid:
                 return None
             if (cached := cached_record(path)) is not None:  # made while this process waited
                 return cached
-            run, policy = self._inputs(size)
+            run, policy = self._inputs(condition, size)
             config = EvaluateConfig(
                 task=condition.split(",")[0], agent=kind, episodes=self.episodes,
                 seeds=(EVAL_SEED,), policy=policy if kind.needs_policy else None,
@@ -268,7 +291,8 @@ class Grid:
 
     def success(self, agent: str) -> float:
         """Mean success over conditions and policies (NaN while a record is elsewhere)."""
-        rates = [self.record(agent, c, s) for c, s in itertools.product(CONDITIONS, SIZES)]
+        cells = itertools.product(conditions_of(agent), SIZES)
+        rates = [self.record(agent, c, s) for c, s in cells]
         return float(np.mean([r["success_rate"] if r else np.nan for r in rates]))
 
     def shortfall(self, agent: str) -> float:
@@ -278,7 +302,7 @@ class Grid:
         condition; a cell where it is better counts 0, not as credit for another.
         """
         gaps = []
-        for condition, size in itertools.product(CONDITIONS, SIZES):
+        for condition, size in itertools.product(conditions_of(agent), SIZES):
             cells = [self.record(a, condition, size) for a in (agent, "ff", "il")]
             if any(c is None for c in cells):
                 return np.nan
@@ -333,13 +357,15 @@ def markdown(grid: Grid, agents: list[str], command: str) -> str:
         f"The ensemble of the IL study's stack policies (the default recipe at {SIZES[0]} and "
         f"{SIZES[1]} demos, training seed {TRAIN_SEED}) with the stack run's best annotation; "
         f"{grid.episodes} episodes per cell on evaluation seed {EVAL_SEED}, apart from every "
-        f"reported evaluation's. Disturbed: one block moved {DISTURBANCE.distance * 100:g} cm "
-        "before the robot touches it (`evaluate --disturb`). Success [%], switches per episode "
-        "in brackets. A point's name: g `grasp_distance`, h `heading_distance`, r "
-        "`rejoin_distance` [cm], w `window` [steps], t `trust_distance` [cm] (off: no trust "
-        "check); the others at their defaults (lookahead 60, lookback 20, rejoin horizon 20, "
-        "cooldown 5, trust lead 10). Shortfall: the mean over the cells of how far the "
-        "ensemble falls below the better of FF and IL alone (a cell above counts 0); the "
+        "reported evaluation's; pick-place: the pick-place run's policies and best "
+        "annotation, made for every point with the sixth round. Disturbed: one block moved "
+        f"{DISTURBANCE.distance * 100:g} cm before the robot touches it (`evaluate "
+        "--disturb`). Success [%], switches per episode in brackets. A point's name: g "
+        "`grasp_distance`, h `heading_distance`, r `rejoin_distance` [cm], w `window` "
+        "[steps], t `trust_distance` [cm] (off: no trust check); the others at their defaults"
+        " (lookahead 60, lookback 20, rejoin horizon 20, cooldown 5, trust lead 10). "
+        "Shortfall: the mean over the cells of how far the ensemble falls below the better of"
+        " FF and IL alone (a cell above counts 0); the "
         "points are ranked by it, then by their mean, then by the longer window, the larger "
         "m, the larger n (the point that waits longer before it hands over). The first "
         f"round changes one setting at a time from {point_name(PROBE)}, the second combines "
@@ -355,6 +381,8 @@ def markdown(grid: Grid, agents: list[str], command: str) -> str:
         f"The fifth, from the fourth's best ({point_name(BEST_FOURTH)}), also hands over at "
         "once when an object the hand has not come within n [cm] of has moved m [cm] from "
         "where the plan put it (the state policy sees every object's pose). "
+        f"The sixth, from the fifth's best ({point_name(BEST_FIFTH)}), judges the policy's "
+        "heading only once an object has moved m from where the plan put it (x). "
         f"The default: {default}. Last row: "
         f"the rule this one replaced ({EARLIER}: the similarity of the two actions below -0.3 "
         "for 10 steps, over a 10-goal lookahead), its records as the earlier tuning made them.",
@@ -365,6 +393,9 @@ def markdown(grid: Grid, agents: list[str], command: str) -> str:
     for agent in agents:
         cells = []
         for condition, size in itertools.product(CONDITIONS, SIZES):
+            if condition not in conditions_of(agent):
+                cells.append("-")
+                continue
             r = grid.record(agent, condition, size)
             assert r is not None
             switches = "" if agent in ("ff", "il") else f" ({r['switches_per_episode']:.2f})"
@@ -434,8 +465,8 @@ def main() -> None:
     args = parser.parse_args()
     if args.nice:
         os.nice(19)
-    study = Study(("stack",), (STUDY_DEMOS,), (TRAIN_SEED,), args.episodes, None, None,
-                  args.study, args.work, False)  # fmt: skip
+    study = Study(("stack", "pick-place"), (STUDY_DEMOS,), (TRAIN_SEED,), args.episodes,
+                  None, None, args.study, args.work, False)  # fmt: skip
     grid = Grid(study, args.results, args.episodes)
     agents = run_grid(grid)
     if grid.skipped:

@@ -361,6 +361,29 @@ def test_an_object_the_hand_has_come_near_is_the_robots_to_move() -> None:
     assert [(s.step, s.reason) for s in far.switches] == [(12, Reason.OBJECT_MOVED)]
 
 
+def test_with_heading_needs_motion_a_still_world_keeps_the_plan() -> None:
+    # trusted, the policy means to grasp 4 cm off the plan's grasp: with nothing moved the
+    # plan's world is its own, and the heading does not count ...
+    plan = _grasp_plan()
+    config = EnsembleConfig(window=3, moved_distance=0.006, heading_needs_motion=True)
+    still = EnsembleAgent(SightedIL(grasping_at(20.0, 4.0).chunker), plan, config)
+    run_among(still, 30, lambda t: {"block": (20.0, 0.0)})
+    assert still.switches == []
+    # ... but once an object has moved (here the one the hand reaches, whose moves are the
+    # robot's and hand over nothing themselves) it does
+    moved = EnsembleAgent(SightedIL(grasping_at(20.0, 4.0).chunker), _grasp_plan(), config)
+    run_among(moved, 30, lambda t: {"block": (20.0, 0.0 if t < 15 else 1.0)})
+    assert [(s.step, s.reason) for s in moved.switches] == [(17, Reason.DISAGREEMENT)]
+    # without the setting it hands over on the third disagreeing step, as ever
+    plain = EnsembleAgent(
+        SightedIL(grasping_at(20.0, 4.0).chunker),
+        _grasp_plan(),
+        replace(config, heading_needs_motion=False),
+    )
+    run_among(plain, 30, lambda t: {"block": (20.0, 0.0)})
+    assert [(s.step, s.reason) for s in plain.switches] == [(2, Reason.DISAGREEMENT)]
+
+
 def test_an_untrusted_policy_is_not_handed_a_moved_world() -> None:
     # it misplaces the plan's first grasp by 4 cm when asked: the plan goes on
     plan = _grasp_plan()

@@ -107,6 +107,10 @@ class EnsembleConfig:
             that sees images, no object pose is read after the first observation.
         near_distance: an object the hand's centre has come this close to [m] is the
             robot's to move from then on: its moves do not count.
+        heading_needs_motion: beside a policy given every object's pose, the heading test
+            counts only once an object (any, the robot's too) has moved ``moved_distance``
+            from where the plan put it: until then the world is the plan's own, where its key
+            poses are right by construction, and a policy heading elsewhere is wrong.
     """
 
     grasp_distance: float = 0.0075
@@ -125,13 +129,14 @@ class EnsembleConfig:
     steadiness: float | None = 0.003
     moved_distance: float | None = 0.006
     near_distance: float = 0.08
+    heading_needs_motion: bool = True
 
     def __post_init__(self) -> None:
         for name in ("grasp_distance", "rejoin_distance", "near_distance"):
             require_distance(self, name)
         for name in ("heading_distance", "trust_distance", "steadiness", "moved_distance"):
             require_distance(self, name, optional=True)
-        for name in ("rejoin", "rejoin_confirms_grasp"):
+        for name in ("rejoin", "rejoin_confirms_grasp", "heading_needs_motion"):
             if not isinstance(getattr(self, name), bool):
                 raise ValueError(
                     f"EnsembleConfig.{name} must be True or False, got {getattr(self, name)!r}"
@@ -232,6 +237,7 @@ class EnsembleAgent(Agent):
         self.trust = Trust(None, True)
         self._placed: dict[str, NDArray[np.float64]] = {}  # where the plan put each object
         self._near: set[str] = set()  # the objects the hand has come near
+        self._still = False  # watched, and no object has moved from where the plan put it
 
     def reset(self, first: Observation) -> None:
         """Reset both agents and plan the scene (IL alone if no plan can be made)."""
@@ -249,6 +255,7 @@ class EnsembleAgent(Agent):
         self.trust = self._check_trust(self.plan, self._grasps, first)
         if self._watches:
             self._placed = {k: p.position[:2].copy() for k, p in first.object_poses.items()}
+            self._still = True
 
     def _check_trust(
         self, plan: FeedForwardPlan, grasps: NDArray[np.intp], first: Observation
@@ -318,13 +325,16 @@ class EnsembleAgent(Agent):
         hand = obs.eef_pose.position
         for name, placed in self._placed.items():
             pose = obs.object_poses.get(name)
-            if pose is None or name in self._near:
-                continue
-            if np.linalg.norm(pose.position - hand) <= self.config.near_distance:
-                self._near.add(name)
+            if pose is None:
                 continue
             moved = float(np.linalg.norm(pose.position[:2] - placed))
             if moved > limit:
+                self._still = False  # no longer the plan's world, whoever moved it
+            if name in self._near:
+                continue
+            if np.linalg.norm(pose.position - hand) <= self.config.near_distance:
+                self._near.add(name)
+            elif moved > limit:
                 return moved
         return 0.0
 
@@ -336,7 +346,7 @@ class EnsembleAgent(Agent):
             return self._hand_over(chunk, moved, Reason.OBJECT_MOVED)
         if ended:
             verdict, distance = Verdict.DISAGREE, math.inf
-        elif not self.trust.trusted:
+        elif not self.trust.trusted or (self._still and self.config.heading_needs_motion):
             verdict, distance = Verdict.UNKNOWN, math.nan
         else:
             heading = chunk_heading(chunk)
