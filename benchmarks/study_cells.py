@@ -416,10 +416,18 @@ def ensemble_rule_text(config: EnsembleConfig | None = None) -> str:
     rejoin = (
         f"rejoin {cm(c.rejoin_distance)}" if c.rejoin else "no rejoin, the policy keeps control"
     )
+    moved = (
+        "no moved-object test"
+        if c.moved_distance is None
+        else f"an object moved {cm(c.moved_distance)} before the hand came within "
+        f"{cm(c.near_distance)} hands over at once"
+        + ("; headings judged only once an object has moved" if c.heading_needs_motion else "")
+        + " (beside a policy given object poses)"
+    )
     return (
         f"grasp {cm(c.grasp_distance)} judged {approach}; heading {cm(c.heading_distance)}; "
         f"window {c.window}; steadiness {cm(c.steadiness)}; {rejoin}; "
-        f"trust {cm(c.trust_distance)}"
+        f"trust {cm(c.trust_distance)}; {moved}"
     )
 
 
