@@ -16,9 +16,12 @@ watches the plan's world: once an object the hand has not yet come within ``near
 of lies farther than ``moved_distance`` (horizontally) from where the scene's first
 observation put it, the key poses placed there are stale and the IL agent takes over at
 once, before the plan's hand descends on a block that is no longer there (a block that
-walked, or was moved). The tuning measured that handover to be worth most early
+walked, or was moved). Forced handovers measured a handover to be worth most early
 (benchmarks/results/forced-handover.md); the heading test alone sees a walked block only
-on the plan's final approach to it.
+on the plan's final approach to it. With ``heading_needs_motion``, the heading test counts
+only once some object has moved that far: until then the world is the plan's own, and a
+policy that heads elsewhere is the one that is wrong (a weak policy that passed the trust
+check was measured to hand good plans over to itself on pick-place).
 With ``rejoin`` on, while on IL each step looks for the first plan index, from where control
 left the plan up to ``rejoin_horizon`` steps past where the plan's own clock would be now,
 whose goal is within ``rejoin_distance`` of the policy's goal (same gripper state) and from
