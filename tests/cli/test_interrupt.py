@@ -83,8 +83,11 @@ def test_ctrl_c_in_a_finaliser_still_interrupts() -> None:
     """Python swallows a KeyboardInterrupt raised in a finaliser or a weakref callback (it
     reports it as unraisable and goes on); the CLI's hook raises it again in the main thread."""
     code = (
-        "import sys, time\n"
+        "import signal, sys, time\n"
         "from demoforge.cli import _deliver_swallowed_interrupt\n"
+        # as in a terminal: a job started in the background inherits SIGINT ignored, and
+        # then Python has no Ctrl-C to deliver (its interrupt_main does nothing)
+        "signal.signal(signal.SIGINT, signal.default_int_handler)\n"
         "if sys.argv[1] == 'hook':\n"
         "    sys.unraisablehook = _deliver_swallowed_interrupt\n"
         "class Finalised:\n"
