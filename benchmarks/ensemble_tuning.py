@@ -34,11 +34,13 @@ records (the similarity rule this one replaced) stand in the table as they were 
 Per episode each record keeps the switches (step, to whom, plan index, why), the steps under
 each agent, the trust check, and the table joins the plan alone's outcome on the same scene.
 
-Plan (measured on this machine: an ensemble episode takes 0.5 s of one core): 37 points x 3
-conditions x 2 policies x 30 episodes = 6,660 episodes, about 60 core-minutes (the first
-round's 12 points took 21; the third round's 36 records, made again, and the fourth's 36
-took 16 minutes on two processes; the fifth's 42, about 30 s each, 8 minutes on two
-processes beside two jobs at the lowest priority); start it once per free core
+Plan (measured on this machine: an ensemble episode takes 0.5 s of one core, a pick-place one
+about half that): 38 points x 4 conditions x 2 policies x 30 episodes = 9,120 episodes,
+about 75 core-minutes (the first round's 12 points took 21; the third round's 36 records,
+made again, and the fourth's 36 took 16 minutes on two processes; the fifth's 42, about 30 s
+each, 8 minutes on two processes beside two jobs at the lowest priority; the sixth's 85, the
+pick-place records of every point among them, 13 minutes on two processes); start it once
+per free core
 to share it (each record is claimed while it is made). Each record is kept in ``--results``
 as it is made and skipped when it is there.
 """
