@@ -41,6 +41,22 @@ is an ablation on the same runs: policies trained for ``--steps`` optimiser step
 ``demoforge train``'s default, their records named with the step count, and beside each cell
 the default policies of the same seeds (table: ``benchmarks/results/il-steps24000.md``).
 
+A lost run. Each run's digest record (``--results/TASK/run/digest.json``) names the commit
+whose code made it (``made_by``). Later code may make other demos from the same seeds: the
+stack and pick-place runs were made by commit ea06ab6, and since then demos are read back from
+their actions and observations (0547e96) and the bandit stops its virtual runs early
+(c2076fe), so today's code makes other runs, and the study stops at the digest check. Make
+the run again with its own commit's code, into the study's scratch folder, then rerun the
+study (here, in this checkout): the study finds the run, checks its digest and goes on:
+
+    git worktree add ../demoforge-ea06ab6 ea06ab6
+    cd ../demoforge-ea06ab6 && PYTHONPATH=src python -m demoforge generate --task stack \
+        --source "$OLDPWD/benchmarks/results/il-study/stack/source.hdf5" --num-demos 400 \
+        --out ~/.cache/demoforge-studies/il-benchmark/stack/run
+
+(on 2026-12-25 both runs, made again by that commit's ``generate`` at its defaults, matched
+their recorded digests).
+
 The study before the chunked-MLP recipe (ACT, 8000 steps, 25-200 demos) is kept, records and
 table, in ``benchmarks/results/il-study-2026-12-17/``.
 

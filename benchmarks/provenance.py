@@ -14,8 +14,9 @@ from datetime import date
 from pathlib import Path
 
 
-def commit_and_date() -> str:
-    """The checkout's short commit (marked when tracked files differ from it) and today."""
+def code_commit() -> str:
+    """The checkout's short commit, ``+changes`` when tracked files differ from it
+    (``unknown`` outside a git checkout)."""
 
     def git(*args: str) -> str:
         return subprocess.run(
@@ -24,6 +25,12 @@ def commit_and_date() -> str:
 
     commit = git("rev-parse", "--short", "HEAD") or "unknown"
     changed = git("status", "--porcelain", "--untracked-files=no")
+    return commit + ("+changes" if changed and commit != "unknown" else "")
+
+
+def commit_and_date() -> str:
+    """The checkout's short commit (marked when tracked files differ from it) and today."""
+    commit, _, changed = code_commit().partition("+")
     dirty = " with uncommitted changes" if changed else ""
     return f"commit {commit}{dirty}, {date.today().isoformat()}"
 

@@ -27,6 +27,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from provenance import code_commit
 
 from demoforge.core import Demo
 from demoforge.data.hdf5_layout import dataset_digest, dataset_summary
@@ -224,20 +225,31 @@ def check_digest(demos: Path, count: int, record: Path) -> None:
     """Record the digest of ``demos``' first ``count`` demos, or check it against the record.
 
     A run is seeded, so one made again (its dataset lost with its scratch folder) holds the
-    same demos; if it does not, the kept records describe other data, and the study stops.
+    same demos if the same code makes it; if it does not, the kept records describe other
+    data, and the study stops. The record names the commit whose code made the run
+    (``made_by``), so a lost run can be made again by that code (il_benchmark.py's doc).
     """
     made = cached_record(record)
     if made is None:
-        save_record(record, {"demos": count, "sha256": dataset_digest(demos, count)})
+        digest = dataset_digest(demos, count)
+        save_record(record, {"demos": count, "sha256": digest, "made_by": code_commit()})
         return
     compared = min(count, int(made["demos"]))  # the first demos of a longer run are the same
     digest = dataset_digest(demos, compared)
     if compared == made["demos"] and digest != made["sha256"]:
+        by = made.get("made_by")
+        remake = (
+            f"they were made by the code of commit {by}: make the run again with it (see "
+            "benchmarks/il_benchmark.py's doc, 'A lost run'), or start the study anew in "
+            "another --results"
+            if by
+            else "start the study anew in another --results"
+        )
         raise SystemExit(
             f"{demos} holds other demos than the run the records in {record.parent} were made "
             f"from (sha256 of the first {compared}: {digest}, recorded {made['sha256']}): the "
-            "code that generates them, or this machine's arithmetic, differs from theirs; start "
-            "the study anew in another --results"
+            f"code that generates them, or this machine's arithmetic, differs from theirs; "
+            f"{remake}"
         )
 
 
