@@ -17,7 +17,8 @@ the first round's best (:data:`SECOND`); its third judges grasps on the plan's f
 approach alone and hands over only on steady disagreement (:data:`THIRD`); its fourth
 shortens the window and lets the policy keep control once it has it (:data:`FOURTH`); its
 fifth also hands over when an object has moved from where the plan put it (:data:`FIFTH`);
-its sixth judges headings only once something has moved (:data:`SIXTH`). Each point runs the
+its sixth judges headings only once something has moved (:data:`SIXTH`); its seventh loosens
+the trust check (:data:`SEVENTH`). Each point runs the
 ensemble of the IL study's stack policies (``benchmarks/il_benchmark.py``: the default
 recipe at 25 and 200 demos, training seed 0; trained when missing) with the stack run's best
 annotation in three conditions: ``stack``, ``stack-walking`` and ``stack`` with a 5 cm
@@ -30,6 +31,18 @@ episode for episode). The point that falls least short of the better of FF and I
 cell by cell (then: the best mean; then the point that waits longer before it hands over),
 becomes :class:`~demoforge.policy.ensemble.EnsembleConfig`'s default. The earlier rule's
 records (the similarity rule this one replaced) stand in the table as they were made.
+
+The first six rounds ran on the policies trained on 2026-12-24, which were lost with their
+machine; their records stay in ``--results`` and the command above rebuilds their table from
+them. Today's training code makes other policies from the same runs, so the seventh round is
+a table of its own, on the policies trained again, at four demo counts, beside the sixth's
+best (its records are not the earlier rounds'):
+
+    python benchmarks/ensemble_tuning.py --rounds 6,7 --sizes 25,50,100,200 \
+        --results benchmarks/results/ensemble-tuning-7 --out benchmarks/results/ensemble-tuning-7.md
+
+Plan of the seventh (measured: about 0.4 s an episode): 3 points x 4 conditions x 4 policies x
+30 episodes, with IL alone and the plan alone, 2,520 episodes, about 17 core-minutes.
 
 Per episode each record keeps the switches (step, to whom, plan index, why), the steps under
 each agent, the trust check, and the table joins the plan alone's outcome on the same scene.
@@ -65,6 +78,7 @@ from study_cells import (
     add_run_arguments,
     cached_record,
     claim,
+    comma_separated_ints,
     ensure_policy,
     log,
     save_record,
@@ -187,7 +201,19 @@ pick-place at 25 demos had lost 10 of the 148 scenes the plan alone solves to a 
 policy that passed the trust check and headed elsewhere early on the plan's approach, with
 nothing moved; a probe on the tuning's pick-place scenes gave 100 % with it, 90 without (the
 plan 100, the policy 46.7)."""
-GRID = FIRST + SECOND + THIRD + FOURTH + FIFTH + SIXTH
+BEST_SIXTH = SIXTH[0]
+SEVENTH = [replace(BEST_SIXTH, trust_distance=v) for v in (0.0075, 0.01)]
+"""The seventh round, on the IL study's policies as trained again on 2026-12-25 (the six
+rounds' were lost with their machine) and at 25, 50, 100 and 200 demos: the sixth's best with
+a looser trust check (t [cm]). The first round chose 0.5 cm on the 25- and 200-demo policies
+alone, where it hardly decides (il.md's records of 2026-12-24: 96 % of the 200-demo policies'
+stack-walking episodes passed it, 4 % of the 25-demo ones); between them it rejected 27 % at
+100 demos and 65 % at 50, whose policies then handed over only once the plan had run out,
+and il.md's stack-walking at 100 demos fell 6 points below IL alone. 1 cm wins the round:
+stack-walking at 100 demos rises to IL alone's score, disturbed stack at 50 and 100 demos
+gains 20.0 and 3.3 points, stack at 25 demos gives back one episode (ensemble-tuning-7.md)."""
+ROUNDS = {1: FIRST, 2: SECOND, 3: THIRD, 4: FOURTH, 5: FIFTH, 6: SIXTH, 7: SEVENTH}
+"""Each round's points; ``--rounds`` picks the ones a table shows (they share records)."""
 EARLIER = "h-0.3_w10_l10_r0.5_z20"
 """The records of the rule this one replaced (similarity below -0.3 for 10 steps, rejoin
 above 0.5), as the earlier tuning made them, on stack's three conditions: shown, never made
@@ -222,7 +248,34 @@ def point_name(config: EnsembleConfig) -> str:
             + ("_x" if c.heading_needs_motion else ""))  # fmt: skip
 
 
-POINTS = {point_name(p): p for p in GRID}
+def round_points(rounds: tuple[int, ...]) -> dict[str, EnsembleConfig]:
+    """The points of ``rounds``, by name (a point in two rounds once)."""
+    return {point_name(p): p for r in rounds for p in ROUNDS[r]}
+
+
+ROUND_NOTES = {
+    1: "The first six rounds ran on the policies trained on 2026-12-24, lost with their "
+    f"machine since. The first round changes one setting at a time from {point_name(PROBE)}.",
+    2: f"The second combines changes around the first's best, {point_name(BEST_FIRST)}; c: "
+    "the rejoin needs the policy's grasp to confirm a plan grasp ahead.",
+    3: f"The third, from the second's best ({point_name(BEST_SECOND)}), judges grasps only on "
+    "the plan's final approach (a: steps before a plan grasp), hands over only when the "
+    "window's disagreeing headings lie within s [cm] of their mean, and has no chunk-end test "
+    "(h off); its records were made again after a fix to the steadiness test, which had "
+    "judged the last two or three headings, not the window's.",
+    4: f"The fourth, from the third's best ({point_name(BEST_THIRD)}), shortens the window and "
+    "lets the policy keep control once it has it (stay: no rejoin).",
+    5: f"The fifth, from the fourth's best ({point_name(BEST_FOURTH)}), also hands over at once "
+    "when an object the hand has not come within n [cm] of has moved m [cm] from where the "
+    "plan put it (the state policy sees every object's pose).",
+    6: f"The sixth, from the fifth's best ({point_name(BEST_FIFTH)}), judges the policy's "
+    "heading only once an object has moved m from where the plan put it (x); pick-place's "
+    "records were made for every point with it.",
+    7: f"The seventh, on the IL study's policies as trained again on 2026-12-25 (the first six "
+    f"rounds' policies were lost with their machine), loosens the sixth's best "
+    f"({point_name(BEST_SIXTH)}) trust check.",
+}
+"""What each round changes, as its table says it."""
 
 
 def record_name(agent: str, condition: str, size: int) -> str:
@@ -233,8 +286,19 @@ def record_name(agent: str, condition: str, size: int) -> str:
 class Grid:
     """The tuning's records: made (or read from ``results``) as they are asked for."""
 
-    def __init__(self, study: Study, results: Path, episodes: int) -> None:
+    def __init__(
+        self,
+        study: Study,
+        results: Path,
+        episodes: int,
+        rounds: tuple[int, ...],
+        sizes: tuple[int, ...] = SIZES,
+    ) -> None:
         self.study, self.results, self.episodes = study, results, episodes
+        self.rounds, self.sizes = rounds, sizes
+        self.points = round_points(rounds)
+        # the earlier rule's records stand beside the first round's points only
+        self.agents = [*self.points, *([EARLIER] if 1 in rounds else [])]
         self.records: dict[Key, dict[str, Any] | None] = {}
         self.skipped: list[str] = []
         self._runs: dict[str, Path] = {}  # made (or found) only when a record must be made
@@ -251,7 +315,7 @@ class Grid:
     def record(self, agent: str, condition: str, size: int) -> dict[str, Any] | None:
         """One agent in one condition with one policy (None: another process makes it)."""
         if agent == "ff":
-            size = SIZES[0]  # the plan has no policy: one record per condition
+            size = self.sizes[0]  # the plan has no policy: one record per condition
         key = (agent, condition, size)
         if key not in self.records:
             self.records[key] = self._make(key)
@@ -263,7 +327,7 @@ class Grid:
         path = self.results / f"{name}.json"
         if (cached := cached_record(path)) is not None:
             return cached
-        if agent == EARLIER or agent not in (*POINTS, "ff", "il"):
+        if agent == EARLIER or agent not in (*self.points, "ff", "il"):
             raise SystemExit(f"{path} is missing; {agent!r} records are not made any more")
         kind = AgentKind(agent) if agent in ("ff", "il") else AgentKind.ENSEMBLE
         with claim(f"tuning-{name}", self.study, self.skipped) as held:
@@ -277,7 +341,7 @@ class Grid:
                 seeds=(EVAL_SEED,), policy=policy if kind.needs_policy else None,
                 annotations=run if kind.needs_annotations else None,
                 disturb=DISTURBANCE if "disturbed" in condition else None,
-                ensemble=POINTS.get(agent, EnsembleConfig()),
+                ensemble=self.points.get(agent, EnsembleConfig()),
             )  # fmt: skip
             log(f"evaluating {name}")
             start = time.perf_counter()
@@ -293,7 +357,7 @@ class Grid:
 
     def success(self, agent: str) -> float:
         """Mean success over conditions and policies (NaN while a record is elsewhere)."""
-        cells = itertools.product(conditions_of(agent), SIZES)
+        cells = itertools.product(conditions_of(agent), self.sizes)
         rates = [self.record(agent, c, s) for c, s in cells]
         return float(np.mean([r["success_rate"] if r else np.nan for r in rates]))
 
@@ -304,7 +368,7 @@ class Grid:
         condition; a cell where it is better counts 0, not as credit for another.
         """
         gaps = []
-        for condition, size in itertools.product(conditions_of(agent), SIZES):
+        for condition, size in itertools.product(conditions_of(agent), self.sizes):
             cells = [self.record(a, condition, size) for a in (agent, "ff", "il")]
             if any(c is None for c in cells):
                 return np.nan
@@ -316,14 +380,14 @@ class Grid:
         """What the grid maximises: the shortfall first, then the mean success, then of two
         points that tie the one that waits longer before it hands over: the longer window,
         the larger moved distance (none: no such test), the larger near distance."""
-        point = POINTS[agent]
+        point = self.points[agent]
         moved = math.inf if point.moved_distance is None else point.moved_distance
         return (self.shortfall(agent), self.success(agent), point.window, moved,
                 point.near_distance)  # fmt: skip
 
     def plan_alone(self, condition: str) -> dict[int, bool]:
         """Whether the plan alone succeeds on each scene of ``condition``."""
-        ff = self.record("ff", condition, SIZES[0])
+        ff = self.record("ff", condition, self.sizes[0])
         assert ff is not None
         return {e["scene_seed"]: e["success"] for e in ff["episodes"]}
 
@@ -343,24 +407,25 @@ def run_grid(grid: Grid) -> list[str]:
     """Every record: the baselines, the grid. Returns the table's agents, points best first."""
     for agent in ("ff", "il"):
         grid.success(agent)
-    scores = {name: grid.score(name) for name in POINTS}
+    scores = {name: grid.score(name) for name in grid.points}
     ranked = sorted(scores, key=lambda n: tuple(np.nan_to_num(scores[n], nan=-np.inf)))
-    return ["ff", "il", *reversed(ranked), EARLIER]
+    return ["ff", "il", *reversed(ranked), *grid.agents[len(grid.points) :]]
 
 
 def markdown(grid: Grid, agents: list[str], command: str) -> str:
     """The table: every agent's success per condition and policy, the points best first."""
-    head = " | ".join(f"{c}, {s} demos" for c in CONDITIONS for s in SIZES)
+    head = " | ".join(f"{c}, {s} demos" for c in CONDITIONS for s in grid.sizes)
     default = point_name(EnsembleConfig())
     lines = [
         "# The ensemble's switching rule",
         "",
         f"Command: `{command}`  ",
-        f"The ensemble of the IL study's stack policies (the default recipe at {SIZES[0]} and "
-        f"{SIZES[1]} demos, training seed {TRAIN_SEED}) with the stack run's best annotation; "
-        f"{grid.episodes} episodes per cell on evaluation seed {EVAL_SEED}, apart from every "
-        "reported evaluation's; pick-place: the pick-place run's policies and best "
-        "annotation, made for every point with the sixth round. Disturbed: one block moved "
+        f"The ensemble of the IL study's stack policies (the default recipe at "
+        f"{', '.join(map(str, grid.sizes[:-1]))} and {grid.sizes[-1]} demos, training seed "
+        f"{TRAIN_SEED}) with the stack "
+        f"run's best annotation; {grid.episodes} episodes per cell on evaluation seed "
+        f"{EVAL_SEED}, apart from every reported evaluation's; pick-place: the pick-place run's "
+        "policies and best annotation. Disturbed: one block moved "
         f"{DISTURBANCE.distance * 100:g} cm before the robot touches it (`evaluate "
         "--disturb`). Success [%], switches per episode in brackets. A point's name: g "
         "`grasp_distance`, h `heading_distance`, r `rejoin_distance` [cm], w `window` "
@@ -369,32 +434,23 @@ def markdown(grid: Grid, agents: list[str], command: str) -> str:
         "Shortfall: the mean over the cells of how far the ensemble falls below the better of"
         " FF and IL alone (a cell above counts 0); the "
         "points are ranked by it, then by their mean, then by the longer window, the larger "
-        "m, the larger n (the point that waits longer before it hands over). The first "
-        f"round changes one setting at a time from {point_name(PROBE)}, the second combines "
-        "changes around the first's best, "
-        f"{point_name(BEST_FIRST)}; c: the rejoin needs the policy's grasp to confirm a plan "
-        f"grasp ahead. The third, from the second's best ({point_name(BEST_SECOND)}), judges "
-        "grasps only on the plan's final approach (a: steps before a plan grasp), hands over "
-        "only when the window's disagreeing headings lie within s [cm] of their mean, and "
-        "has no chunk-end test (h off); its records were made again after a fix to the "
-        "steadiness test, which had judged the last two or three headings, not the window's. "
-        f"The fourth, from the third's best ({point_name(BEST_THIRD)}), shortens the window "
-        "and lets the policy keep control once it has it (stay: no rejoin). "
-        f"The fifth, from the fourth's best ({point_name(BEST_FOURTH)}), also hands over at "
-        "once when an object the hand has not come within n [cm] of has moved m [cm] from "
-        "where the plan put it (the state policy sees every object's pose). "
-        f"The sixth, from the fifth's best ({point_name(BEST_FIFTH)}), judges the policy's "
-        "heading only once an object has moved m from where the plan put it (x). "
-        f"The default: {default}. Last row: "
-        f"the rule this one replaced ({EARLIER}: the similarity of the two actions below -0.3 "
-        "for 10 steps, over a 10-goal lookahead), its records as the earlier tuning made them.",
+        "m, the larger n (the point that waits longer before it hands over). "
+        + " ".join(ROUND_NOTES[r] for r in grid.rounds)
+        + f" The default: {default}."
+        + (
+            f" Last row: the rule this one replaced ({EARLIER}: the similarity of the two "
+            "actions below -0.3 for 10 steps, over a 10-goal lookahead), its records as the "
+            "earlier tuning made them."
+            if EARLIER in grid.agents
+            else ""
+        ),
         "",
         f"| agent | {head} | mean | shortfall |",
-        "|---|" + "---:|" * (len(CONDITIONS) * len(SIZES) + 2),
+        "|---|" + "---:|" * (len(CONDITIONS) * len(grid.sizes) + 2),
     ]
     for agent in agents:
         cells = []
-        for condition, size in itertools.product(CONDITIONS, SIZES):
+        for condition, size in itertools.product(CONDITIONS, grid.sizes):
             if condition not in conditions_of(agent):
                 cells.append("-")
                 continue
@@ -408,13 +464,15 @@ def markdown(grid: Grid, agents: list[str], command: str) -> str:
         lines.append(
             f"| {shown} | {' | '.join(cells)} | {100 * grid.success(agent):.1f} | {shortfall} |"
         )
-    return "\n".join(lines + ["", *handovers(grid, default)]) + "\n"
+    # the default's doings, or, in a table of rounds without it, those of the table's best
+    shown = default if default in grid.points else agents[2]
+    return "\n".join(lines + ["", *handovers(grid, shown, shown == default)]) + "\n"
 
 
-def handovers(grid: Grid, agent: str) -> list[str]:
+def handovers(grid: Grid, agent: str, default: bool) -> list[str]:
     """What ``agent`` did per cell, on the scenes where the plan alone fails or succeeds."""
     lines = [
-        f"## What the default ({agent}) did",
+        f"## What {'the default' if default else 'the best point'} ({agent}) did",
         "",
         "Per cell, on the scenes where the plan alone fails and where it succeeds (the FF "
         "record's outcome on the same scene; episodes in brackets): switches per episode (to "
@@ -428,7 +486,7 @@ def handovers(grid: Grid, agent: str) -> list[str]:
         "disagreement / plan ended / object moved | trusted | trust distance | rescued | lost |",
         "|---|---:|---:|---:|---:|---:|---:|---:|---:|",
     ]
-    for condition, size in itertools.product(CONDITIONS, SIZES):
+    for condition, size in itertools.product(CONDITIONS, grid.sizes):
         ours = grid.record(agent, condition, size)
         assert ours is not None
         plan = grid.plan_alone(condition)
@@ -460,16 +518,32 @@ def main() -> None:
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
     parser.add_argument("--episodes", type=int, default=30, help="episodes per cell")
+    parser.add_argument(
+        "--rounds",
+        type=comma_separated_ints,
+        default=(1, 2, 3, 4, 5, 6),
+        help="the rounds whose points the table shows (default 1-6: the "
+        "first six, on the policies of 2026-12-24; 7 is made with --sizes "
+        "25,50,100,200 into its own --results and --out, see the doc)",
+    )
+    parser.add_argument(
+        "--sizes",
+        type=comma_separated_ints,
+        default=SIZES,
+        help="the policies' demo counts (default 25,200)",
+    )
     parser.add_argument("--results", type=Path, default=Path("benchmarks/results/ensemble-tuning"))
     add_run_arguments(parser)
     parser.add_argument("--out", type=Path, default=Path("benchmarks/results/ensemble-tuning.md"))
     parser.add_argument("--nice", action="store_true", help="run at the lowest CPU priority")
     args = parser.parse_args()
+    if unknown := sorted(set(args.rounds) - set(ROUNDS)):
+        parser.error(f"--rounds: no round {unknown}; the rounds are {sorted(ROUNDS)}")
     if args.nice:
         os.nice(19)
     study = Study(("stack", "pick-place"), (STUDY_DEMOS,), (TRAIN_SEED,), args.episodes,
                   None, None, args.study, args.work, False)  # fmt: skip
-    grid = Grid(study, args.results, args.episodes)
+    grid = Grid(study, args.results, args.episodes, args.rounds, args.sizes)
     agents = run_grid(grid)
     if grid.skipped:
         raise SystemExit(

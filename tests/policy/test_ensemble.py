@@ -258,7 +258,7 @@ def test_a_policy_whose_grasp_wanders_does_not_take_over() -> None:
 
 def test_a_policy_trusted_at_the_start_hands_over_when_it_means_to_grasp_elsewhere() -> None:
     # asked where it would grasp with the hand 10 steps before the plan's grasp, in the scene
-    # as first seen, it answers 0.3 cm from the plan's grasp: trusted (0.5 cm)
+    # as first seen, it answers 0.3 cm from the plan's grasp: trusted (1 cm)
     plan = _grasp_plan()
     il = grasping_at(20.0, 0.3, answers=True)
     agent = EnsembleAgent(il, plan, EnsembleConfig(window=3))

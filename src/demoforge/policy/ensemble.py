@@ -76,8 +76,10 @@ class EnsembleConfig:
     """Settings of the ensemble, validated at construction.
 
     The paper gives no values. The defaults were chosen on scenes apart from every
-    evaluation's, on stack, stack-walking and disturbed stack with the IL study's 25- and
-    200-demo stack policies (benchmarks/results/ensemble-tuning.md, which says why).
+    evaluation's, on stack, stack-walking, disturbed stack and pick-place with the IL
+    study's 25- and 200-demo policies (benchmarks/results/ensemble-tuning.md, which says
+    why), and the trust distance with its policies at 25, 50, 100 and 200 demos
+    (benchmarks/results/ensemble-tuning-7.md).
 
     Attributes:
         grasp_distance: the policy's next grasp agrees with a plan grasp this close [m].
@@ -126,7 +128,7 @@ class EnsembleConfig:
     rejoin_horizon: int = 20
     rejoin_confirms_grasp: bool = False
     cooldown: int = 5
-    trust_distance: float | None = 0.005
+    trust_distance: float | None = 0.01
     trust_lead: int = 10
     approach: int | None = 20
     steadiness: float | None = 0.003
