@@ -119,7 +119,8 @@ def ensure_run(
     The run is named ``name`` (default: the task). Its source, ``--results/TASK/source.hdf5``,
     is made by ``sources`` (default: the expert demo of seed 0) when missing; runs of one task
     share it. A run cut short, or made for fewer demos, is resumed. Its records
-    (:data:`RUN_RECORDS`) are copied to ``--results/NAME/run``.
+    (:data:`RUN_RECORDS`) are copied to ``--results/NAME/run`` when it is made or resumed,
+    or when none are kept there yet.
     """
     name = name or task
     source = study.results / task / "source.hdf5"
@@ -130,7 +131,9 @@ def ensure_run(
     run = study.work / name / "run"
     wanted = max(study.sizes)
     demos_file = run / "demos.hdf5"
-    if not demos_file.exists() or len(dataset_summary(demos_file).demos) < wanted:
+    kept = study.results / name / "run"
+    made = not demos_file.exists() or len(dataset_summary(demos_file).demos) < wanted
+    if made:
         log(f"generating {wanted} {task} demos ({annotator})")
         config = GenerateConfig(
             task=task, source=source, out=run, num_demos=wanted, annotator=annotator
@@ -138,8 +141,11 @@ def ensure_run(
         result = generate(config, resume=(run / "run.json").exists())
         if not result.complete:
             raise SystemExit(f"generation of {name} did not complete: {result.message}")
-    kept = study.results / name / "run"
     check_digest(demos_file, wanted, kept / "digest.json")
+    if not made and (kept / "run.json").exists():
+        # the kept records describe this run already; a run made again to the same digest
+        # (after its scratch folder was lost) differs only in timings and paths
+        return run
     for record in RUN_RECORDS:
         if (run / record).is_dir():
             shutil.copytree(run / record, kept / record, dirs_exist_ok=True)
