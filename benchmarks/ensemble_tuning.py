@@ -297,8 +297,6 @@ class Grid:
         self.study, self.results, self.episodes = study, results, episodes
         self.rounds, self.sizes = rounds, sizes
         self.points = round_points(rounds)
-        # the earlier rule's records stand beside the first round's points only
-        self.agents = [*self.points, *([EARLIER] if 1 in rounds else [])]
         self.records: dict[Key, dict[str, Any] | None] = {}
         self.skipped: list[str] = []
         self._runs: dict[str, Path] = {}  # made (or found) only when a record must be made
@@ -311,6 +309,11 @@ class Grid:
         run = self._runs[task]
         policy = ensure_policy(task, run, size, TRAIN_SEED, self.study, checkpoint=True)
         return run, self.study.work / policy["policy"]
+
+    @property
+    def shows_earlier_rule(self) -> bool:
+        """Whether the earlier rule's records stand in the table: beside the first round's."""
+        return 1 in self.rounds
 
     def record(self, agent: str, condition: str, size: int) -> dict[str, Any] | None:
         """One agent in one condition with one policy (None: another process makes it)."""
@@ -409,7 +412,7 @@ def run_grid(grid: Grid) -> list[str]:
         grid.success(agent)
     scores = {name: grid.score(name) for name in grid.points}
     ranked = sorted(scores, key=lambda n: tuple(np.nan_to_num(scores[n], nan=-np.inf)))
-    return ["ff", "il", *reversed(ranked), *grid.agents[len(grid.points) :]]
+    return ["ff", "il", *reversed(ranked), *([EARLIER] if grid.shows_earlier_rule else [])]
 
 
 def markdown(grid: Grid, agents: list[str], command: str) -> str:
@@ -441,7 +444,7 @@ def markdown(grid: Grid, agents: list[str], command: str) -> str:
             f" Last row: the rule this one replaced ({EARLIER}: the similarity of the two "
             "actions below -0.3 for 10 steps, over a 10-goal lookahead), its records as the "
             "earlier tuning made them."
-            if EARLIER in grid.agents
+            if grid.shows_earlier_rule
             else ""
         ),
         "",

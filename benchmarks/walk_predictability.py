@@ -34,7 +34,8 @@ from provenance import commit_and_date, write_table
 from scipy.stats import mannwhitneyu
 from study_cells import STUDY_SCRATCH, cached_record, log, save_record, study_run
 
-from demoforge.envs import make_env
+from demoforge.envs import TaskEnv, make_env
+from demoforge.policy.agent import Agent
 from demoforge.policy.ensemble import EnsembleConfig
 from demoforge.policy.evaluate import (
     AgentKind,
@@ -48,7 +49,9 @@ STEPS = tuple(range(10, 130, 10))
 """Steps the table reads (the stack plan grasps at 28 and 119 and ends at 182)."""
 
 
-def moved_readings(env: Any, agent: Any, scene_seed: int, near: float) -> tuple[bool, list[float]]:
+def moved_readings(
+    env: TaskEnv, agent: Agent, scene_seed: int, near: float
+) -> tuple[bool, list[float]]:
     """The plan alone in one scene: its success, and the moved test's reading at each step [mm]."""
     obs = env.reset(scene_seed)
     agent.reset(obs)
@@ -100,10 +103,8 @@ def markdown(record: dict[str, Any], command: str) -> list[str]:
     fails = [s for s in scenes if not s["success"]]
     succeeds = [s for s in scenes if s["success"]]
     limit_mm = 1000 * (EnsembleConfig().moved_distance or 0.0)
-    fired = {
-        id(s): next((i for i, m in enumerate(s["moved_mm"]) if m > limit_mm), None) for s in scenes
-    }
-    fired_steps = [f for f in fired.values() if f is not None]
+    firsts = (next((i for i, m in enumerate(s["moved_mm"]) if m > limit_mm), None) for s in scenes)
+    fired_steps = [step for step in firsts if step is not None]
     lines = [
         "# When a walking block shows that the plan will fail",
         "",
