@@ -8,9 +8,12 @@ import numpy as np
 import pytest
 
 from demoforge.annotate import HeuristicAnnotator, HeuristicConfig, SourceRef, heuristic_variants
+from demoforge.annotate.heuristic import HELD_ANCHORS
 from demoforge.core.annotation import AdaptationKind, validate_against
 from demoforge.data.sources import record_expert_demo
 from demoforge.envs import make_env
+
+from .factories import drawer_pull_demo
 
 SOURCE = SourceRef("stack_seed0.hdf5", 0)
 
@@ -100,11 +103,30 @@ def test_variants_and_seeds_give_different_annotations(stack_demo):
         ("jitter", -1, "jitter must be an int >= 0"),
         ("merge_within", 1.5, "merge_within must be an int >= 1, got 1.5"),
         ("include_pauses", "yes", "include_pauses must be a bool"),
+        ("held_anchor", "cabinet", "held_anchor must be one of hand, grasp_site, got 'cabinet'"),
     ],
 )
 def test_config_is_validated_at_construction(field, value, message):
     with pytest.raises(ValueError, match=message):
         HeuristicConfig(**{field: value})
+
+
+def test_the_end_of_a_pull_follows_what_the_hand_grasped_on_a_grasp_site_variant():
+    demo = drawer_pull_demo()
+    anchors = {
+        held: {
+            k.timestep: k.rule.object
+            for k in annotate(
+                demo, HeuristicConfig(include_pauses=False, held_anchor=held)
+            ).key_poses
+        }
+        for held in HELD_ANCHORS
+    }
+    assert anchors["hand"][4] == anchors["grasp_site"][4] == "drawer_handle"  # not moved yet
+    assert anchors["hand"][9] == "mug"
+    assert anchors["grasp_site"][9] == "cabinet"  # the handle's own, not the nearer mug
+    drawn = {c.held_anchor for c in heuristic_variants(np.random.default_rng(0), 12)}
+    assert drawn == set(HELD_ANCHORS)
 
 
 def test_variants_need_a_non_negative_count():

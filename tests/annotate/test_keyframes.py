@@ -11,9 +11,15 @@ from demoforge.annotate.keyframes import (
     ee_speeds,
     gripper_events,
     jitter_frames,
+    last_grasp,
     merge_key_frames,
+    moved_object_at_hand,
+    nearest_anchor,
     pause_frames,
 )
+from demoforge.core.demo import Demo
+
+from .factories import QUAT, drawer_pull_demo
 
 
 def test_gripper_events_are_the_first_steps_of_a_new_command():
@@ -77,3 +83,21 @@ def test_jitter_stays_bounded_and_inside(jitter):
         assert after.shift == after.timestep - before.timestep
     if jitter == 0:
         assert moved == frames
+
+
+def test_a_pulled_handle_is_a_moved_object_alone_at_the_hand():
+    demo = drawer_pull_demo()
+    assert moved_object_at_hand(demo, 4, 0.01) is None  # not moved yet
+    assert moved_object_at_hand(demo, 9, 0.01) == "drawer_handle"
+    assert last_grasp(demo.actions[:, 7], 9) == 4
+    assert last_grasp(demo.actions[:, 7], 3) is None
+    assert nearest_anchor(demo, 9, 0.01) == "mug"  # by the hand
+    assert nearest_anchor(demo, 9, 0.01, demo.eef_poses[4, :3]) == "cabinet"  # by the grasp
+
+
+def test_a_block_set_down_on_another_is_not_alone():
+    demo = drawer_pull_demo()
+    poses = dict(demo.object_poses)
+    poses["mug"] = np.tile([0.0, 0.0, 0.87, *QUAT], (14, 1))  # 5 cm under the released handle
+    beside = Demo(demo.task, demo.scene, demo.eef_poses, demo.gripper_widths, demo.actions, poses)
+    assert moved_object_at_hand(beside, 9, 0.01) is None

@@ -16,6 +16,12 @@ nearest the gripper among those still within ``anchor_tolerance`` of their step-
 (a carried or already placed object is no reliable anchor; an object that drifts on its own,
 like a walking block, gets its drift on top): rule ``follow_object``, or
 ``fixed_world`` when none qualifies. The first key pose gets ``start_pose``.
+
+With ``held_anchor="grasp_site"``, a frame where the hand is at an object it has moved, with
+no unmoved object beside that one (a drawer's handle pulled out, not a block set down on
+another), takes the unmoved object nearest where the hand last closed instead: the end of a
+drawer's pull belongs to the cabinet the handle was on, however near the mug lies. Which
+choice a task needs, the bandit finds: the variants draw it.
 """
 
 from __future__ import annotations
@@ -36,7 +42,9 @@ from demoforge.annotate.keyframes import (
     ee_speeds,
     gripper_events,
     jitter_frames,
+    last_grasp,
     merge_key_frames,
+    moved_object_at_hand,
     nearest_anchor,
     pause_frames,
 )
@@ -54,6 +62,11 @@ if TYPE_CHECKING:
     from demoforge.annotate.registry import AnnotatorContext
 
 
+HELD_ANCHORS = ("hand", "grasp_site")
+"""Where a frame at an object the robot has moved, alone, looks for its anchor: nearest the
+hand, or nearest where the hand last closed (see the module doc)."""
+
+
 @dataclass(frozen=True)
 class HeuristicConfig:
     """Options of the heuristic annotator.
@@ -61,7 +74,9 @@ class HeuristicConfig:
     ``pause_speed`` [m/s], ``min_pause_steps``, ``jitter`` and ``merge_within`` [steps],
     ``control_dt`` [s] (time between demo steps; ``None``: the demo's task's
     ``control_period``) and
-    ``anchor_tolerance`` [m] (an object moved this far from its step-0 position is no anchor).
+    ``anchor_tolerance`` [m] (an object moved this far from its step-0 position is no anchor),
+    ``held_anchor``: where a frame at a moved object, alone, looks for its anchor (one of
+    :data:`HELD_ANCHORS`; see the module doc).
     """
 
     pause_speed: float = 0.05
@@ -71,8 +86,14 @@ class HeuristicConfig:
     merge_within: int = 3
     control_dt: float | None = None
     anchor_tolerance: float = 0.01
+    held_anchor: str = "hand"
 
     def __post_init__(self) -> None:
+        if self.held_anchor not in HELD_ANCHORS:
+            raise ValueError(
+                f"HeuristicConfig.held_anchor must be one of {', '.join(HELD_ANCHORS)}, "
+                f"got {self.held_anchor!r}"
+            )
         for name in ("pause_speed", "control_dt", "anchor_tolerance"):
             value = getattr(self, name)
             if name == "control_dt" and value is None:
@@ -100,6 +121,7 @@ def heuristic_variants(rng: np.random.Generator, n: int) -> list[HeuristicConfig
             include_pauses=bool(rng.random() < 0.8),
             jitter=int(rng.integers(0, 4)),
             merge_within=int(rng.integers(2, 7)),
+            held_anchor=HELD_ANCHORS[int(rng.integers(len(HELD_ANCHORS)))],
         )
         for _ in range(n)
     ]
@@ -118,7 +140,16 @@ def find_key_frames(
     return merge_key_frames(frames, len(demo), config.merge_within)
 
 
-def _key_pose(demo: Demo, frame: KeyFrame, tolerance: float) -> KeyPose:
+def _anchor(demo: Demo, t: int, config: HeuristicConfig) -> str | None:
+    tolerance = config.anchor_tolerance
+    if config.held_anchor == "grasp_site" and moved_object_at_hand(demo, t, tolerance):
+        grasp = last_grasp(demo.actions[:, 7], t)
+        if grasp is not None:
+            return nearest_anchor(demo, t, tolerance, demo.eef_poses[grasp, :3])
+    return nearest_anchor(demo, t, tolerance)
+
+
+def _key_pose(demo: Demo, frame: KeyFrame, config: HeuristicConfig) -> KeyPose:
     t = frame.timestep
     pose, gripper = demo.eef_poses[t], float(np.clip(demo.actions[t, 7], -1.0, 1.0))
     if frame.reason is FrameReason.START:
@@ -126,7 +157,7 @@ def _key_pose(demo: Demo, frame: KeyFrame, tolerance: float) -> KeyPose:
             kind=AdaptationKind.START_POSE, text="start at the new scene's initial EE pose"
         )
         return KeyPose(timestep=t, pose=tuple(pose), gripper=gripper, rule=rule)
-    anchor = nearest_anchor(demo, t, tolerance)
+    anchor = _anchor(demo, t, config)
     if anchor is None:
         rule = AdaptationRule(kind=AdaptationKind.FIXED_WORLD, text="keep this world pose")
         return KeyPose(timestep=t, pose=tuple(pose), gripper=gripper, rule=rule)
@@ -180,7 +211,7 @@ class HeuristicAnnotator(Annotator):
     def annotate(self, demo: Demo, source: SourceRef, rng: np.random.Generator) -> Annotation:
         """Key poses of ``demo`` at its gripper events, pauses and endpoints."""
         frames = find_key_frames(demo, self.config, rng)
-        key_poses = [_key_pose(demo, f, self.config.anchor_tolerance) for f in frames]
+        key_poses = [_key_pose(demo, f, self.config) for f in frames]
         provenance = Provenance(
             annotator=self.name,
             source_file=source.file,

@@ -141,11 +141,55 @@ def unmoved_objects(demo: Demo, t: int, tolerance: float) -> list[str]:
     ]
 
 
-def nearest_anchor(demo: Demo, t: int, tolerance: float) -> str | None:
-    """The unmoved object (see :func:`unmoved_objects`) nearest the EE at step ``t``."""
+def nearest_anchor(
+    demo: Demo, t: int, tolerance: float, near: ArrayLike | None = None
+) -> str | None:
+    """The unmoved object (see :func:`unmoved_objects`) nearest ``near`` ``(3,)`` at step ``t``.
+
+    ``near`` defaults to the EE's position at ``t``.
+    """
     candidates = unmoved_objects(demo, t, tolerance)
     if not candidates:
         return None
-    ee = demo.eef_poses[t, :3]
-    distances = [float(np.linalg.norm(demo.object_poses[n][t, :3] - ee)) for n in candidates]
+    point = demo.eef_poses[t, :3] if near is None else np.asarray(near, dtype=np.float64)
+    distances = [float(np.linalg.norm(demo.object_poses[n][t, :3] - point)) for n in candidates]
     return candidates[int(np.argmin(distances))]
+
+
+AT_HAND = 0.05
+"""[m] an object whose origin is this near the EE is at the hand: held, or just let go."""
+BESIDE = 0.06
+"""[m] two objects' origins this near may touch (4 cm blocks, corner to corner)."""
+
+
+def moved_object_at_hand(demo: Demo, t: int, tolerance: float) -> str | None:
+    """The object the robot has moved that is at the hand at step ``t``, alone.
+
+    The moved object (not :func:`unmoved_objects`) nearest the EE, within :data:`AT_HAND`,
+    when no unmoved object lies within :data:`BESIDE` of it; ``None`` otherwise. A block set
+    down on another has that one beside it; a drawer's handle pulled out has nothing.
+    """
+    unmoved = set(unmoved_objects(demo, t, tolerance))
+    ee = demo.eef_poses[t, :3]
+    at = {
+        name: float(np.linalg.norm(poses[t, :3] - ee))
+        for name, poses in demo.object_poses.items()
+        if name not in unmoved
+    }
+    at = {name: d for name, d in at.items() if d <= AT_HAND}
+    if not at:
+        return None
+    held = min(at, key=at.__getitem__)
+    here = demo.object_poses[held][t, :3]
+    if any(np.linalg.norm(demo.object_poses[n][t, :3] - here) <= BESIDE for n in unmoved):
+        return None
+    return held
+
+
+def last_grasp(commands: ArrayLike, t: int) -> int | None:
+    """The last step at or before ``t`` where the gripper command turned closed, if any."""
+    closed = np.asarray(commands, dtype=np.float64).reshape(-1)[: t + 1] > 0.0
+    turns = np.flatnonzero(closed[1:] & ~closed[:-1]) + 1
+    if len(turns):
+        return int(turns[-1])
+    return 0 if len(closed) and closed[0] else None
