@@ -26,7 +26,9 @@ attempt records:
   subtask it first did;
 - why a failure failed: the wrist at a limit, else the success check's failing parts.
 
-Rows: the baseline on D0 and D1 of both tasks, and beside it, one change each:
+Rows: the baseline on D0 and D1 of coffee, kitchen and mug cleanup, and beside it, one change
+each (and, on coffee D1, the three that close most of the gap together: MimicGen's controller,
+noise on the position only and 20 interpolation steps):
 
 - 20 interpolation steps instead of MimicGen's 5 (D1): the bridge between two subtasks'
   segments turns the hand by the yaw between their objects, four times slower;
@@ -44,7 +46,9 @@ Rows: the baseline on D0 and D1 of both tasks, and beside it, one change each:
 
 Plan and sizing (2 cores, one used; the compiled control loop): a coffee attempt is about
 0.7 s, a kitchen one 1.6 s, 10 sources 15 to 40 s per row; 50 attempts a row, 17 rows and
-two ``generate`` checks: about 25 minutes of one core.
+two ``generate`` checks: about 25 minutes of one core. The five rows added later (the coffee
+D1 combination, mug cleanup's four; a mug attempt about 3 s, robosuite_tasks.md's runs): about
+15 minutes more.
 """
 
 from __future__ import annotations
@@ -84,7 +88,11 @@ SOURCES = 10
 WRIST = ("robot0_joint5", "robot0_joint6", "robot0_joint7")
 AT_LIMIT = 0.01  # [rad] a joint this near a limit is at it
 WRIST_FAILURE = "wrist at a limit"
-TURNED = {"coffee": ("coffee_machine", -np.pi / 6), "kitchen": ("bread", -np.pi / 2)}
+TURNED = {
+    "coffee": ("coffee_machine", -np.pi / 6),
+    "kitchen": ("bread", -np.pi / 2),
+    "mug-cleanup": ("cabinet", 0.0),
+}
 BINS = (0.0, 30.0, 60.0, 90.0, 180.0)  # [deg] turn bins of the table
 STEP = (0.05, 0.5)  # [m], [rad] MimicGen's largest delta action (OSC_POSE's output_max)
 POSITION = (0.05, 0.0)  # noise units: MimicGen's on the position, none on the rotation
@@ -154,6 +162,23 @@ ROWS = (
     ),
     Row("kitchen-d1-controller", "kitchen-d1", "MimicGen's controller", mimicgen_controller=True),
     Row("kitchen-d1-slow", "kitchen-d1", "slower, more pausing sources", style=SLOW),
+    Row(
+        "coffee-d1-controller-position-noise-bridges",
+        "coffee-d1",
+        "MimicGen's controller, noise on the position only, 20 interpolation steps",
+        mimicgen_controller=True,
+        noise_units=POSITION,
+        interpolation_steps=20,
+    ),
+    Row("mug-cleanup-base", "mug-cleanup", "baseline (D0)"),
+    Row("mug-cleanup-d1-base", "mug-cleanup-d1", "baseline"),
+    Row("mug-cleanup-d1-slow", "mug-cleanup-d1", "slower, more pausing sources", style=SLOW),
+    Row(
+        "mug-cleanup-d1-controller",
+        "mug-cleanup-d1",
+        "MimicGen's controller",
+        mimicgen_controller=True,
+    ),
 )
 
 
@@ -496,7 +521,14 @@ def findings(kept: dict[str, dict[str, Any]]) -> list[str]:
         f"({wrist('coffee-d1-bridges')}); MimicGen's controller {rate('coffee-d1-controller')} "
         f"({wrist('coffee-d1-controller')}); that controller and the position noise only "
         f"{rate('coffee-d1-controller-position-noise')} (at D0: "
-        f"{rate('coffee-controller-position-noise')}); MimicGen publishes 63.5 %.",
+        f"{rate('coffee-controller-position-noise')}); with 20 interpolation steps besides "
+        f"{rate('coffee-d1-controller-position-noise-bridges')} "
+        f"({wrist('coffee-d1-controller-position-noise-bridges')}); MimicGen publishes 63.5 %.",
+        f"- Mug cleanup: D0 {rate('mug-cleanup-base')} (MimicGen publishes 29.5 %), D1 "
+        f"{rate('mug-cleanup-d1-base')} (17.0 %): the cabinet's turn, at most 30 deg, does not "
+        f"reach the wrist's limit ({wrist('mug-cleanup-d1-base')}). Slower, more pausing "
+        f"sources: {rate('mug-cleanup-d1-slow')}; MimicGen's controller: "
+        f"{rate('mug-cleanup-d1-controller')}.",
         f"- Not the sources' cleanness: slower, more pausing sources make coffee D1 "
         f"{rate('coffee-d1-slow')} and kitchen D1 {rate('kitchen-d1-slow')}. Nor kitchen "
         "subtask 5's frame: in the stove's, planned from the first observation, "
@@ -506,11 +538,12 @@ def findings(kept: dict[str, dict[str, Any]]) -> list[str]:
 
 TABLE_HEAD = ["# Our MimicGen baseline's D1 failures (issue 33)", ""]
 COLUMNS = [
-    f"Turn: the {TURNED['coffee'][0]} (coffee) or the {TURNED['kitchen'][0]} (kitchen) from its "
-    "D0 yaw, by bins [deg]. Wrist: failed attempts whose joints 5-7 came within 0.01 rad of a "
-    "limit (and the subtask in which one first did). Other: the other failures by the success "
-    "check's failing parts. generate: whether `demoforge generate` on the same sources and "
-    "seeds had the same outcome every attempt.",
+    f"Turn: the {TURNED['coffee'][0]} (coffee), the {TURNED['kitchen'][0]} (kitchen) or the "
+    f"{TURNED['mug-cleanup'][0]} (mug cleanup) from its D0 yaw, by bins [deg]. Wrist: failed "
+    "attempts whose joints 5-7 came within 0.01 rad of a limit (and the subtask in which one "
+    "first did). Other: the other failures by the success check's failing parts. generate: "
+    "whether `demoforge generate` on the same sources and seeds had the same outcome every "
+    "attempt.",
     "",
     "| task | variant | sources | successes | rate | turn 0-30 | 30-60 | 60-90 | 90-180 | wrist "
     "| other | generate |",
