@@ -34,15 +34,19 @@ noise on the position only and 20 interpolation steps):
   segments turns the hand by the yaw between their objects, four times slower;
 - subtask 1 ended 30-40 steps after the grasp, not 5-10 (coffee D1): the turn made with the
   pod lifted, not on the table;
-- MimicGen's controller: OSC_POSE kp 150 (robosuite's default; ours 300), and every action a
-  step of at most 5 cm and 0.5 rad from where the hand is, as MimicGen's clipped delta
-  actions are, for the sources and the generation;
+- MimicGen's controller: every action a step of at most 5 cm and 0.5 rad from where the hand
+  is, as MimicGen's clipped delta actions are, for the sources and the generation, at OSC_POSE
+  kp 150 (robosuite's default, and now the Panda's own in our tasks: at first ours was 300);
 - noise on the position only (coffee, alone and with MimicGen's controller): the baseline's
   noise before it had MimicGen's rotation part;
 - slower, more pausing sources: the experts' human style at 0.6x speed, 2x pauses, 2x wobble
   (issue 33's guess that cleaner sources explain the gap);
 - kitchen subtask 5 in the stove's frame, planned from the first observation (the baseline
   before it planned each subtask when it starts, in the pot's frame as MimicGen's).
+
+The study's first records, made while our Panda ran OSC_POSE at kp 300, are kept with their
+table in ``benchmarks/results/mimicgen-gap-kp300/``; the command above makes every row again
+at today's kp 150.
 
 Plan and sizing (2 cores, one used; the compiled control loop): a coffee attempt is about
 0.7 s, a kitchen one 1.6 s, 10 sources 15 to 40 s per row; 50 attempts a row, 17 rows and
