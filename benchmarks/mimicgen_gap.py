@@ -528,11 +528,14 @@ def findings(kept: dict[str, dict[str, Any]]) -> list[str]:
         f"{rate('coffee-controller-position-noise')}); with 20 interpolation steps besides "
         f"{rate('coffee-d1-controller-position-noise-bridges')} "
         f"({wrist('coffee-d1-controller-position-noise-bridges')}); MimicGen publishes 63.5 %.",
-        f"- Mug cleanup: D0 {rate('mug-cleanup-base')} (MimicGen publishes 29.5 %), D1 "
-        f"{rate('mug-cleanup-d1-base')} (17.0 %): the cabinet's turn, at most 30 deg, does not "
-        f"reach the wrist's limit ({wrist('mug-cleanup-d1-base')}). Slower, more pausing "
-        f"sources: {rate('mug-cleanup-d1-slow')}; MimicGen's controller: "
-        f"{rate('mug-cleanup-d1-controller')}.",
+        f"- Mug cleanup: D0 {rate('mug-cleanup-base')} (MimicGen publishes 29.5 %), the wrist "
+        f"at a joint limit in {wrist('mug-cleanup-base')}, "
+        f"{first_in('mug-cleanup-base', 2)} first in subtask 2 (the mug's grasp, at any yaw); "
+        f"D1 {rate('mug-cleanup-d1-base')} (17.0 %), the wrist in "
+        f"{wrist('mug-cleanup-d1-base')}. Neither slower, more pausing sources "
+        f"({rate('mug-cleanup-d1-slow')}) nor MimicGen's controller "
+        f"({rate('mug-cleanup-d1-controller')}) brings D1 down to MimicGen's rate: what makes "
+        "its D1 harder than its D0 is not measured here.",
         f"- Not the sources' cleanness: slower, more pausing sources make coffee D1 "
         f"{rate('coffee-d1-slow')} and kitchen D1 {rate('kitchen-d1-slow')}. Nor kitchen "
         "subtask 5's frame: in the stove's, planned from the first observation, "
