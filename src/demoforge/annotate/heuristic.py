@@ -31,7 +31,7 @@ import math
 from collections.abc import Callable
 from dataclasses import dataclass
 from datetime import UTC, datetime
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Literal, get_args
 
 import numpy as np
 
@@ -62,9 +62,10 @@ if TYPE_CHECKING:
     from demoforge.annotate.registry import AnnotatorContext
 
 
-HELD_ANCHORS = ("hand", "grasp_site")
+HeldAnchor = Literal["hand", "grasp_site"]
 """Where a frame at an object the robot has moved, alone, looks for its anchor: nearest the
 hand, or nearest where the hand last closed (see the module doc)."""
+HELD_ANCHORS: tuple[HeldAnchor, ...] = get_args(HeldAnchor)
 
 
 @dataclass(frozen=True)
@@ -86,7 +87,7 @@ class HeuristicConfig:
     merge_within: int = 3
     control_dt: float | None = None
     anchor_tolerance: float = 0.01
-    held_anchor: str = "hand"
+    held_anchor: HeldAnchor = "hand"
 
     def __post_init__(self) -> None:
         if self.held_anchor not in HELD_ANCHORS:

@@ -157,7 +157,8 @@ def nearest_anchor(
 
 
 AT_HAND = 0.05
-"""[m] an object whose origin is this near the EE is at the hand: held, or just let go."""
+"""[m] an object whose origin is this near the EE is at the hand: held, pushed, or just let go
+(the hand may be what moved it)."""
 BESIDE = 0.06
 """[m] two objects' origins this near may touch (4 cm blocks, corner to corner)."""
 

@@ -14,10 +14,9 @@ from collections.abc import Iterable
 
 import numpy as np
 
+from demoforge.annotate.keyframes import AT_HAND, BESIDE
 from demoforge.core import Demo
 
-NEAR = 0.05  # [m] the tool this near an object may be what moved it, or holds it
-TOUCH = 0.06  # [m] two objects' centres this near may touch (4 cm blocks, corner to corner)
 MOVED = 0.01  # [m] an object displaced this far from where it started has moved
 
 
@@ -28,13 +27,13 @@ def moved_before_touched(demo: Demo, objects: Iterable[str]) -> tuple[str, ...]:
     """
     tool = demo.eef_poses[:, :3]
     positions = {name: np.asarray(demo.object_poses[name])[:, :3] for name in objects}
-    at_tool = {name: np.linalg.norm(p - tool, axis=1) < NEAR for name, p in positions.items()}
+    at_tool = {name: np.linalg.norm(p - tool, axis=1) < AT_HAND for name, p in positions.items()}
     moved = []
     for name, p in positions.items():
         near = at_tool[name].copy()
         for other, q in positions.items():
             if other != name:
-                near |= at_tool[other] & (np.linalg.norm(p - q, axis=1) < TOUCH)
+                near |= at_tool[other] & (np.linalg.norm(p - q, axis=1) < BESIDE)
         gone = np.linalg.norm(p - p[0], axis=1) > MOVED
         first_near = int(np.argmax(near)) if near.any() else len(p)
         if gone[:first_near].any():
