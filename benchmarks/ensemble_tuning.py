@@ -79,6 +79,7 @@ from study_cells import (
     cached_record,
     claim,
     comma_separated_ints,
+    count_handovers,
     ensure_policy,
     log,
     save_record,
@@ -494,24 +495,22 @@ def handovers(grid: Grid, agent: str, default: bool) -> list[str]:
         assert ours is not None
         plan = grid.plan_alone(condition)
         episodes = ours["episodes"]
-        split: dict[bool, list[int]] = {False: [], True: []}
-        for e in episodes:
-            split[plan[e["scene_seed"]]].append(len(e["switches"]))
+        h = count_handovers(episodes, [plan[e["scene_seed"]] for e in episodes])
         reasons = [s[3] for e in episodes for s in e["switches"] if s[1] == "il"]
-        rescued = sum(e["success"] and not plan[e["scene_seed"]] for e in episodes)
-        lost = sum(not e["success"] and plan[e["scene_seed"]] for e in episodes)
-        trusted = sum(e["trust"]["trusted"] for e in episodes)
         placed = [e["trust"]["distance"] for e in episodes if e["trust"]["distance"] is not None]
         spread = f"{100 * np.median(placed):.2f}, {100 * np.percentile(placed, 90):.2f}"
         il = np.mean([e["il_steps"] for e in episodes])
         ff = np.mean([e["ff_steps"] for e in episodes])
-        cells = [f"{np.mean(v):.2f} ({len(v)})" if v else "-" for v in (split[False], split[True])]
+        cells = [
+            f"{np.mean(v):.2f} ({len(v)})" if v else "-"
+            for v in (h.switches[False], h.switches[True])
+        ]
         lines.append(
             f"| {condition}, {size} demos | {' | '.join(cells)} | {il:.0f} / {ff:.0f} | "
             f"{reasons.count('disagreement')} / {reasons.count('plan ended')} / "
             f"{reasons.count('object moved')} | "
-            f"{trusted} of {len(episodes)} | {spread} | {rescued} of {len(split[False])} | "
-            f"{lost} of {len(split[True])} |"
+            f"{h.trusted} of {len(episodes)} | {spread} | {h.rescued} of {len(h.switches[False])} "
+            f"| {h.lost} of {len(h.switches[True])} |"
         )
     return lines
 

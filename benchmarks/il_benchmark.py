@@ -115,6 +115,7 @@ from study_cells import (
     add_cell_arguments,
     cached_record,
     claim,
+    count_handovers,
     ensemble_rule_text,
     ensure_eval,
     ensure_expert_run,
@@ -552,30 +553,27 @@ def switch_table(study: Study, results: dict[str, Any]) -> list[str]:
     for task in (t for t in study.tasks if t not in EXPERT_DATA):
         for kind, label in (("sizes", task), ("disturbed", f"{task}, disturbed")):
             for size in results["cells"][task][kind]:
-                split: dict[bool, list[dict[str, Any]]] = {False: [], True: []}
+                planned: list[dict[str, Any]] = []
                 found = 0
                 for seed in study.train_seeds:
                     infix = "-disturbed" if kind == "disturbed" else ""
                     name = tagged(f"{task}{infix}-ensemble-{size}-seed{seed}", study)
                     record = cached_record(eval_path(name, study))
                     found += record is not None
-                    for e in (record or {}).get("episodes", []):
-                        if "ff_success" in e and "plan_error" not in e:  # no plan: IL alone
-                            split[e["ff_success"]].append(e)
+                    planned += [e for e in (record or {}).get("episodes", [])
+                                if "ff_success" in e and "plan_error" not in e]  # fmt: skip
                 if found < len(study.train_seeds):
                     made = f" ({found} of {len(study.train_seeds)} trials)" if found else ""
                     cells = ["not made yet" + made] * 5
                 else:
-                    fails, succeeds = split[False], split[True]
-                    episodes = fails + succeeds
+                    h = count_handovers(planned, [bool(e["ff_success"]) for e in planned])
+                    fails, succeeds = h.switches[False], h.switches[True]
                     cells = [
-                        *(f"{np.mean([len(e.get('switches', [])) for e in v]):.2f} ({len(v)})"
-                          if v else "-" for v in (fails, succeeds)),
-                        f"{sum(e['success'] for e in fails)} of {len(fails)}",
-                        f"{sum(not e['success'] for e in succeeds)} of {len(succeeds)}",
-                        f"{sum(e.get('trust', {}).get('trusted', True) for e in episodes)} "
-                        f"of {len(episodes)}",
-                    ]  # fmt: skip
+                        *(f"{np.mean(v):.2f} ({len(v)})" if v else "-" for v in (fails, succeeds)),
+                        f"{h.rescued} of {len(fails)}",
+                        f"{h.lost} of {len(succeeds)}",
+                        f"{h.trusted} of {h.episodes}",
+                    ]
                 lines.append(f"| {label} | {size} | {' | '.join(cells)} |")
     return [*lines, ""]
 

@@ -423,6 +423,39 @@ def claim(name: str, study: Study, skipped: list[str]) -> Iterator[bool]:
             fcntl.flock(handle, fcntl.LOCK_UN)
 
 
+@dataclass(frozen=True)
+class Handovers:
+    """What an ensemble did on the scenes where the plan alone fails and where it succeeds.
+
+    ``switches[plan succeeds]``: each such episode's switch count (to IL and back);
+    ``rescued``: its successes where the plan alone fails; ``lost``: its failures where the
+    plan alone succeeds; ``trusted``: the episodes whose policy passed the trust check.
+    """
+
+    switches: dict[bool, list[int]]
+    rescued: int
+    lost: int
+    trusted: int
+
+    @property
+    def episodes(self) -> int:
+        """Episodes counted."""
+        return sum(map(len, self.switches.values()))
+
+
+def count_handovers(episodes: list[dict[str, Any]], plan_solved: list[bool]) -> Handovers:
+    """:class:`Handovers` of an ensemble's episode records; ``plan_solved[i]``: whether the
+    plan alone solved episode ``i``'s scene."""
+    switches: dict[bool, list[int]] = {False: [], True: []}
+    rescued = lost = trusted = 0
+    for e, solved in zip(episodes, plan_solved, strict=True):
+        switches[solved].append(len(e.get("switches", [])))
+        rescued += e["success"] and not solved
+        lost += solved and not e["success"]
+        trusted += e.get("trust", {}).get("trusted", True)
+    return Handovers(switches, rescued, lost, trusted)
+
+
 def ensemble_rule_text(config: EnsembleConfig | None = None) -> str:
     """The ensemble's switch rule (default: :class:`EnsembleConfig`'s), as the tables name it."""
     c = config or EnsembleConfig()
