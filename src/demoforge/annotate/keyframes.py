@@ -51,6 +51,11 @@ def gripper_events(commands: ArrayLike) -> list[KeyFrame]:
     ]
 
 
+def grasp_steps(commands: ArrayLike) -> list[int]:
+    """The steps whose gripper command turns closed (:func:`gripper_events`' closings)."""
+    return [f.timestep for f in gripper_events(commands) if f.reason is FrameReason.GRIPPER_CLOSES]
+
+
 def ee_speeds(positions: ArrayLike, dt: float) -> NDArray[np.float64]:
     """EE speed [m/s] at each step ``(T,)``: ``|p[t+1] - p[t]| / dt``, the last repeated."""
     p = np.asarray(positions, dtype=np.float64).reshape(-1, 3)
@@ -116,11 +121,7 @@ def free_drift(demo: Demo, name: str) -> float:
     step. Before the gripper first closes the robot has moved nothing yet, and the median
     shrugs off a nudge on the way in.
     """
-    closes = [
-        f.timestep
-        for f in gripper_events(demo.actions[:, 7])
-        if f.reason is FrameReason.GRIPPER_CLOSES
-    ]
+    closes = grasp_steps(demo.actions[:, 7])
     until = closes[0] if closes else len(demo)
     steps = np.linalg.norm(np.diff(demo.object_poses[name][:until, :3], axis=0), axis=1)
     return float(np.median(steps)) if len(steps) else 0.0
@@ -172,12 +173,12 @@ def moved_object_at_hand(demo: Demo, t: int, tolerance: float) -> str | None:
     """
     unmoved = set(unmoved_objects(demo, t, tolerance))
     ee = demo.eef_poses[t, :3]
-    at = {
+    distances = {
         name: float(np.linalg.norm(poses[t, :3] - ee))
         for name, poses in demo.object_poses.items()
         if name not in unmoved
     }
-    at = {name: d for name, d in at.items() if d <= AT_HAND}
+    at = {name: d for name, d in distances.items() if d <= AT_HAND}
     if not at:
         return None
     held = min(at, key=at.__getitem__)
@@ -189,8 +190,8 @@ def moved_object_at_hand(demo: Demo, t: int, tolerance: float) -> str | None:
 
 def last_grasp(commands: ArrayLike, t: int) -> int | None:
     """The last step at or before ``t`` where the gripper command turned closed, if any."""
-    closed = np.asarray(commands, dtype=np.float64).reshape(-1)[: t + 1] > 0.0
-    turns = np.flatnonzero(closed[1:] & ~closed[:-1]) + 1
-    if len(turns):
-        return int(turns[-1])
-    return 0 if len(closed) and closed[0] else None
+    head = np.asarray(commands, dtype=np.float64).reshape(-1)[: t + 1]
+    closes = grasp_steps(head)
+    if closes:
+        return closes[-1]
+    return 0 if len(head) and head[0] > 0.0 else None  # closed from the start
