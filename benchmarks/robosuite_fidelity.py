@@ -55,7 +55,7 @@ class Row:
     theirs: Sequence[float]
     source: str
     ours: Callable[[world.SuiteTask], Sequence[float]]
-    why: str = ""  # why ours differs, when it does
+    why: str = ""  # why ours differs, when it does; beside a match, what still differs around it
 
 
 def _geom(env: world.SuiteTask, name: str) -> np.ndarray:
@@ -932,7 +932,7 @@ def table(task: str, rows: Sequence[Row]) -> list[str]:
             same = len(ours) == len(row.theirs) and np.allclose(
                 ours, row.theirs, rtol=1e-4, atol=1e-6
             )
-            verdict = "yes" if same else f"no: {row.why}"
+            verdict = (f"yes; {row.why}" if row.why else "yes") if same else f"no: {row.why}"
             assert same or row.why, f"{row.quantity}: ours {ours} differs, with no reason given"
             lines.append(
                 f"| {row.quantity} | {_fmt(row.theirs)} | {row.source} | {_fmt(ours)} | {verdict} |"
