@@ -12,6 +12,14 @@ and robomimic's image BC are timed on one thread too (:func:`lerobot_rows`,
 :func:`robomimic_rows`): the field's own image policies on this CPU. Samples per
 second are the ratio that matters: run it on an idle machine (the table records the load
 average before each measurement).
+
+    python benchmarks/train_speed.py --whole-vision-policy   # -> results/train-speed-vision.md
+
+times one whole vision policy as a user trains it: ``demoforge train --policy vision``'s
+default (its encoder's pretraining, drawing its scenes included, then every step of its
+budget) on the first 200 demos of the same run, on every core. Its images are drawn before
+the clock starts (data, not training). Run it on an idle machine: a study at nice 19 beside
+it can be paused for it (``kill -STOP``, then ``kill -CONT``).
 """
 
 from __future__ import annotations
@@ -193,6 +201,46 @@ def robomimic_rows(steps: int, threads: int) -> list[dict[str, Any]]:
              "samples_per_s": steps * b / seconds, "load": load, "wall_s": seconds}]  # fmt: skip
 
 
+WHOLE_POLICY_DEMOS = 200  # issue 36: a 200-demo stack vision policy in at most 20 minutes
+
+
+def whole_vision_policy(run: Path, out: Path) -> None:
+    """Train the vision policy's default on ``run``'s first 200 demos, on every core, and
+    write its minutes (pretraining and training) to ``out``."""
+    policy = FAMILIES["vision"].config()
+    source = training_data(run, policy)
+    cores = os.cpu_count() or 1
+    with tempfile.TemporaryDirectory() as scratch:
+        load = os.getloadavg()[0]
+        start = time.perf_counter()
+        result = train_policy(TrainConfig(data=source, out=Path(scratch), policy=policy,
+                                          num_demos=WHOLE_POLICY_DEMOS, threads=cores))  # fmt: skip
+        wall = time.perf_counter() - start
+    lines = [
+        "# Training one vision policy, whole",
+        "",
+        "Command: `python benchmarks/train_speed.py --whole-vision-policy`  ",
+        f"Machine: {cores} logical CPUs, {platform.processor() or platform.machine()}; Python "
+        f"{platform.python_version()}; {cores} torch threads. `demoforge train --policy vision`'s "
+        f"default on the IL study's stack run, its first {WHOLE_POLICY_DEMOS} demos "
+        f"({result.n_frames} frames), overview images at {policy.image_size} px drawn "
+        "beforehand. Load: the 1-minute load average before it.",
+        "",
+        "| demos | frames | pretraining [min] | training [min] | epochs | samples/s | whole [min] "
+        "| load |",
+        "|---:|---:|---:|---:|---:|---:|---:|---:|",
+        f"| {result.n_demos} | {result.n_frames} | {result.pretrain_seconds / 60:.1f} | "
+        f"{result.seconds / 60:.1f} | {result.epochs} | {result.samples_per_s:.0f} | "
+        f"{wall / 60:.1f} | {load:.2f} |",
+        "",
+        "Pretraining: drawing the encoder's scenes and its steps on them; training: the steps "
+        "on the demos; whole: the call's wall time, both and the loading of the data.",
+    ]
+    text = "\n".join(lines) + "\n"
+    out.write_text(text)
+    print(text)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
@@ -203,9 +251,17 @@ def main() -> None:
         help="optimiser steps per lerobot or robomimic policy, when they are installed",
     )  # fmt: skip
     add_run_arguments(parser)
-    parser.add_argument("--out", type=Path, default=Path("benchmarks/results/train-speed.md"))
+    parser.add_argument(
+        "--whole-vision-policy", action="store_true",
+        help="time one whole 200-demo vision policy instead (-> results/train-speed-vision.md)",
+    )  # fmt: skip
+    parser.add_argument("--out", type=Path, help="the markdown table")
     args = parser.parse_args()
     run = study_run("stack", args.study, args.work)
+    if args.whole_vision_policy:
+        whole_vision_policy(run, args.out or Path("benchmarks/results/train-speed-vision.md"))
+        return
+    args.out = args.out or Path("benchmarks/results/train-speed.md")
     cores = os.cpu_count() or 1
     rows = [
         *measure(run, args.steps, 1),

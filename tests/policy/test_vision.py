@@ -417,6 +417,18 @@ def test_pretraining_teaches_the_encoder_from_drawn_scenes(
         TrainConfig(data=stack_images, out=tmp_path, pretrain_scenes=4)
 
 
+def test_scenes_drawn_by_two_workers_are_the_ones_one_draws() -> None:
+    """Each scene comes from its own seed: splitting the seeds between processes changes
+    nothing, in order too (the scenes are distinct, so a reordering would show)."""
+    one = draw_scenes("stack", "overview", (IMAGE_SIZE, IMAGE_SIZE), IMAGE_SIZE, 3, seed=1)
+    two = draw_scenes("stack", "overview", (IMAGE_SIZE, IMAGE_SIZE), IMAGE_SIZE, 3, seed=1,
+                      workers=2)  # fmt: skip
+    assert not torch.equal(one.positions[0], one.positions[1])
+    assert torch.equal(one.images, two.images) and torch.equal(one.positions, two.positions)
+    with pytest.raises(ValueError, match="workers must be at least 1"):
+        draw_scenes("stack", "overview", (IMAGE_SIZE, IMAGE_SIZE), IMAGE_SIZE, 3, 1, workers=0)
+
+
 def test_a_policy_reading_its_position_estimate_keeps_the_head(
     stack_images: Path, tmp_path: Path
 ) -> None:

@@ -11,7 +11,10 @@ of them than any demo count (25 demos are 25 scenes).
 from __future__ import annotations
 
 import math
+import multiprocessing
+from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
+from itertools import repeat
 
 import numpy as np
 import torch
@@ -44,12 +47,44 @@ def scene_seeds(seed: int, n: int) -> list[int]:
 
 
 def draw_scenes(
-    task: str, camera: str, frame_shape: tuple[int, int], image_size: int, n: int, seed: int
+    task: str,
+    camera: str,
+    frame_shape: tuple[int, int],
+    image_size: int,
+    n: int,
+    seed: int,
+    workers: int = 1,
 ) -> SceneImages:
     """The first observation of ``n`` sampled scenes of ``task``, drawn by ``camera``.
 
-    ``frame_shape``: ``(height, width)`` [px] the camera draws at (the training data's).
+    ``frame_shape``: ``(height, width)`` [px] the camera draws at (the training data's);
+    ``workers``: processes drawing them, each a contiguous share of the seeds. Each scene
+    comes from its own seed, so any number of workers draws the same images.
     """
+    if workers < 1:
+        raise ValueError(f"workers must be at least 1, got {workers}")
+    seeds = scene_seeds(seed, n)
+    workers = min(workers, max(n, 1))
+    shares = [seeds[i * n // workers : (i + 1) * n // workers] for i in range(workers)]
+    if workers == 1:
+        drawn = [_draw_share(task, camera, frame_shape, seeds)]
+    else:
+        context = multiprocessing.get_context("spawn")  # pybullet and torch are not fork-safe
+        with ProcessPoolExecutor(workers, mp_context=context) as pool:
+            drawn = list(pool.map(_draw_share, repeat(task), repeat(camera), repeat(frame_shape),
+                                  shares))  # fmt: skip
+    return SceneImages(
+        prepare_images(np.concatenate([frames for frames, _ in drawn]), image_size),
+        torch.from_numpy(
+            scaled_positions(np.concatenate([positions for _, positions in drawn]), task)
+        ).float(),
+    )
+
+
+def _draw_share(
+    task: str, camera: str, frame_shape: tuple[int, int], seeds: list[int]
+) -> tuple[NDArray[np.uint8], NDArray[np.float64]]:
+    """The frames ``(len(seeds), H, W, 3)`` of these scene seeds and their objects' positions."""
     height, width = frame_shape
     env = make_env(task, render_on_reset=True, image_size=(width, height),
                    **camera_options((camera,)))  # fmt: skip
@@ -57,17 +92,14 @@ def draw_scenes(
     frames: list[NDArray[np.uint8]] = []
     positions: list[NDArray[np.float64]] = []
     try:
-        for scene_seed in scene_seeds(seed, n):
+        for scene_seed in seeds:
             obs = env.reset(scene_seed)
             frames.append(np.asarray(obs.images[camera]))
             names = spec.objects_by_role(env.scene.params)  # as the demos' targets
             positions.append(np.concatenate([obs.object_poses[k].position for k in names]))
     finally:
         env.close()
-    return SceneImages(
-        prepare_images(np.stack(frames), image_size),
-        torch.from_numpy(scaled_positions(np.stack(positions), task)).float(),
-    )
+    return np.stack(frames), np.stack(positions)
 
 
 def pretrain_encoder(

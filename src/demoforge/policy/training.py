@@ -13,6 +13,7 @@ loss curve per epoch) and ``loss.png`` (its plot).
 from __future__ import annotations
 
 import math
+import os
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -79,7 +80,8 @@ class TrainConfig(BaseModel):
     (``None``: torch's default). One by default: on a shared CPU a second thread makes every
     step wait for a core (measured 13x slower on a busy 2-core machine). ``pretrain_scenes``:
     before it sees a demo, a vision policy's image encoder learns where every object is in
-    that many scenes the task's env samples and draws, for ``pretrain_steps`` steps
+    that many scenes the task's env samples and draws (in as many processes as ``threads``),
+    for ``pretrain_steps`` steps
     (:mod:`~demoforge.policy.pretrain`; 0: none; ``None``: the family's
     ``default_pretrain_scenes``, 10,000 for the vision policy, 0 for the others).
     """
@@ -257,7 +259,8 @@ def train_policy(config: TrainConfig, on_epoch: EpochHook | None = None) -> Trai
 
         assert isinstance(model, ChunkMLP) and layout.image_shape is not None
         scenes = draw_scenes(summary.env_name, policy.camera, layout.image_shape,
-                             policy.image_size, config.scenes_to_pretrain, config.seed)  # fmt: skip
+                             policy.image_size, config.scenes_to_pretrain, config.seed,
+                             workers=config.threads or os.cpu_count() or 1)  # fmt: skip
         pretrained = pretrain_encoder(model, scenes, config.pretrain_steps, config.batch_size,
                                       config.lr, config.image_shift, generator)  # fmt: skip
     optimizer = torch.optim.AdamW(
