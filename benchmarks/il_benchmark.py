@@ -71,20 +71,21 @@ names. ``stack-flipped`` is trained on 200 scripted-expert demos of its scenes, 
 the control that cannot see the flip.
 
 Plan of the vision cells, from measured rates (one core each, beside another job). A vision
-policy (round 5's recipe: keypoints, an encoder pretrained on 10,000 drawn scenes) takes its
-pretraining, 7.6 min (drawing the scenes and 2000 steps), and 6000 steps of 256 at about
-1,450 samples/s, 17.6 min: about 25 min a policy up to 400 demos (stack-flipped, 200 expert
-demos). 50 IL episodes with the camera take about 70 s where the policy succeeds and up to
-9 min where it fails, every episode running its whole budget; an ensemble evaluation, which
-mostly follows the plan, about 70 s with its plan-alone check:
+policy (round 6's recipe: keypoints with their presence, an encoder pretrained on 10,000
+drawn scenes) takes its pretraining, about 11 min on one thread (drawing the scenes, about
+20 s a thousand, and 2000 steps), and 6000 steps of 256 at 1,085 samples/s (train-speed.md,
+one thread, 2026-12-25), 23.6 min: about 35 min a policy up to 400 demos (stack-flipped, 200
+expert demos). 50 IL episodes with the camera take about 70 s where the policy succeeds and
+up to 9 min where it fails, every episode running its whole budget; an ensemble evaluation,
+which mostly follows the plan, about 70 s with its plan-alone check:
 
 | cells | policies | training [core-min] | evaluations [core-min] |
 |---|---:|---:|---:|
-| stack (and stack-walking), 25-400 demos x 3 seeds | 15 | 375 | 15 x (2 x 5 + 2 x 1.2) = 186 |
-| pick-place, 25-400 demos x 3 seeds | 15 | 375 | 15 x (5 + 1.2) = 93 |
-| stack-flipped, 200 expert demos x 3 seeds | 3 | 75 | 3 x 5 = 15 |
-| drawing the images (all drawn already) | - | 0 | - |
-| **total** | 33 | 825 | 294: about 19 core-hours |
+| stack (and stack-walking), 25-400 demos x 3 seeds | 15 | 525 | 15 x (2 x 5 + 2 x 1.2) = 186 |
+| pick-place, 25-400 demos x 3 seeds | 15 | 525 | 15 x (5 + 1.2) = 93 |
+| stack-flipped, 200 expert demos x 3 seeds | 3 | 105 | 3 x 5 = 15 |
+| drawing the images (about 3 min a run of 200-400 demos) | - | 10 | - |
+| **total** | 33 | 1165 | 294: about 24 core-hours |
 
 (IL evaluations at 5 min: a mean between the two ends, to be corrected from the records.)
 
