@@ -59,11 +59,11 @@ def random_shift(images: torch.Tensor, pad: int, generator: torch.Generator) -> 
     if pad == 0:
         return images
     b, _, height, width = images.shape
-    padded = F.pad(images.float(), (pad, pad, pad, pad), mode="replicate")
+    padded = F.pad(images, (pad, pad, pad, pad), mode="replicate")  # in the images' dtype
     offsets = torch.randint(0, 2 * pad + 1, (b, 2), generator=generator).tolist()
     # One slice an image: 4x faster than one gather over broadcast index tensors.
     crops = [padded[i, :, r : r + height, c : c + width] for i, (r, c) in enumerate(offsets)]
-    return torch.stack(crops).to(images.dtype)
+    return torch.stack(crops)
 
 
 class ConvStack(nn.Module):
