@@ -491,8 +491,19 @@ def findings(kept: dict[str, dict[str, Any]]) -> list[str]:
             r["wrist_subtask"] == subtask for r in kept[name]["attempts"] if not r["success"]
         )
 
-    def turned(name: str, low: float) -> str:
-        return _rate([r for r in kept[name]["attempts"] if abs(r["turn_deg"]) >= low])
+    def turned(name: str, low: float, high: float = 360.0) -> str:
+        return _rate([r for r in kept[name]["attempts"] if low <= abs(r["turn_deg"]) < high])
+
+    def by_ten_degrees(name: str) -> str:  # the cabinet turns by ±30 deg: one column of BINS
+        return ", ".join(f"{turned(name, lo, lo + 10)} at {lo:.0f}-{lo + 10:.0f}"
+                         for lo in (0.0, 10.0, 20.0))  # fmt: skip
+
+    def uniform_turns() -> float:
+        """Mug cleanup D1's baseline rate reweighted to a third of its scenes in each 10 deg."""
+        attempts = kept["mug-cleanup-d1-base"]["attempts"]
+        bins = [[r["success"] for r in attempts if lo <= abs(r["turn_deg"]) < lo + 10]
+                for lo in (0.0, 10.0, 20.0)]  # fmt: skip
+        return float(np.mean([np.mean(b) for b in bins]))
 
     needed = {r.name for r in ROWS}
     if not needed <= set(kept):
@@ -534,8 +545,14 @@ def findings(kept: dict[str, dict[str, Any]]) -> list[str]:
         f"D1 {rate('mug-cleanup-d1-base')} (17.0 %), the wrist in "
         f"{wrist('mug-cleanup-d1-base')}. Neither slower, more pausing sources "
         f"({rate('mug-cleanup-d1-slow')}) nor MimicGen's controller "
-        f"({rate('mug-cleanup-d1-controller')}) brings D1 down to MimicGen's rate: what makes "
-        "its D1 harder than its D0 is not measured here.",
+        f"({rate('mug-cleanup-d1-controller')}) brings D1 down to MimicGen's rate. D1's rate "
+        "falls with the cabinet's turn, the one thing D1 adds that D0 never shows (by 10 deg "
+        f"of turn: {by_ten_degrees('mug-cleanup-d1-base')}; with MimicGen's controller "
+        f"{by_ten_degrees('mug-cleanup-d1-controller')}), and at turns under 10 deg it is "
+        "above D0's: D1's other changes (the cabinet moved, the mug's wider range) do not make "
+        "ours harder. These 50 scenes drew fewer large turns than D1's uniform ±30 deg; with a "
+        f"third of the scenes in each bin the baseline would make {uniform_turns():.0%}. "
+        "What makes MimicGen's D1 harder than its D0 beyond the turn is not measured here.",
         f"- Not the sources' cleanness: slower, more pausing sources make coffee D1 "
         f"{rate('coffee-d1-slow')} and kitchen D1 {rate('kitchen-d1-slow')}. Nor kitchen "
         "subtask 5's frame: in the stove's, planned from the first observation, "
