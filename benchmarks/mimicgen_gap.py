@@ -494,15 +494,17 @@ def findings(kept: dict[str, dict[str, Any]]) -> list[str]:
     def turned(name: str, low: float, high: float = 360.0) -> str:
         return _rate([r for r in kept[name]["attempts"] if low <= abs(r["turn_deg"]) < high])
 
-    def by_ten_degrees(name: str) -> str:  # the cabinet turns by ±30 deg: one column of BINS
+    cabinet_bins = (0.0, 10.0, 20.0)  # [deg] the cabinet turns by ±30 deg: one column of BINS
+
+    def by_ten_degrees(name: str) -> str:
         return ", ".join(f"{turned(name, lo, lo + 10)} at {lo:.0f}-{lo + 10:.0f}"
-                         for lo in (0.0, 10.0, 20.0))  # fmt: skip
+                         for lo in cabinet_bins)  # fmt: skip
 
     def uniform_turns() -> float:
         """Mug cleanup D1's baseline rate reweighted to a third of its scenes in each 10 deg."""
         attempts = kept["mug-cleanup-d1-base"]["attempts"]
         bins = [[r["success"] for r in attempts if lo <= abs(r["turn_deg"]) < lo + 10]
-                for lo in (0.0, 10.0, 20.0)]  # fmt: skip
+                for lo in cabinet_bins]  # fmt: skip
         return float(np.mean([np.mean(b) for b in bins]))
 
     needed = {r.name for r in ROWS}

@@ -65,10 +65,10 @@ def draw_scenes(
         raise ValueError(f"workers must be at least 1, got {workers}")
     seeds = scene_seeds(seed, n)
     workers = min(workers, max(n, 1))
-    shares = [seeds[i * n // workers : (i + 1) * n // workers] for i in range(workers)]
     if workers == 1:
         drawn = [_draw_share(task, camera, frame_shape, seeds)]
     else:
+        shares = [seeds[i * n // workers : (i + 1) * n // workers] for i in range(workers)]
         context = multiprocessing.get_context("spawn")  # pybullet and torch are not fork-safe
         with ProcessPoolExecutor(workers, mp_context=context) as pool:
             drawn = list(pool.map(_draw_share, repeat(task), repeat(camera), repeat(frame_shape),
